@@ -1,0 +1,423 @@
+//! The plane-strain quadrilateral of mixed discretisation, as explicit Lagrangian
+//! continuum codes build it (Marti & Cundall 1982).
+//!
+//! A quad with corners 0..3 (counter-clockwise) is covered twice by constant-strain
+//! triangles: overlay A = triangles (0,1,2) and (0,2,3) (diagonal 0-2), overlay B =
+//! triangles (1,2,3) and (1,3,0) (diagonal 1-3). Within each overlay the volumetric
+//! strain increment is replaced by the area-weighted mean of its two triangles, and in
+//! the nodal forces each triangle's in-plane mean stress is replaced by the overlay's
+//! area-weighted mean (the same "B-bar" operator on both sides, so the element stiffness
+//! is symmetric). Element nodal forces are the mean of the two overlays. Two overlays
+//! remove the hourglass modes of a single diagonal; the volumetric averaging removes
+//! volumetric locking (needed once plastic flow is nearly incompressible).
+//!
+//! Large deformation: the strain and spin increments of a step are evaluated on the
+//! mid-step configuration `x - dt v / 2` and the stress is rotated by the Hughes-Winget
+//! rotation `Q = (I - dW/2)^-1 (I + dW/2)` (an exact rotation, integrating the Jaumann
+//! rate objectively). Together these make a rigid rotation give exactly zero strain and
+//! exactly rotate the stress, whatever the step size.
+//!
+//! Sign conventions: tension positive; the nodal force returned is the force the element
+//! exerts on its nodes (minus the "displacement resistance" F of eq. 3 of METHOD.md).
+
+use crate::material::MaterialConstants;
+
+/// Corner indices of the four sub-triangles; triangles `2o` and `2o+1` form overlay `o`.
+pub const TRIANGLES: [[usize; 3]; 4] = [[0, 1, 2], [0, 2, 3], [1, 2, 3], [1, 3, 0]];
+
+/// Stress of one sub-triangle `[sxx, syy, sxy, szz]` [Pa].
+pub type Stress = [f64; 4];
+
+/// Geometry factors of the four sub-triangles of one quad.
+#[derive(Debug, Clone, Copy)]
+pub struct TriangleGeometry {
+    /// `b_n = y_j - y_k` for each triangle's three nodes (dN/dx = b / 2A).
+    pub b: [[f64; 3]; 4],
+    /// `c_n = x_k - x_j` (dN/dy = c / 2A).
+    pub c: [[f64; 3]; 4],
+    /// Twice the signed area of each triangle [m^2].
+    pub area2: [f64; 4],
+}
+
+/// Shape-function gradient factors of the four sub-triangles for corner positions `x`.
+#[inline(always)]
+pub fn triangle_geometry(x: &[[f64; 2]; 4]) -> TriangleGeometry {
+    let mut g = TriangleGeometry {
+        b: [[0.0; 3]; 4],
+        c: [[0.0; 3]; 4],
+        area2: [0.0; 4],
+    };
+    for (t, tri) in TRIANGLES.iter().enumerate() {
+        let [i, j, k] = *tri;
+        let (xi, yi) = (x[i][0], x[i][1]);
+        let (xj, yj) = (x[j][0], x[j][1]);
+        let (xk, yk) = (x[k][0], x[k][1]);
+        g.b[t] = [yj - yk, yk - yi, yi - yj];
+        g.c[t] = [xk - xj, xi - xk, xj - xi];
+        g.area2[t] = (xj - xi) * (yk - yi) - (xk - xi) * (yj - yi);
+    }
+    g
+}
+
+/// Strain increments `[dexx, deyy, dgxy]` and spin increments `dW_xy` of each
+/// sub-triangle for corner displacement increments `du`, with the overlay-averaged
+/// volumetric part (mixed discretisation).
+#[inline(always)]
+pub fn strain_increments(g: &TriangleGeometry, du: &[[f64; 2]; 4]) -> ([[f64; 3]; 4], [f64; 4]) {
+    let mut de = [[0.0; 3]; 4];
+    let mut dw = [0.0; 4];
+    let mut dvol = [0.0; 4];
+    for (t, tri) in TRIANGLES.iter().enumerate() {
+        let inv = 1.0 / g.area2[t];
+        let (mut exx, mut eyy, mut gxy, mut w) = (0.0, 0.0, 0.0, 0.0);
+        for (a, &n) in tri.iter().enumerate() {
+            let (b, c) = (g.b[t][a], g.c[t][a]);
+            let (ux, uy) = (du[n][0], du[n][1]);
+            exx += b * ux;
+            eyy += c * uy;
+            gxy += c * ux + b * uy;
+            w += c * ux - b * uy;
+        }
+        de[t] = [exx * inv, eyy * inv, gxy * inv];
+        dw[t] = 0.5 * w * inv;
+        dvol[t] = (exx + eyy) * inv;
+    }
+    for o in 0..2 {
+        let (t0, t1) = (2 * o, 2 * o + 1);
+        let mean = (g.area2[t0] * dvol[t0] + g.area2[t1] * dvol[t1]) / (g.area2[t0] + g.area2[t1]);
+        for t in [t0, t1] {
+            let shift = 0.5 * (mean - dvol[t]);
+            de[t][0] += shift;
+            de[t][1] += shift;
+        }
+    }
+    (de, dw)
+}
+
+/// Rotates a stress by the Hughes-Winget rotation of the spin increment `dw = dt W_xy`
+/// (`W_xy = (dvx/dy - dvy/dx) / 2`): `s <- Q s Q^T` with rotation angle
+/// `beta = -2 atan(dw / 2)`. `szz` is unchanged. No trigonometric call: with
+/// `h = tan(beta/2) = -dw/2`, `cos beta = (1-h^2)/(1+h^2)`, `sin beta = 2h/(1+h^2)`.
+#[inline(always)]
+pub fn rotate_stress(s: &mut Stress, dw: f64) {
+    let h = -0.5 * dw;
+    let inv = 1.0 / (1.0 + h * h);
+    let cos = (1.0 - h * h) * inv;
+    let sin = 2.0 * h * inv;
+    let (sxx, syy, sxy) = (s[0], s[1], s[2]);
+    let (cc, ss, cs) = (cos * cos, sin * sin, cos * sin);
+    s[0] = cc * sxx - 2.0 * cs * sxy + ss * syy;
+    s[1] = ss * sxx + 2.0 * cs * sxy + cc * syy;
+    s[2] = cs * (sxx - syy) + (cc - ss) * sxy;
+}
+
+/// Forces the element exerts on its four corners [N per m of thickness], from the
+/// sub-triangle stresses, averaged over the two overlays, with each overlay's in-plane
+/// mean stress area-averaged (the B-bar form matching [`strain_increments`]).
+#[inline(always)]
+pub fn nodal_forces(g: &TriangleGeometry, stress: &[Stress; 4]) -> [[f64; 2]; 4] {
+    let mut f = [[0.0; 2]; 4];
+    for o in 0..2 {
+        let (t0, t1) = (2 * o, 2 * o + 1);
+        let p0 = 0.5 * (stress[t0][0] + stress[t0][1]);
+        let p1 = 0.5 * (stress[t1][0] + stress[t1][1]);
+        let mean = (g.area2[t0] * p0 + g.area2[t1] * p1) / (g.area2[t0] + g.area2[t1]);
+        for (t, p) in [(t0, p0), (t1, p1)] {
+            let s = &stress[t];
+            let sxx = s[0] - p + mean;
+            let syy = s[1] - p + mean;
+            let sxy = s[2];
+            // -A * (grad N . sigma) with grad N = (b, c) / 2A; the factor 1/2 below is
+            // the 2A cancelled, the other 1/2 the overlay average.
+            for (a, &n) in TRIANGLES[t].iter().enumerate() {
+                let (b, c) = (g.b[t][a], g.c[t][a]);
+                f[n][0] -= 0.25 * (b * sxx + c * sxy);
+                f[n][1] -= 0.25 * (b * sxy + c * syy);
+            }
+        }
+    }
+    f
+}
+
+/// Why an element update failed: the sub-triangle whose area is not positive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inverted {
+    /// Sub-triangle index.
+    pub triangle: u8,
+    /// Its signed area [m^2].
+    pub area: f64,
+}
+
+/// One element's step: strain increments from the half-step velocities `v` on the
+/// mid-step configuration, objective stress update, and nodal forces on the end
+/// configuration `x` (positions at the end of the step).
+#[inline(always)]
+pub fn update_element(
+    x: &[[f64; 2]; 4],
+    v: &[[f64; 2]; 4],
+    dt: f64,
+    stress: &mut [Stress; 4],
+    material: &MaterialConstants,
+) -> Result<[[f64; 2]; 4], Inverted> {
+    let mut du = [[0.0; 2]; 4];
+    let mut xm = [[0.0; 2]; 4];
+    for n in 0..4 {
+        du[n] = [v[n][0] * dt, v[n][1] * dt];
+        xm[n] = [x[n][0] - 0.5 * du[n][0], x[n][1] - 0.5 * du[n][1]];
+    }
+    let gm = triangle_geometry(&xm);
+    let (de, dw) = strain_increments(&gm, &du);
+    for t in 0..4 {
+        rotate_stress(&mut stress[t], dw[t]);
+        let ds = material.elastic_increment(de[t]);
+        for (s, d) in stress[t].iter_mut().zip(ds) {
+            *s += d;
+        }
+    }
+    let g = triangle_geometry(x);
+    check_areas(&g)?;
+    Ok(nodal_forces(&g, stress))
+}
+
+/// Forces of the current stresses on the current configuration (no stress update), used
+/// to start a stage.
+pub fn element_forces(x: &[[f64; 2]; 4], stress: &[Stress; 4]) -> Result<[[f64; 2]; 4], Inverted> {
+    let g = triangle_geometry(x);
+    check_areas(&g)?;
+    Ok(nodal_forces(&g, stress))
+}
+
+#[inline(always)]
+fn check_areas(g: &TriangleGeometry) -> Result<(), Inverted> {
+    for t in 0..4 {
+        // `!(a > 0)` also catches NaN.
+        if !(g.area2[t] > 0.0) {
+            return Err(Inverted {
+                triangle: t as u8,
+                area: 0.5 * g.area2[t],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Area of the quad [m^2] (mean of the two overlays, which is exact for any quad).
+pub fn quad_area(x: &[[f64; 2]; 4]) -> f64 {
+    let g = triangle_geometry(x);
+    0.25 * g.area2.iter().sum::<f64>()
+}
+
+/// Lumped masses of the four corners [kg per m of thickness]: each sub-triangle gives a
+/// third of its mass to each of its corners, averaged over the two overlays.
+pub fn lumped_masses(x: &[[f64; 2]; 4], density: f64) -> [f64; 4] {
+    let g = triangle_geometry(x);
+    let mut m = [0.0; 4];
+    for (t, tri) in TRIANGLES.iter().enumerate() {
+        // 0.5 (area) * 0.5 (overlay mean) / 3 (corners).
+        let share = density * g.area2[t] / 12.0;
+        for &n in tri {
+            m[n] += share;
+        }
+    }
+    m
+}
+
+/// Area-weighted mean stress of the element (what the output calls the element stress).
+pub fn mean_stress(x: &[[f64; 2]; 4], stress: &[Stress; 4]) -> Stress {
+    let g = triangle_geometry(x);
+    let total: f64 = g.area2.iter().sum();
+    let mut s = [0.0; 4];
+    for t in 0..4 {
+        let w = g.area2[t] / total;
+        for (acc, v) in s.iter_mut().zip(stress[t]) {
+            *acc += w * v;
+        }
+    }
+    s
+}
+
+/// Linear elastic stiffness of the element, `K` such that the force the element exerts
+/// on its corners is `-K u` for small corner displacements `u` (dof order x0, y0, x1, ...).
+/// Built by probing the very functions the explicit step uses, so the implicit solve and
+/// the time step estimate see the same discrete operator.
+pub fn element_stiffness(x: &[[f64; 2]; 4], material: &MaterialConstants) -> [[f64; 8]; 8] {
+    let g = triangle_geometry(x);
+    let mut k = [[0.0; 8]; 8];
+    for j in 0..8 {
+        let mut du = [[0.0; 2]; 4];
+        du[j / 2][j % 2] = 1.0;
+        let (de, _) = strain_increments(&g, &du);
+        let mut stress = [[0.0; 4]; 4];
+        for t in 0..4 {
+            stress[t] = material.elastic_increment(de[t]);
+        }
+        let f = nodal_forces(&g, &stress);
+        for i in 0..8 {
+            k[i][j] = -f[i / 2][i % 2];
+        }
+    }
+    k
+}
+
+/// Largest eigenvalue of a symmetric 8x8 matrix by cyclic Jacobi rotations (exact to
+/// round-off; an estimate from below, as power iteration gives, could make the time step
+/// unstable).
+pub fn largest_eigenvalue_sym8(a: &[[f64; 8]; 8]) -> f64 {
+    let mut a = *a;
+    let scale: f64 = a.iter().flatten().map(|v| v * v).sum::<f64>().sqrt();
+    if scale == 0.0 {
+        return 0.0;
+    }
+    for _sweep in 0..30 {
+        let mut off = 0.0;
+        for (p, row) in a.iter().enumerate() {
+            for v in &row[p + 1..] {
+                off += v * v;
+            }
+        }
+        if off.sqrt() <= 1e-15 * scale {
+            break;
+        }
+        for p in 0..8 {
+            for q in p + 1..8 {
+                let apq = a[p][q];
+                if apq.abs() <= 1e-300 {
+                    continue;
+                }
+                let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for r in 0..8 {
+                    let (arp, arq) = (a[r][p], a[r][q]);
+                    a[r][p] = c * arp - s * arq;
+                    a[r][q] = s * arp + c * arq;
+                }
+                for r in 0..8 {
+                    let (apr, aqr) = (a[p][r], a[q][r]);
+                    a[p][r] = c * apr - s * aqr;
+                    a[q][r] = s * apr + c * aqr;
+                }
+            }
+        }
+    }
+    (0..8).map(|i| a[i][i]).fold(f64::MIN, f64::max)
+}
+
+/// Critical time step of one element [s]: `2 / omega_max` of the element's own stiffness
+/// and lumped masses. By the element eigenvalue theorem the highest frequency of the
+/// assembled mesh is at most the highest element frequency, so the minimum over the
+/// elements is a safe global bound (it is the P-wave transit time of the element's
+/// smallest dimension, up to a shape factor).
+pub fn element_critical_dt(x: &[[f64; 2]; 4], material: &MaterialConstants, density: f64) -> f64 {
+    let k = element_stiffness(x, material);
+    let m = lumped_masses(x, density);
+    let mut a = [[0.0; 8]; 8];
+    for i in 0..8 {
+        for j in 0..8 {
+            a[i][j] = k[i][j] / (m[i / 2] * m[j / 2]).sqrt();
+        }
+    }
+    2.0 / largest_eigenvalue_sym8(&a).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::{ElasticParams, Material};
+
+    fn steel_like() -> MaterialConstants {
+        Material::Elastic(ElasticParams {
+            density: 2000.0,
+            young: 1e8,
+            poisson: 0.3,
+        })
+        .kernel_constants()
+    }
+
+    fn distorted() -> [[f64; 2]; 4] {
+        [[0.0, 0.0], [1.2, 0.1], [1.0, 0.9], [-0.1, 1.1]]
+    }
+
+    #[test]
+    fn stiffness_is_symmetric_with_rigid_null_space() {
+        let x = distorted();
+        let k = element_stiffness(&x, &steel_like());
+        let kmax = k.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        for i in 0..8 {
+            for j in 0..8 {
+                assert!((k[i][j] - k[j][i]).abs() < 1e-12 * kmax, "K not symmetric at {i},{j}");
+            }
+        }
+        // Translations and the infinitesimal rotation give no force.
+        for mode in 0..3 {
+            let u: Vec<f64> = (0..8)
+                .map(|d| match mode {
+                    0 => (d % 2 == 0) as i32 as f64,
+                    1 => (d % 2 == 1) as i32 as f64,
+                    _ => {
+                        let p = x[d / 2];
+                        if d % 2 == 0 {
+                            -p[1]
+                        } else {
+                            p[0]
+                        }
+                    }
+                })
+                .collect();
+            for row in &k {
+                let f: f64 = row.iter().zip(&u).map(|(a, b)| a * b).sum();
+                assert!(f.abs() < 1e-9 * kmax, "rigid mode {mode} gives force {f}");
+            }
+        }
+    }
+
+    #[test]
+    fn no_hourglass_mode() {
+        // Exactly three zero eigenvalues: count the eigenvalues of K above round-off by
+        // looking at the smallest non-rigid one through a shifted matrix.
+        let k = element_stiffness(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]], &steel_like());
+        // Hourglass mode of a unit square: u_x = (+1, -1, +1, -1).
+        let h = [1.0, 0.0, -1.0, 0.0, 1.0, 0.0, -1.0, 0.0];
+        let energy: f64 = (0..8).map(|i| h[i] * (0..8).map(|j| k[i][j] * h[j]).sum::<f64>()).sum();
+        assert!(energy > 1e-2 * steel_like().shear, "hourglass mode has energy {energy}");
+    }
+
+    #[test]
+    fn jacobi_matches_known_eigenvalue() {
+        let mut a = [[0.0; 8]; 8];
+        for i in 0..8 {
+            a[i][i] = 2.0;
+            if i + 1 < 8 {
+                a[i][i + 1] = -1.0;
+                a[i + 1][i] = -1.0;
+            }
+        }
+        // Eigenvalues of the 1D Laplacian: 2 - 2 cos(k pi / 9).
+        let expected = 2.0 - 2.0 * (8.0 * std::f64::consts::PI / 9.0).cos();
+        assert!((largest_eigenvalue_sym8(&a) - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rigid_rotation_step_is_exact() {
+        // Chord-wise rotation by a large angle in one step: zero strain, stress rotated.
+        let x0 = distorted();
+        let angle: f64 = 0.3;
+        let (c, s) = (angle.cos(), angle.sin());
+        let dt = 0.1;
+        let mut x1 = [[0.0; 2]; 4];
+        let mut v = [[0.0; 2]; 4];
+        for n in 0..4 {
+            x1[n] = [c * x0[n][0] - s * x0[n][1], s * x0[n][0] + c * x0[n][1]];
+            v[n] = [(x1[n][0] - x0[n][0]) / dt, (x1[n][1] - x0[n][1]) / dt];
+        }
+        let mut stress = [[1e5, 0.0, 0.0, 0.0]; 4];
+        update_element(&x1, &v, dt, &mut stress, &steel_like()).unwrap();
+        for st in &stress {
+            assert!((st[0] - 1e5 * c * c).abs() < 1e-6, "{st:?}");
+            assert!((st[1] - 1e5 * s * s).abs() < 1e-6, "{st:?}");
+            assert!((st[2] - 1e5 * c * s).abs() < 1e-6, "{st:?}");
+        }
+    }
+}

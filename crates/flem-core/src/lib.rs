@@ -1,0 +1,32 @@
+//! # flem-core: the FLEM continuum engine
+//!
+//! Explicit, large-deformation, plane-strain analysis with quadrilateral elements of
+//! mixed discretisation (see [`element`]). Units are SI throughout; stress is tension
+//! positive; angles are radians inside the engine (degrees only in input files).
+//!
+//! Every element owns its four corner nodes ("element nodes", METHOD.md section 2). Mesh
+//! points are node groups: an intact junction gathers the masses and forces of its
+//! element nodes (eqs. 1-2), integrates the motion once (eq. 3) and every element reads
+//! that motion back. Separation (a later stage) changes only the grouping.
+//!
+//! Layout follows the pipeline style of rapier: [`model::Model`] holds what is fixed in
+//! time, [`model::State`] what changes each step, and [`step::Solver`] only scratch.
+
+pub mod curve;
+pub mod element;
+pub mod error;
+pub mod material;
+pub mod model;
+pub mod par;
+pub mod stage;
+pub mod step;
+pub mod timestep;
+
+pub use curve::TimeCurve;
+pub use error::{CoreError, Result};
+pub use material::{ElasticParams, Material};
+pub use model::{DofKind, EdgePressure, Model, Motion, NodalForce, NodeCondition, State};
+pub use par::Par;
+pub use stage::{run_stage, Control, EquilibriumMethod, StageKind, StageObserver, StageOutcome, StagePlan, StepInfo};
+pub use step::{Solver, StepParams, StepReport};
+pub use timestep::{choose_time_step, critical_time_step, TimeStepChoice};

@@ -1,0 +1,320 @@
+//! Stages of a run: `equilibrium` (damped relaxation, or a direct solve, until the
+//! unbalanced-force ratio is small) and `dynamic` (to a time).
+
+use crate::error::{CoreError, Result};
+use crate::model::{EdgePressure, Model, NodalForce, NodeCondition, State};
+use crate::step::{Solver, StepParams, StepReport};
+
+/// How an equilibrium stage reaches equilibrium.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EquilibriumMethod {
+    /// Damped explicit relaxation.
+    #[default]
+    Explicit,
+    /// Direct sparse solve of the linear elastic stiffness (faer Cholesky).
+    Implicit,
+}
+
+/// What kind of stage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StageKind {
+    /// Run until the unbalanced-force ratio is below `tolerance` or `max_steps` is hit.
+    Equilibrium {
+        /// Ratio to stop at (default 1e-5).
+        tolerance: f64,
+        /// Step limit.
+        max_steps: u64,
+        /// Explicit or implicit.
+        method: EquilibriumMethod,
+    },
+    /// Run for `duration` seconds.
+    Dynamic {
+        /// Duration [s].
+        duration: f64,
+    },
+}
+
+/// One stage: its kind, damping, resets and the conditions and loads active in it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StagePlan {
+    /// Name (for output and messages).
+    pub name: String,
+    /// Kind.
+    pub kind: StageKind,
+    /// Time step [s].
+    pub dt: f64,
+    /// Local damping coefficient.
+    pub local_damping: f64,
+    /// Viscous mass-proportional coefficient [1/s].
+    pub viscous_alpha: f64,
+    /// Zero the displacements (reference := current positions) at the start.
+    pub reset_displacement: bool,
+    /// Zero the velocities at the start.
+    pub reset_velocity: bool,
+    /// Conditions.
+    pub conditions: Vec<NodeCondition>,
+    /// Nodal forces.
+    pub nodal_forces: Vec<NodalForce>,
+    /// Pressures.
+    pub pressures: Vec<EdgePressure>,
+}
+
+/// Steps between unbalanced-force checks in equilibrium stages.
+pub const RATIO_CHECK_EVERY: u64 = 10;
+
+/// What an observer says after a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    /// Go on.
+    Continue,
+    /// Stop the run after this step (the caller asked, e.g. on Ctrl-C).
+    Stop,
+}
+
+/// Information passed to the observer after each step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo {
+    /// Stage index.
+    pub stage: usize,
+    /// Steps taken in this stage.
+    pub stage_step: u64,
+    /// The step's report (the ratio is only fresh when `ratio_checked`).
+    pub report: StepReport,
+    /// Whether the ratio was computed this step.
+    pub ratio_checked: bool,
+    /// For dynamic stages the total steps of the stage; for equilibrium the limit.
+    pub stage_steps_planned: u64,
+}
+
+/// How a stage ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageOutcome {
+    /// Steps taken.
+    pub steps: u64,
+    /// Last unbalanced-force ratio (equilibrium stages).
+    pub unbalanced_ratio: f64,
+    /// Whether an equilibrium stage met its tolerance (true for dynamic stages).
+    pub converged: bool,
+    /// Whether the observer stopped the run.
+    pub stopped: bool,
+}
+
+/// Receives the progress of a run (output, progress bars, monitors).
+pub trait StageObserver {
+    /// Before the first step of a stage (after resets and loads are in place).
+    fn stage_started(&mut self, stage: usize, plan: &StagePlan, model: &Model, state: &State) -> ObserverResult<()>;
+    /// After every step.
+    fn step_done(&mut self, model: &Model, state: &State, info: &StepInfo) -> ObserverResult<Control>;
+    /// After the last step of a stage.
+    fn stage_finished(
+        &mut self,
+        stage: usize,
+        plan: &StagePlan,
+        model: &Model,
+        state: &State,
+        outcome: &StageOutcome,
+    ) -> ObserverResult<()>;
+}
+
+/// Error type observers return (I/O failures and the like).
+pub type ObserverError = Box<dyn std::error::Error + Send + Sync>;
+/// Result type of observers.
+pub type ObserverResult<T> = std::result::Result<T, ObserverError>;
+
+/// Why a run stopped early.
+#[derive(Debug)]
+pub enum RunError {
+    /// A numerical fault or an invalid model.
+    Core(CoreError),
+    /// The observer failed (e.g. the output could not be written).
+    Observer(ObserverError),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Core(e) => write!(f, "{e}"),
+            RunError::Observer(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+impl From<CoreError> for RunError {
+    fn from(e: CoreError) -> Self {
+        RunError::Core(e)
+    }
+}
+
+/// Signature of a direct equilibrium solver (the implicit start), so `stage` does not
+/// depend on how it is built.
+pub type ImplicitSolve = fn(&Model, &mut State) -> Result<()>;
+
+/// Runs one stage to its end.
+pub fn run_stage(
+    stage: usize,
+    plan: &StagePlan,
+    model: &mut Model,
+    state: &mut State,
+    solver: &mut Solver,
+    observer: &mut dyn StageObserver,
+    implicit: Option<ImplicitSolve>,
+) -> std::result::Result<StageOutcome, RunError> {
+    model.set_stage_loads(plan.conditions.clone(), plan.nodal_forces.clone(), plan.pressures.clone())?;
+    if plan.reset_displacement {
+        state.reset_displacement(model);
+    }
+    if plan.reset_velocity {
+        state.reset_velocity();
+    }
+    solver.resize(model);
+    solver.prepare(model, state)?;
+    observer
+        .stage_started(stage, plan, model, state)
+        .map_err(RunError::Observer)?;
+
+    let params = StepParams {
+        dt: plan.dt,
+        local_damping: plan.local_damping,
+        viscous_alpha: plan.viscous_alpha,
+        track_unbalanced: false,
+    };
+    let mut outcome = StageOutcome {
+        steps: 0,
+        unbalanced_ratio: 0.0,
+        converged: true,
+        stopped: false,
+    };
+    match plan.kind {
+        StageKind::Equilibrium {
+            method: EquilibriumMethod::Implicit,
+            ..
+        } => {
+            let solve = implicit.ok_or_else(|| {
+                CoreError::Implicit("this build has no implicit solver; use method = \"explicit\"".into())
+            })?;
+            solve(model, state)?;
+            solver.prepare(model, state)?;
+            // One undamped check step is not taken: the ratio is measured on the solved state.
+            outcome.unbalanced_ratio = measure_unbalanced_ratio(model, state);
+            outcome.converged = true;
+        }
+        StageKind::Equilibrium {
+            tolerance, max_steps, ..
+        } => {
+            outcome.converged = false;
+            let mut ratio = f64::INFINITY;
+            while outcome.steps < max_steps {
+                let check = (outcome.steps + 1) % RATIO_CHECK_EVERY == 0;
+                let p = StepParams {
+                    track_unbalanced: check,
+                    ..params
+                };
+                let report = solver.step(model, state, &p)?;
+                outcome.steps += 1;
+                if check {
+                    ratio = report.unbalanced_ratio;
+                }
+                let info = StepInfo {
+                    stage,
+                    stage_step: outcome.steps,
+                    report,
+                    ratio_checked: check,
+                    stage_steps_planned: max_steps,
+                };
+                if observer.step_done(model, state, &info).map_err(RunError::Observer)? == Control::Stop {
+                    outcome.stopped = true;
+                    break;
+                }
+                if check && ratio <= tolerance {
+                    outcome.converged = true;
+                    break;
+                }
+            }
+            outcome.unbalanced_ratio = ratio;
+        }
+        StageKind::Dynamic { duration } => {
+            let t0 = state.time;
+            let n_steps = dynamic_step_count(duration, plan.dt);
+            for k in 1..=n_steps {
+                // The time is t0 + k dt (not a running sum), so the stage ends on its time.
+                let t_target = if k == n_steps { t0 + duration } else { t0 + k as f64 * plan.dt };
+                let p = StepParams {
+                    dt: t_target - state.time,
+                    ..params
+                };
+                let report = solver.step(model, state, &p)?;
+                state.time = t_target;
+                outcome.steps += 1;
+                let info = StepInfo {
+                    stage,
+                    stage_step: k,
+                    report,
+                    ratio_checked: false,
+                    stage_steps_planned: n_steps,
+                };
+                if observer.step_done(model, state, &info).map_err(RunError::Observer)? == Control::Stop {
+                    outcome.stopped = true;
+                    break;
+                }
+            }
+        }
+    }
+    observer
+        .stage_finished(stage, plan, model, state, &outcome)
+        .map_err(RunError::Observer)?;
+    Ok(outcome)
+}
+
+/// Number of steps of a dynamic stage: `duration / dt` rounded up, unless it is an
+/// integer to within round-off (so 1 s at 1e-4 s is exactly 10,000 steps).
+pub fn dynamic_step_count(duration: f64, dt: f64) -> u64 {
+    let n = duration / dt;
+    let r = n.round();
+    if (n - r).abs() < 1e-9 * n.max(1.0) {
+        r.max(1.0) as u64
+    } else {
+        n.ceil() as u64
+    }
+}
+
+/// Unbalanced-force ratio of the current forces without stepping (max unbalanced force
+/// over free dofs / mean applied force magnitude).
+pub fn measure_unbalanced_ratio(model: &Model, state: &State) -> f64 {
+    use crate::model::DofKind;
+    let mut max_unb: f64 = 0.0;
+    let mut sum_applied = 0.0;
+    let mut n = 0u64;
+    let g_norm = (model.gravity[0].powi(2) + model.gravity[1].powi(2)).sqrt();
+    for g in 0..model.groups.len() {
+        let mass = model.groups.mass[g];
+        let mut f = [mass * model.gravity[0], mass * model.gravity[1]];
+        let mut applied = mass * g_norm;
+        for &en in model.groups.members_of(g) {
+            let fe = state.force[en as usize];
+            f[0] += fe[0];
+            f[1] += fe[1];
+            applied += (fe[0] * fe[0] + fe[1] * fe[1]).sqrt();
+        }
+        let dof = &model.groups.dof[g];
+        let mut u2 = 0.0;
+        let mut free = false;
+        for d in 0..2 {
+            if dof.kind[d] == DofKind::Free {
+                u2 += f[d] * f[d];
+                free = true;
+            }
+        }
+        if free {
+            max_unb = max_unb.max(u2.sqrt());
+            sum_applied += applied;
+            n += 1;
+        }
+    }
+    if n == 0 || sum_applied == 0.0 {
+        0.0
+    } else {
+        max_unb / (sum_applied / n as f64)
+    }
+}

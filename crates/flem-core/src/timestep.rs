@@ -1,0 +1,48 @@
+//! The stable time step of the explicit scheme.
+
+use rayon::prelude::*;
+
+use crate::element::element_critical_dt;
+use crate::error::{CoreError, Result};
+use crate::model::{Model, State};
+
+/// Critical time step [s] of the model in its current configuration and the element
+/// that sets it: `min_e 2 / omega_max(e)` over the elements' own stiffness and lumped
+/// masses (see [`element_critical_dt`]). The minimum is taken with ties broken by the
+/// lowest element id, so it does not depend on the thread count.
+pub fn critical_time_step(model: &Model, state: &State) -> (f64, u32) {
+    (0..model.n_elements())
+        .into_par_iter()
+        .map(|e| {
+            let x = state.corners(model, e);
+            let mat = model.element_material[e] as usize;
+            let dt = element_critical_dt(&x, &model.constants[mat], model.materials[mat].elastic().density);
+            (dt, e as u32)
+        })
+        .reduce(
+            || (f64::INFINITY, u32::MAX),
+            |a, b| if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) { b } else { a },
+        )
+}
+
+/// How the time step is chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeStepChoice {
+    /// A given step [s]; an error if above the critical one.
+    Fixed(f64),
+    /// This fraction of the critical step.
+    Auto {
+        /// Safety fraction in (0, 1].
+        safety: f64,
+    },
+}
+
+/// Resolves the time step: a fixed `dt` above the critical step is an error giving both.
+pub fn choose_time_step(model: &Model, state: &State, choice: TimeStepChoice) -> Result<f64> {
+    let (critical, element) = critical_time_step(model, state);
+    match choice {
+        TimeStepChoice::Fixed(dt) if dt > critical => Err(CoreError::UnstableTimeStep { dt, critical, element }),
+        TimeStepChoice::Fixed(dt) => Ok(dt),
+        TimeStepChoice::Auto { safety } => Ok(safety * critical),
+    }
+}

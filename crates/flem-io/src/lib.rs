@@ -1,0 +1,5 @@
+//! placeholder
+pub mod output;
+
+pub mod mesh;
+pub mod scenario;

@@ -1,0 +1,435 @@
+//! The scenario file format: what may be written in a `.toml` scenario.
+//!
+//! These are the raw tables as read from the file, with the position of every value
+//! kept (`Spanned`) so that later checks can point at the offending key. Every table
+//! rejects unknown keys. SI units throughout; stress and pressure in Pa, tension
+//! positive; angles (in later material models) in degrees in the file.
+//! [`Scenario`](super::Scenario) is the checked, resolved form.
+//!
+//! Note on TOML: a plain `key = value` belongs to the table whose header precedes it,
+//! so top-level keys (`title`, `gravity`) must be written before the first `[table]`.
+//!
+//! ```toml
+//! title = "Elastic column under self-weight"
+//! gravity = [0.0, -9.81]
+//!
+//! [[mesh.region]]
+//! name = "soil"
+//! kind = "rectangle"
+//! origin = [0.0, 0.0]
+//! size = [1.0, 10.0]
+//! divisions = [2, 20]
+//! material = "soil"
+//!
+//! [[material]]
+//! name = "soil"
+//! model = "elastic"
+//! density = 2000.0
+//! young = 1.0e8
+//! poisson = 0.3
+//!
+//! [[boundary]]
+//! nodes = "bottom"
+//! fix = "xy"
+//!
+//! [[stage]]
+//! name = "gravity"
+//! kind = "equilibrium"
+//! ```
+
+use serde::de::{self, IgnoredAny, Unexpected, Visitor};
+use serde::{Deserialize, Deserializer};
+use toml::Spanned;
+
+/// A value with its byte range in the file.
+pub type S<T> = Spanned<T>;
+
+/// The whole file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct File {
+    /// Free text describing the scenario (written to the output). Optional.
+    pub title: Option<S<String>>,
+    /// Gravitational acceleration `[gx, gy]` [m/s²]. Optional, default `[0, 0]`.
+    pub gravity: Option<S<[f64; 2]>>,
+    /// `[mesh]`: the regions to mesh and the user-defined sets.
+    pub mesh: S<MeshTable>,
+    /// Placeholder so that `material` is listed among the allowed keys; materials are
+    /// read separately into [`File::material`] (they are tagged by `model`).
+    #[serde(default, rename = "material")]
+    pub material_placeholder: Option<IgnoredAny>,
+    /// `[[material]]`: the materials, referred to by name from `[[mesh.region]]`.
+    #[serde(skip)]
+    pub material: Vec<S<MaterialTable>>,
+    /// `[time]`: the time step. Optional (default `dt = "auto"`, `safety = 0.8`).
+    pub time: Option<S<TimeTable>>,
+    /// `[[curve]]`: time curves that scale loads and prescribed velocities.
+    #[serde(default)]
+    pub curve: Vec<S<CurveTable>>,
+    /// `[[boundary]]`: fixed and prescribed-velocity conditions on node sets.
+    #[serde(default)]
+    pub boundary: Vec<S<BoundaryTable>>,
+    /// `[[pressure]]`: uniform pressures on edge sets.
+    #[serde(default)]
+    pub pressure: Vec<S<PressureTable>>,
+    /// `[[nodal_force]]`: forces on the points of node sets.
+    #[serde(default)]
+    pub nodal_force: Vec<S<NodalForceTable>>,
+    /// `[[initial_stress]]`: initial stresses of element sets.
+    #[serde(default)]
+    pub initial_stress: Vec<S<InitialStressTable>>,
+    /// `[[initial_velocity]]`: initial velocities of node sets.
+    #[serde(default)]
+    pub initial_velocity: Vec<S<InitialVelocityTable>>,
+    /// `[[stage]]`: the analysis stages, run in order. At least one.
+    #[serde(default)]
+    pub stage: Vec<S<StageTable>>,
+    /// `[output]`: where and how often to write results. Optional.
+    pub output: Option<S<OutputTable>>,
+}
+
+/// `[mesh]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshTable {
+    /// `[[mesh.region]]`: structured blocks; at least one. Regions that touch are joined
+    /// (their points must match along shared sides).
+    #[serde(default)]
+    pub region: Vec<S<RegionTable>>,
+    /// `[[mesh.node_set]]`: user node sets, evaluated in file order.
+    #[serde(default)]
+    pub node_set: Vec<S<NodeSetTable>>,
+    /// `[[mesh.edge_set]]`: user edge sets, evaluated in file order.
+    #[serde(default)]
+    pub edge_set: Vec<S<EdgeSetTable>>,
+    /// `[[mesh.element_set]]`: user element sets, evaluated in file order.
+    #[serde(default)]
+    pub element_set: Vec<S<ElementSetTable>>,
+}
+
+/// Region geometry kinds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RegionKind {
+    /// Axis-aligned rectangle: keys `origin` and `size`.
+    Rectangle,
+    /// Four straight sides: key `corners`.
+    Quad,
+}
+
+/// `[[mesh.region]]`: one structured block of quadrilaterals.
+///
+/// Automatic sets: element set `<name>`; node and edge sets `<name>.bottom`,
+/// `<name>.right`, `<name>.top`, `<name>.left` (for a quad: sides corner 0 -> 1, 1 -> 2,
+/// 2 -> 3, 3 -> 0). With a single region also `bottom`, `right`, `top`, `left`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionTable {
+    /// Region name: unique, without `.`, not `all`, `boundary`, `left`, `right`, `top`
+    /// or `bottom`.
+    pub name: S<String>,
+    /// `"rectangle"` or `"quad"`.
+    pub kind: S<RegionKind>,
+    /// Rectangle only: lower-left corner `[x, y]` [m].
+    pub origin: Option<S<[f64; 2]>>,
+    /// Rectangle only: `[width, height]` [m], both positive.
+    pub size: Option<S<[f64; 2]>>,
+    /// Quad only: four corners `[[x, y], ...]` [m], counter-clockwise.
+    pub corners: Option<S<[[f64; 2]; 4]>>,
+    /// `[nx, ny]`: elements along x (quad: side 0 -> 1) and along y (quad: side 1 -> 2).
+    pub divisions: S<[u32; 2]>,
+    /// Name of the `[[material]]` of its elements.
+    pub material: S<String>,
+}
+
+/// `[[mesh.node_set]]`: exactly one of `box`, `point`, `union`; optional `within`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeSetTable {
+    /// Set name (unique among node sets, automatic ones included).
+    pub name: S<String>,
+    /// `[xmin, ymin, xmax, ymax]` [m]: the points inside (inclusive, with a tolerance of
+    /// 1e-6 x the mesh diagonal).
+    #[serde(rename = "box")]
+    pub bbox: Option<S<[f64; 4]>>,
+    /// `[x, y]` [m]: the single nearest point (at most half the smallest element edge
+    /// away).
+    pub point: Option<S<[f64; 2]>>,
+    /// Names of node sets (defined above, or automatic) to unite.
+    pub union: Option<S<Vec<S<String>>>>,
+    /// Keep only points that are also in this node set.
+    pub within: Option<S<String>>,
+}
+
+/// `[[mesh.edge_set]]`: exactly one of `box`, `union`; optional `within`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EdgeSetTable {
+    /// Set name (unique among edge sets, automatic ones included).
+    pub name: S<String>,
+    /// `[xmin, ymin, xmax, ymax]` [m]: edges of the mesh boundary with both end points
+    /// inside.
+    #[serde(rename = "box")]
+    pub bbox: Option<S<[f64; 4]>>,
+    /// Names of edge sets to unite.
+    pub union: Option<S<Vec<S<String>>>>,
+    /// Keep only edges that are also in this edge set.
+    pub within: Option<S<String>>,
+}
+
+/// `[[mesh.element_set]]`: exactly one of `box`, `union`; optional `within`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElementSetTable {
+    /// Set name (unique among element sets, automatic ones included).
+    pub name: S<String>,
+    /// `[xmin, ymin, xmax, ymax]` [m]: elements whose centroid is inside.
+    #[serde(rename = "box")]
+    pub bbox: Option<S<[f64; 4]>>,
+    /// Names of element sets to unite.
+    pub union: Option<S<Vec<S<String>>>>,
+    /// Keep only elements that are also in this element set.
+    pub within: Option<S<String>>,
+}
+
+/// The material models, selected by the `model` key of `[[material]]`.
+#[derive(Debug)]
+pub enum MaterialTable {
+    /// `model = "elastic"`.
+    Elastic(ElasticTable),
+}
+
+/// Names accepted for `model`, in the order of [`MaterialTable`].
+pub const MATERIAL_MODELS: &[&str] = &["elastic"];
+
+/// `[[material]]` with `model = "elastic"`: isotropic linear elasticity.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElasticTable {
+    /// Material name (unique).
+    pub name: S<String>,
+    /// `"elastic"`.
+    pub model: S<String>,
+    /// Mass density [kg/m³], positive.
+    pub density: S<f64>,
+    /// Young's modulus [Pa], positive.
+    pub young: S<f64>,
+    /// Poisson's ratio [-], -1 < poisson < 0.5.
+    pub poisson: S<f64>,
+}
+
+/// `[time]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeTable {
+    /// `"auto"` (default: `safety` x the critical step, re-evaluated by the solver) or a
+    /// fixed step [s], positive.
+    pub dt: Option<S<TimeStepValue>>,
+    /// Fraction of the critical step used by `dt = "auto"`, 0 < safety <= 1 (default
+    /// 0.8). Not allowed with a fixed `dt`.
+    pub safety: Option<S<f64>>,
+}
+
+/// The value of `dt`: the string `"auto"` or a number.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeStepValue {
+    /// `"auto"`.
+    Auto,
+    /// A number of seconds (not yet checked).
+    Seconds(f64),
+}
+
+impl<'de> Deserialize<'de> for TimeStepValue {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = TimeStepValue;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("\"auto\" or a time step in seconds")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                if v == "auto" {
+                    Ok(TimeStepValue::Auto)
+                } else {
+                    Err(E::invalid_value(Unexpected::Str(v), &self))
+                }
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
+                Ok(TimeStepValue::Seconds(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                Ok(TimeStepValue::Seconds(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
+                Ok(TimeStepValue::Seconds(v as f64))
+            }
+        }
+        deserializer.deserialize_any(V)
+    }
+}
+
+/// `[[curve]]`: a piecewise-linear multiplier of time.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurveTable {
+    /// Curve name (unique).
+    pub name: S<String>,
+    /// `[[t, factor], ...]`: time [s] and factor [-]; at least two points, strictly
+    /// increasing time. Constant beyond the first and last points.
+    pub points: S<Vec<S<[f64; 2]>>>,
+}
+
+/// Displacement components: `"x"`, `"y"` or `"xy"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum ComponentsValue {
+    /// `"x"`.
+    #[serde(rename = "x")]
+    X,
+    /// `"y"`.
+    #[serde(rename = "y")]
+    Y,
+    /// `"xy"`.
+    #[serde(rename = "xy")]
+    XY,
+}
+
+/// `[[boundary]]`: fixes and/or prescribes the velocity of the points of a node set.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundaryTable {
+    /// Node set the condition applies to.
+    pub nodes: S<String>,
+    /// Optional element set: apply the condition only to the element nodes (corners) of
+    /// these elements at those points.
+    pub elements: Option<S<String>>,
+    /// Fixed components (zero velocity): `"x"`, `"y"` or `"xy"`.
+    pub fix: Option<S<ComponentsValue>>,
+    /// Prescribed velocity `[vx, vy]` [m/s]; requires `velocity_components`.
+    pub velocity: Option<S<[f64; 2]>>,
+    /// Which components `velocity` prescribes: `"x"`, `"y"` or `"xy"`; must not overlap
+    /// `fix`.
+    pub velocity_components: Option<S<ComponentsValue>>,
+    /// Optional `[[curve]]` multiplying `velocity`.
+    pub curve: Option<S<String>>,
+    /// Stages in which the condition acts (default: all).
+    pub stages: Option<S<Vec<S<String>>>>,
+}
+
+/// `[[pressure]]`: a uniform pressure on an edge set, following the deforming edges.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PressureTable {
+    /// Edge set loaded.
+    pub edges: S<String>,
+    /// Pressure [Pa]; positive pushes into the body.
+    pub value: S<f64>,
+    /// Optional `[[curve]]` multiplying `value`.
+    pub curve: Option<S<String>>,
+    /// Stages in which it acts (default: all).
+    pub stages: Option<S<Vec<S<String>>>>,
+}
+
+/// `[[nodal_force]]`: a force on each point of a node set.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodalForceTable {
+    /// Node set loaded.
+    pub nodes: S<String>,
+    /// Force `[fx, fy]` per point [N per m of thickness].
+    pub value: S<[f64; 2]>,
+    /// Optional `[[curve]]` multiplying `value`.
+    pub curve: Option<S<String>>,
+    /// Stages in which it acts (default: all).
+    pub stages: Option<S<Vec<S<String>>>>,
+}
+
+/// `[[initial_stress]]`: initial stress of an element set (later entries override
+/// earlier ones where they overlap).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialStressTable {
+    /// Element set.
+    pub elements: S<String>,
+    /// `[sxx, syy, sxy, szz]` [Pa], tension positive.
+    pub value: S<[f64; 4]>,
+}
+
+/// `[[initial_velocity]]`: initial velocity of a node set (later entries override).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialVelocityTable {
+    /// Node set.
+    pub nodes: S<String>,
+    /// `[vx, vy]` [m/s].
+    pub value: S<[f64; 2]>,
+}
+
+/// Stage kinds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StageKindValue {
+    /// Run to static equilibrium.
+    Equilibrium,
+    /// Run for a duration of physical time.
+    Dynamic,
+}
+
+/// Solution methods of equilibrium stages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MethodValue {
+    /// Damped explicit relaxation (default).
+    Explicit,
+    /// Direct sparse solve (linear elastic materials only).
+    Implicit,
+}
+
+/// `[[stage]]`: one analysis stage. Keys marked "equilibrium only" or "dynamic only" are
+/// errors in the other kind of stage.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageTable {
+    /// Stage name (unique), referred to by `stages = [...]` of loads and conditions.
+    pub name: S<String>,
+    /// `"equilibrium"` or `"dynamic"`.
+    pub kind: S<StageKindValue>,
+    /// Equilibrium only: `"explicit"` (default) or `"implicit"`.
+    pub method: Option<S<MethodValue>>,
+    /// Equilibrium only: unbalanced-force ratio to stop at, 0 < tolerance < 1 (default
+    /// 1e-5).
+    pub tolerance: Option<S<f64>>,
+    /// Equilibrium only: step limit, >= 1 (default 200000); reaching it is reported as
+    /// not converged.
+    pub max_steps: Option<S<u64>>,
+    /// Dynamic only, required: duration [s], positive.
+    pub duration: Option<S<f64>>,
+    /// Cundall local damping coefficient, 0 <= local_damping < 1 (default 0.8 for
+    /// equilibrium, 0 for dynamic stages).
+    pub local_damping: Option<S<f64>>,
+    /// Mass-proportional viscous damping alpha [1/s], >= 0 (default 0).
+    pub viscous_alpha: Option<S<f64>>,
+    /// Alternative to `viscous_alpha`: damping ratio zeta [-] at `damping_frequency`
+    /// (alpha = 4 pi f zeta).
+    pub damping_ratio: Option<S<f64>>,
+    /// Frequency f [Hz] at which `damping_ratio` holds; required with it.
+    pub damping_frequency: Option<S<f64>>,
+    /// At the start of the stage, set displacements to zero (the current positions become
+    /// the reference); stresses are kept. Default false.
+    pub reset_displacement: Option<S<bool>>,
+    /// At the start of the stage, set velocities to zero. Default false.
+    pub reset_velocity: Option<S<bool>>,
+}
+
+/// `[output]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputTable {
+    /// HDF5 file, relative to the scenario file's folder unless absolute (default: the
+    /// scenario file name with extension `.h5`).
+    pub file: Option<S<String>>,
+    /// Write a frame every this many steps, >= 1 (default 1000 when `every_time` is not
+    /// given).
+    pub every_steps: Option<S<u64>>,
+    /// Write a frame every this much time [s], positive; exclusive with `every_steps`.
+    pub every_time: Option<S<f64>>,
+}
