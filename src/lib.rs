@@ -1,1 +1,24 @@
-//! flem
+//! # flem
+//!
+//! FLEM-DEM analysis in 2D: plane-strain continuum elements that deform by large amounts
+//! (and, in later versions, separate where Mohr-Coulomb failure is reached and then
+//! interact through edge-to-node contact). This crate is the command-line program and a
+//! thin library over the workspace crates:
+//!
+//! - [`core`] (`flem-core`): element-node storage, elements, materials, the explicit step;
+//! - [`contact`] (`flem-contact`): edge-to-node contact;
+//! - [`io`] (`flem-io`): scenario files, mesh generation, HDF5 + XDMF output.
+//!
+//! [`run`] drives a scenario file end to end (what `flem run` does).
+
+pub use flem_contact as contact;
+pub use flem_core as core;
+pub use flem_io as io;
+
+pub mod error;
+pub mod frames;
+pub mod progress;
+pub mod run;
+
+pub use error::FlemError;
+pub use run::{check_scenario, run_scenario, RunOptions, RunSummary};

@@ -15,6 +15,7 @@
 pub mod curve;
 pub mod element;
 pub mod error;
+pub mod implicit;
 pub mod material;
 pub mod model;
 pub mod par;
@@ -24,6 +25,7 @@ pub mod timestep;
 
 pub use curve::TimeCurve;
 pub use error::{CoreError, Result};
+pub use implicit::{solve_elastic_equilibrium, solve_elastic_equilibrium_with, ImplicitOptions, ImplicitReport, StressUpdate};
 pub use material::{ElasticParams, Material};
 pub use model::{DofKind, EdgePressure, Model, Motion, NodalForce, NodeCondition, State};
 pub use par::Par;

@@ -3,3 +3,4 @@ pub mod output;
 
 pub mod mesh;
 pub mod scenario;
+pub mod model_build;

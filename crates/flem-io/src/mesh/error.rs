@@ -119,7 +119,7 @@ pub enum MeshError {
     /// A `point` selection is too far from every mesh point.
     #[error(
         "node set `{name}`: no mesh point near ({}, {}); the nearest is ({}, {}) at distance \
-         {distance:e}, more than the tolerance {tolerance:e} (half the smallest element edge); \
+         {distance}, more than the tolerance {tolerance} (half the smallest element edge); \
          the mesh spans x = {} .. {}, y = {} .. {}",
         point[0], point[1], nearest[0], nearest[1], bbox[0], bbox[2], bbox[1], bbox[3]
     )]

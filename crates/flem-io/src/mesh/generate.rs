@@ -4,6 +4,9 @@ use std::collections::BTreeMap;
 
 use super::{join, polygon_area, Mesh, MeshError, GLOBAL_SET_NAMES, SIDE_NAMES};
 
+/// Points and edges `(element, k)` along one side of a region.
+type Side = (Vec<u32>, Vec<(u32, u8)>);
+
 /// Geometry of a region.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
@@ -34,6 +37,11 @@ impl Shape {
             ],
             Shape::Quad { corners } => corners,
         }
+    }
+
+    /// Signed area of the corner polygon (positive when counter-clockwise), m².
+    pub fn signed_area(&self) -> f64 {
+        polygon_area(&self.corners())
     }
 }
 
@@ -84,7 +92,7 @@ impl Region {
             }
         }
         // Per side k: (points along the side, edges (element, k) along the side).
-        let sides: [(Vec<u32>, Vec<(u32, u8)>); 4] = [
+        let sides: [Side; 4] = [
             (
                 (0..=nx).map(|i| pid(i, 0)).collect(),
                 (0..nx).map(|i| (eid(i, 0), 0)).collect(),
@@ -163,7 +171,7 @@ impl Region {
         if corners.iter().flatten().any(|v| !v.is_finite()) {
             return fail("coordinates must be finite".into());
         }
-        let area = polygon_area(&corners);
+        let area = self.shape.signed_area();
         if area <= 0.0 {
             return fail(format!(
                 "corners have signed area {area} <= 0: list them counter-clockwise and \

@@ -3,8 +3,7 @@
 use std::collections::{BTreeMap, HashMap};
 
 use super::{
-    bounding_box, check_elements, distance, Mesh, MeshError, SetKind, GLOBAL_SET_NAMES,
-    SIDE_NAMES,
+    bounding_box, check_elements, distance, Mesh, MeshError, SetKind, GLOBAL_SET_NAMES, SIDE_NAMES,
 };
 
 /// Points of different parts closer than `MERGE_TOLERANCE` x (bounding-box diagonal of
@@ -39,7 +38,11 @@ pub fn join(parts: Vec<Mesh>) -> Result<Mesh, MeshError> {
     let single = parts.len() == 1;
 
     let mut out = Mesh::default();
-    let mut grid = Grid::new(if diag > 0.0 { (diag * 1e-6).max(tol) } else { 1.0 });
+    let mut grid = Grid::new(if diag > 0.0 {
+        (diag * 1e-6).max(tol)
+    } else {
+        1.0
+    });
     for mut part in parts {
         for sets in [&mut part.node_sets, &mut part.element_sets] {
             sets.retain(|k, _| !GLOBAL_SET_NAMES.contains(&k.as_str()));
@@ -58,15 +61,17 @@ pub fn join(parts: Vec<Mesh>) -> Result<Mesh, MeshError> {
         let point_map: Vec<u32> = part
             .points
             .iter()
-            .map(|&p| match grid.nearest_below(&out.points, p, tol, first_new) {
-                Some(id) => id,
-                None => {
-                    let id = out.points.len() as u32;
-                    out.points.push(p);
-                    grid.insert(p, id);
-                    id
-                }
-            })
+            .map(
+                |&p| match grid.nearest_below(&out.points, p, tol, first_new) {
+                    Some(id) => id,
+                    None => {
+                        let id = out.points.len() as u32;
+                        out.points.push(p);
+                        grid.insert(p, id);
+                        id
+                    }
+                },
+            )
             .collect();
         let el_offset = out.elements.len() as u32;
         let region_offset = out.regions.len() as u32;
@@ -186,7 +191,8 @@ fn check_conformity(mesh: &Mesh, tol: f64) -> Result<(), MeshError> {
             if let Some(edges) = mesh.edge_sets.get(&set) {
                 for &(e, k) in edges {
                     let (a, b) = mesh.edge_points(e, k);
-                    max_len = max_len.max(distance(mesh.points[a as usize], mesh.points[b as usize]));
+                    max_len =
+                        max_len.max(distance(mesh.points[a as usize], mesh.points[b as usize]));
                     region_edges[r].push((a, b));
                 }
             }

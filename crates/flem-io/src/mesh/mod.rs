@@ -1,7 +1,7 @@
 //! Structured quadrilateral meshes with named sets.
 //!
 //! A [`Mesh`] is built from one or more [`Region`]s (rectangles or mapped four-sided
-//! regions, see [`generate`]); regions that touch are joined by merging coincident points
+//! regions, see [`generate()`]); regions that touch are joined by merging coincident points
 //! ([`join`]). Every mesh carries named sets of points, edges and elements: the automatic
 //! ones listed on [`Mesh`], plus user selections ([`NodeSelector`], [`EdgeSelector`],
 //! [`ElementSelector`]).
@@ -119,7 +119,11 @@ impl Mesh {
     /// Length of the shortest element edge, metres (infinity when there are no elements).
     pub fn min_edge_length(&self) -> f64 {
         let mut min = f64::INFINITY;
-        for c in self.elements.iter().map(|el| el.map(|p| self.points[p as usize])) {
+        for c in self
+            .elements
+            .iter()
+            .map(|el| el.map(|p| self.points[p as usize]))
+        {
             for k in 0..4 {
                 min = min.min(distance(c[k], c[(k + 1) % 4]));
             }
@@ -140,7 +144,12 @@ pub(crate) fn bounding_box(points: &[[f64; 2]]) -> [f64; 4] {
     if points.is_empty() {
         return [0.0; 4];
     }
-    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
     for p in points {
         b[0] = b[0].min(p[0]);
         b[1] = b[1].min(p[1]);

@@ -61,7 +61,10 @@ impl Mesh {
                 let ids: Vec<u32> = (0..self.points.len() as u32)
                     .filter(|&p| inside(self.points[p as usize]) && keep(&p))
                     .collect();
-                (ids, format!("the box {} contains no mesh point", fmt_box(b)))
+                (
+                    ids,
+                    format!("the box {} contains no mesh point", fmt_box(b)),
+                )
             }
             NodeSelector::Point(q) => {
                 let nearest = (0..self.points.len() as u32)

@@ -53,8 +53,12 @@ fn rectangle_sets() {
     assert_eq!(m.node_sets["boundary"].len(), 2 * 21 + 2);
     assert_eq!(m.edge_sets["bottom"], vec![(0, 0), (1, 0)]);
     assert_eq!(m.edge_sets["top"], vec![(38, 2), (39, 2)]);
-    assert!(m.edge_sets["left"].iter().all(|&(e, k)| e % 2 == 0 && k == 3));
-    assert!(m.edge_sets["right"].iter().all(|&(e, k)| e % 2 == 1 && k == 1));
+    assert!(m.edge_sets["left"]
+        .iter()
+        .all(|&(e, k)| e % 2 == 0 && k == 3));
+    assert!(m.edge_sets["right"]
+        .iter()
+        .all(|&(e, k)| e % 2 == 1 && k == 1));
     assert_eq!(m.edge_sets["boundary"].len(), 44);
     assert_eq!(m.element_sets["all"].len(), 40);
     assert_eq!(m.element_sets["soil"], m.element_sets["all"]);
@@ -121,7 +125,10 @@ fn hanging_node_is_an_error_naming_both_regions() {
     let text = err.to_string();
     assert!(matches!(err, MeshError::HangingNode { .. }), "{text}");
     assert!(text.contains("`a`") && text.contains("`b`"), "{text}");
-    assert!(text.contains("(1, 0.5)") || text.contains("(1, 0.3333"), "{text}");
+    assert!(
+        text.contains("(1, 0.5)") || text.contains("(1, 0.3333"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -224,7 +231,11 @@ fn edge_and_element_selection() {
     let both = ElementSelector::Union(vec!["upper".into(), "soil".into()]);
     assert_eq!(m.select_elements("b", &both, None).unwrap().len(), 40);
     let left_upper = m
-        .select_elements("lu", &ElementSelector::Box([0.0, 0.0, 0.5, 10.0]), Some("upper"))
+        .select_elements(
+            "lu",
+            &ElementSelector::Box([0.0, 0.0, 0.5, 10.0]),
+            Some("upper"),
+        )
         .unwrap();
     assert_eq!(left_upper.len(), 10);
 }

@@ -43,10 +43,10 @@ use super::{
 pub const MAX_CHUNK_ELEMENTS: u64 = 65_535;
 
 /// Chunk length of `/time` and `/step`.
-const INDEX_CHUNK: u64 = 1024;
+const INDEX_CHUNK: u64 = 256;
 
 /// Default chunk length of series datasets.
-const DEFAULT_SERIES_CHUNK: u64 = 4096;
+const DEFAULT_SERIES_CHUNK: u64 = 1024;
 
 /// Attribute names of a frame group that [`FrameData::attrs`] may not reuse.
 const RESERVED_FRAME_ATTRS: [&str; 4] = ["time", "step", "stage", "stage_name"];
@@ -77,7 +77,7 @@ pub struct WriterOptions {
     /// When to maintain the `.xdmf` index (default [`XdmfUpdate::EveryFrame`]).
     pub xdmf: XdmfUpdate,
     /// Chunk length in elements of datasets created by
-    /// [`H5Writer::append_series`] (default 4096, clamped to
+    /// [`H5Writer::append_series`] (default 1024, clamped to
     /// 1..=[`MAX_CHUNK_ELEMENTS`]).
     pub series_chunk: u64,
 }
@@ -151,6 +151,7 @@ impl H5Writer {
             reason,
         };
         check_parent_dir(&path).map_err(create_error)?;
+        check_not_being_written(&path).map_err(create_error)?;
 
         let xdmf_doc = xdmf::XdmfDocument::new(&path, n_elements, n_element_nodes);
         let xdmf_doc = match (options.xdmf, xdmf_doc) {
@@ -159,11 +160,12 @@ impl H5Writer {
             (_, Err(message)) => return Err(create_error(message)),
         };
 
-        let bytes = build_initial_file(header, mesh, n_elements).map_err(|e| OutputError::Write {
-            path: path.clone(),
-            object: "/mesh".into(),
-            source: e,
-        })?;
+        let bytes =
+            build_initial_file(header, mesh, n_elements).map_err(|e| OutputError::Write {
+                path: path.clone(),
+                object: "/mesh".into(),
+                source: e,
+            })?;
         write_file_atomically(&path, &bytes, options.sync_each_frame)
             .map_err(|e| create_error(e.to_string()))?;
         drop(bytes);
@@ -246,7 +248,9 @@ impl H5Writer {
         let index = self.frames;
         self.check_frame(index, frame)?;
 
-        let staged = self.stage_frame(index, frame).and_then(|()| self.stage_pending());
+        let staged = self
+            .stage_frame(index, frame)
+            .and_then(|()| self.stage_pending());
         let result = staged.and_then(|()| self.file()?.commit());
         match result {
             Ok(()) => self.after_commit(Some((index, frame))),
@@ -277,7 +281,11 @@ impl H5Writer {
     /// [`close`](Self::close). A series keeps the value type of its first
     /// values. Paths under `/mesh` or `/frames`, and `/time` and `/step`, are
     /// reserved.
-    pub fn append_series(&mut self, path: &str, values: FieldValues<'_>) -> Result<(), OutputError> {
+    pub fn append_series(
+        &mut self,
+        path: &str,
+        values: FieldValues<'_>,
+    ) -> Result<(), OutputError> {
         self.check_usable()?;
         let key = self.check_series_path(path, values.value_type())?;
         match self.pending.get_mut(&key) {
@@ -367,7 +375,9 @@ impl H5Writer {
         let mut names = BTreeSet::new();
         for (name, _) in frame.attrs {
             if !valid_name(name) {
-                return Err(invalid(format!("attribute name `{name}` is not a valid name")));
+                return Err(invalid(format!(
+                    "attribute name `{name}` is not a valid name"
+                )));
             }
             if RESERVED_FRAME_ATTRS.contains(name) || name == &"center" {
                 return Err(invalid(format!("attribute name `{name}` is reserved")));
@@ -414,12 +424,14 @@ impl H5Writer {
         let parts: Vec<&str> = key.split('/').collect();
         if parts.iter().any(|p| !valid_name(p)) {
             return Err(invalid(
-                "each path component must be a valid name (ASCII letters, digits, `_`, `-`)"
-                    .into(),
+                "each path component must be a valid name (ASCII letters, digits, `_`, `-`)".into(),
             ));
         }
         if RESERVED_ROOT_NAMES.contains(&parts[0]) {
-            return Err(invalid(format!("`/{}` is reserved for the frame data", parts[0])));
+            return Err(invalid(format!(
+                "`/{}` is reserved for the frame data",
+                parts[0]
+            )));
         }
         if let Some(state) = self.series.get(key) {
             if state.value_type != value_type {
@@ -454,7 +466,11 @@ impl H5Writer {
         }
         let as_group = format!("{key}/");
         if self.groups.contains(key)
-            || self.series.keys().chain(self.pending.keys()).any(|k| k.starts_with(&as_group))
+            || self
+                .series
+                .keys()
+                .chain(self.pending.keys())
+                .any(|k| k.starts_with(&as_group))
         {
             return Err(invalid("the path is a group".into()));
         }
@@ -468,7 +484,10 @@ impl H5Writer {
                 g.set_attr("time", AttrValue::F64(frame.time));
                 g.set_attr("step", AttrValue::U64(frame.step));
                 g.set_attr("stage", AttrValue::U32(frame.stage));
-                g.set_attr("stage_name", AttrValue::String(frame.stage_name.to_string()));
+                g.set_attr(
+                    "stage_name",
+                    AttrValue::String(frame.stage_name.to_string()),
+                );
                 for (name, value) in frame.attrs {
                     g.set_attr(name, attr_value(value));
                 }
@@ -652,6 +671,10 @@ pub struct H5Reader {
     file: File,
     header: StoredHeader,
     frame_count: u64,
+    /// `/time` and `/step`, read at open (their chunks are rewritten by the
+    /// writer's later commits).
+    times: Vec<f64>,
+    steps: Vec<u64>,
 }
 
 impl H5Reader {
@@ -682,7 +705,9 @@ impl H5Reader {
             )));
         }
         let Some(format_version) = attrs.get("format_version").and_then(|v| v.as_i64()) else {
-            return Err(not_flem("it has no integer root attribute `format_version`".into()));
+            return Err(not_flem(
+                "it has no integer root attribute `format_version`".into(),
+            ));
         };
         if format_version > FORMAT_VERSION {
             return Err(OutputError::UnsupportedVersion {
@@ -713,15 +738,35 @@ impl H5Reader {
             file,
             header,
             frame_count: 0,
+            times: Vec::new(),
+            steps: Vec::new(),
         };
-        let times = reader.shape("/time")?;
-        let steps = reader.shape("/step")?;
-        reader.frame_count = times
-            .first()
-            .copied()
-            .unwrap_or(0)
-            .min(steps.first().copied().unwrap_or(0));
+        let mut times = reader
+            .dataset("/time")?
+            .read_f64()
+            .map_err(|e| reader.read_error("/time", e))?;
+        let mut steps = reader
+            .dataset("/step")?
+            .read_u64()
+            .map_err(|e| reader.read_error("/step", e))?;
+        let n = times.len().min(steps.len());
+        times.truncate(n);
+        steps.truncate(n);
+        reader.frame_count = n as u64;
+        reader.times = times;
+        reader.steps = steps;
         Ok(reader)
+    }
+
+    /// Reopens the file, picking up the frames a running writer committed
+    /// since this reader was opened. A reader of a file that is still being
+    /// written sees the file as it was when opened; the writer reuses space it
+    /// freed (old copies of `/`, `/frames`, `/time`, `/step` and series), so
+    /// reopen before reading again after the writer has moved on, and on a
+    /// read error.
+    pub fn refresh(&mut self) -> Result<(), OutputError> {
+        *self = H5Reader::open(&self.path)?;
+        Ok(())
     }
 
     /// The file.
@@ -741,16 +786,12 @@ impl H5Reader {
 
     /// The time of every frame, s.
     pub fn frame_times(&self) -> Result<Vec<f64>, OutputError> {
-        let mut t = self.dataset("/time")?.read_f64().map_err(|e| self.read_error("/time", e))?;
-        t.truncate(self.frame_count as usize);
-        Ok(t)
+        Ok(self.times.clone())
     }
 
     /// The step of every frame.
     pub fn frame_steps(&self) -> Result<Vec<u64>, OutputError> {
-        let mut s = self.dataset("/step")?.read_u64().map_err(|e| self.read_error("/step", e))?;
-        s.truncate(self.frame_count as usize);
-        Ok(s)
+        Ok(self.steps.clone())
     }
 
     /// The mesh.
@@ -760,8 +801,7 @@ impl H5Reader {
         let material = self.read_u32_exact("/mesh/material", Some(n_elements))?;
         let junction = self.read_u32_exact("/mesh/junction", Some(n_elements * 4))?;
         let reference_position = self.read_array("/mesh/reference_position")?;
-        let Some(reference_position) = reference_position.data.as_f64().map(<[f64]>::to_vec)
-        else {
+        let Some(reference_position) = reference_position.data.as_f64().map(<[f64]>::to_vec) else {
             return Err(self.malformed("/mesh/reference_position", "not f64".into()));
         };
         if reference_position.len() != junction.len() * 2 {
@@ -778,8 +818,13 @@ impl H5Reader {
         let names = group.datasets().map_err(|e| self.read_error("/mesh", e))?;
         let mut extra = BTreeMap::new();
         for name in names {
-            if ["element_nodes", "junction", "reference_position", "material"]
-                .contains(&name.as_str())
+            if [
+                "element_nodes",
+                "junction",
+                "reference_position",
+                "material",
+            ]
+            .contains(&name.as_str())
             {
                 continue;
             }
@@ -818,12 +863,19 @@ impl H5Reader {
                 }
             }
         }
-        let missing = |what: &str| self.malformed(&group_path, format!("attribute `{what}` missing or of the wrong type"));
+        let missing = |what: &str| {
+            self.malformed(
+                &group_path,
+                format!("attribute `{what}` missing or of the wrong type"),
+            )
+        };
         let time = time.ok_or_else(|| missing("time"))?;
         let step = step.ok_or_else(|| missing("step"))?;
         let stage = stage.ok_or_else(|| missing("stage"))?;
         let stage_name = stage_name.ok_or_else(|| missing("stage_name"))?;
-        let names = group.datasets().map_err(|e| self.read_error(&group_path, e))?;
+        let names = group
+            .datasets()
+            .map_err(|e| self.read_error(&group_path, e))?;
         let mut fields = BTreeMap::new();
         for name in names {
             let array = self.read_array(&format!("{group_path}/{name}"))?;
@@ -852,7 +904,9 @@ impl H5Reader {
     pub fn frame_field_info(&self, index: u64) -> Result<Vec<XdmfField>, OutputError> {
         let group_path = self.frame_path(index)?;
         let group = self.group(&group_path)?;
-        let names = group.datasets().map_err(|e| self.read_error(&group_path, e))?;
+        let names = group
+            .datasets()
+            .map_err(|e| self.read_error(&group_path, e))?;
         let mut out = Vec::with_capacity(names.len());
         for name in names {
             let object = format!("{group_path}/{name}");
@@ -862,7 +916,9 @@ impl H5Reader {
             out.push(XdmfField {
                 name,
                 center: self.center_of(&object, &ds)?,
-                components: shape.get(1..).map_or(1, |d| d.iter().product::<u64>() as usize),
+                components: shape
+                    .get(1..)
+                    .map_or(1, |d| d.iter().product::<u64>() as usize),
                 value_type,
             });
         }
@@ -896,7 +952,11 @@ impl H5Reader {
             } else {
                 self.group(&prefix)?
             };
-            let location = if prefix.is_empty() { "/" } else { prefix.as_str() };
+            let location = if prefix.is_empty() {
+                "/"
+            } else {
+                prefix.as_str()
+            };
             for name in group.datasets().map_err(|e| self.read_error(location, e))? {
                 let path = format!("{prefix}/{name}");
                 if path != "/time" && path != "/step" {
@@ -944,16 +1004,17 @@ impl H5Reader {
     }
 
     fn dataset(&self, object: &str) -> Result<hdf5_pure::Dataset, OutputError> {
-        self.file.dataset(object).map_err(|e| self.read_error(object, e))
+        self.file
+            .dataset(object)
+            .map_err(|e| self.read_error(object, e))
     }
 
     fn group(&self, object: &str) -> Result<hdf5_pure::Group, OutputError> {
-        self.file.group(object).map_err(|e| self.read_error(object, e))
+        self.file
+            .group(object)
+            .map_err(|e| self.read_error(object, e))
     }
 
-    fn shape(&self, object: &str) -> Result<Vec<u64>, OutputError> {
-        self.dataset(object)?.shape().map_err(|e| self.read_error(object, e))
-    }
 
     fn value_type(&self, object: &str, ds: &hdf5_pure::Dataset) -> Result<ValueType, OutputError> {
         match ds.dtype().map_err(|e| self.read_error(object, e))? {
@@ -1003,11 +1064,16 @@ impl H5Reader {
     fn read_u32_exact(&self, object: &str, len: Option<usize>) -> Result<Vec<u32>, OutputError> {
         let array = self.read_array(object)?;
         let Some(values) = array.data.as_u32() else {
-            return Err(self.malformed(object, format!("expected u32, found {}", array.data.value_type().name())));
+            return Err(self.malformed(
+                object,
+                format!("expected u32, found {}", array.data.value_type().name()),
+            ));
         };
         if let Some(len) = len {
             if values.len() != len {
-                return Err(self.malformed(object, format!("{} values, expected {len}", values.len())));
+                return Err(
+                    self.malformed(object, format!("{} values, expected {len}", values.len()))
+                );
             }
         }
         Ok(values.to_vec())
@@ -1034,7 +1100,11 @@ pub(crate) fn valid_name(name: &str) -> bool {
 
 /// Checks names, uniqueness and sizes of `fields` (Node: n_element_nodes
 /// rows, Cell: n_elements rows, Other: a whole number of rows).
-fn check_fields(fields: &[Field<'_>], n_elements: usize, n_element_nodes: usize) -> Result<(), String> {
+fn check_fields(
+    fields: &[Field<'_>],
+    n_elements: usize,
+    n_element_nodes: usize,
+) -> Result<(), String> {
     let mut names = BTreeSet::new();
     for field in fields {
         let name = field.name;
@@ -1122,8 +1192,18 @@ fn check_mesh(mesh: &MeshData<'_>) -> Result<(usize, usize), String> {
         ));
     }
     for field in mesh.extra {
-        if ["element_nodes", "junction", "reference_position", "material"].contains(&field.name) {
-            return Err(format!("extra mesh array `{}` has a reserved name", field.name));
+        if [
+            "element_nodes",
+            "junction",
+            "reference_position",
+            "material",
+        ]
+        .contains(&field.name)
+        {
+            return Err(format!(
+                "extra mesh array `{}` has a reserved name",
+                field.name
+            ));
         }
     }
     check_fields(mesh.extra, n_elements, n_element_nodes)?;
@@ -1150,6 +1230,27 @@ fn check_parent_dir(path: &Path) -> Result<(), String> {
     }
 }
 
+/// Refuses to replace a file another writer holds open: its run would lose
+/// its output. (A live [`H5Writer`] holds an exclusive advisory lock.)
+fn check_not_being_written(path: &Path) -> Result<(), String> {
+    let Ok(file) = std::fs::File::open(path) else {
+        return Ok(()); // absent (or unreadable: the rename will tell)
+    };
+    match file.try_lock() {
+        Ok(()) => {
+            let _ = file.unlock();
+            Ok(())
+        }
+        Err(std::fs::TryLockError::WouldBlock) => Err(
+            "the file is being written by another process (it is locked); choose another \
+             output path or stop that run"
+                .into(),
+        ),
+        // No locking on this filesystem: nothing to check.
+        Err(std::fs::TryLockError::Error(_)) => Ok(()),
+    }
+}
+
 fn access_properties(options: &WriterOptions) -> FileAccessProperties {
     let sync = if options.sync_each_frame {
         SyncPolicy::Always
@@ -1169,7 +1270,10 @@ fn build_initial_file(
     let mut b = FileBuilder::new();
     b.set_attr("format", AttrValue::String(FORMAT_NAME.into()));
     b.set_attr("format_version", AttrValue::I64(FORMAT_VERSION));
-    b.set_attr("flem_version", AttrValue::String(header.flem_version.clone()));
+    b.set_attr(
+        "flem_version",
+        AttrValue::String(header.flem_version.clone()),
+    );
     b.set_attr("scenario", AttrValue::String(header.scenario.clone()));
 
     let mut g = b.create_group("mesh");
@@ -1319,7 +1423,9 @@ mod tests {
         };
         assert_eq!(read.shape, shape, "shape of {}", written.name);
         match (&read.data, written.values) {
-            (ArrayData::F64(r), FieldValues::F64(w)) => assert_eq!(bits(r), bits(w), "{}", written.name),
+            (ArrayData::F64(r), FieldValues::F64(w)) => {
+                assert_eq!(bits(r), bits(w), "{}", written.name)
+            }
             (ArrayData::U32(r), FieldValues::U32(w)) => assert_eq!(r.as_slice(), w),
             (ArrayData::U8(r), FieldValues::U8(w)) => assert_eq!(r.as_slice(), w),
             (ArrayData::I64(r), FieldValues::I64(w)) => assert_eq!(r.as_slice(), w),
@@ -1345,19 +1451,25 @@ mod tests {
             Field::cell("layer", 1, FieldValues::I64(&layer)),
         ];
         let mut writer = H5Writer::create(&path, &header(), &mesh.data(&extra)).unwrap();
-        let frames: Vec<SampleFrame> =
-            (0..3).map(|k| SampleFrame::new(k, &mesh.reference_position)).collect();
+        let frames: Vec<SampleFrame> = (0..3)
+            .map(|k| SampleFrame::new(k, &mesh.reference_position))
+            .collect();
         for (k, f) in frames.iter().enumerate() {
             let fields = f.fields();
             assert_eq!(writer.write_frame(&f.data(&fields)).unwrap(), k as u64);
             writer
-                .append_series("/history/energy", FieldValues::F64(&[k as f64, -(k as f64)]))
+                .append_series(
+                    "/history/energy",
+                    FieldValues::F64(&[k as f64, -(k as f64)]),
+                )
                 .unwrap();
             writer
                 .append_series("separation/junction", FieldValues::U32(&[k as u32]))
                 .unwrap();
         }
-        writer.append_series("history/count", FieldValues::I64(&[-1])).unwrap();
+        writer
+            .append_series("history/count", FieldValues::I64(&[-1]))
+            .unwrap();
         writer.close().unwrap();
 
         let reader = H5Reader::open(&path).unwrap();
@@ -1389,8 +1501,11 @@ mod tests {
             assert_eq!(read.step, f.step);
             assert_eq!(read.stage, f.stage);
             assert_eq!(read.stage_name, f.stage_name);
-            let attrs: BTreeMap<String, AttrScalar> =
-                f.attrs.iter().map(|(n, v)| (n.to_string(), v.clone())).collect();
+            let attrs: BTreeMap<String, AttrScalar> = f
+                .attrs
+                .iter()
+                .map(|(n, v)| (n.to_string(), v.clone()))
+                .collect();
             assert_eq!(read.attrs, attrs);
             let fields = f.fields();
             assert_eq!(read.fields.len(), fields.len());
@@ -1399,7 +1514,14 @@ mod tests {
                 assert_field_eq(&reader.frame_field(k as u64, field.name).unwrap(), field);
             }
         }
-        assert!(matches!(reader.frame(3), Err(OutputError::NoSuchFrame { index: 3, count: 3, .. })));
+        assert!(matches!(
+            reader.frame(3),
+            Err(OutputError::NoSuchFrame {
+                index: 3,
+                count: 3,
+                ..
+            })
+        ));
 
         assert_eq!(
             reader.series_paths().unwrap(),
@@ -1411,7 +1533,10 @@ mod tests {
         );
         let junction = reader.series("/separation/junction").unwrap();
         assert_eq!(junction.data, ArrayData::U32(vec![0, 1, 2]));
-        assert_eq!(reader.series("/history/count").unwrap().data, ArrayData::I64(vec![-1]));
+        assert_eq!(
+            reader.series("/history/count").unwrap().data,
+            ArrayData::I64(vec![-1])
+        );
     }
 
     #[test]
@@ -1422,7 +1547,8 @@ mod tests {
         let mut writer =
             H5Writer::create_with_options(&path, &header(), &mesh.data(&[]), no_xdmf()).unwrap();
         // Readable before any frame.
-        assert_eq!(H5Reader::open(&path).unwrap().frame_count(), 0);
+        let mut early = H5Reader::open(&path).unwrap();
+        assert_eq!(early.frame_count(), 0);
         let mut snapshots = Vec::new();
         for k in 0..5u64 {
             let f = SampleFrame::new(k, &mesh.reference_position);
@@ -1448,6 +1574,9 @@ mod tests {
             snapshots.push(bytes);
         }
         writer.close().unwrap();
+        early.refresh().unwrap();
+        assert_eq!(early.frame_count(), 5);
+        assert_eq!(early.frame_times().unwrap(), vec![0.0, 0.5, 1.0, 1.5, 2.0]);
 
         // A crash in the middle of committing frame 3 (index 2) leaves the
         // bytes of the state after frame 2 with part of the new commit's data
@@ -1457,7 +1586,15 @@ mod tests {
         let after = &snapshots[2];
         assert!(after.len() > before.len());
         let tail = &after[before.len()..];
-        for cut in [0, 1, 7, tail.len() / 3, tail.len() / 2, tail.len() - 1, tail.len()] {
+        for cut in [
+            0,
+            1,
+            7,
+            tail.len() / 3,
+            tail.len() / 2,
+            tail.len() - 1,
+            tail.len(),
+        ] {
             let mut crashed = before.clone();
             crashed.extend_from_slice(&tail[..cut]);
             let p = dir.path().join(format!("crash{cut}.h5"));
@@ -1488,7 +1625,8 @@ mod tests {
         // A file where the folder should be.
         let not_dir = dir.path().join("plain");
         std::fs::write(&not_dir, b"x").unwrap();
-        let err = H5Writer::create(&not_dir.join("run.h5"), &header(), &mesh.data(&[])).unwrap_err();
+        let err =
+            H5Writer::create(&not_dir.join("run.h5"), &header(), &mesh.data(&[])).unwrap_err();
         assert!(err.to_string().contains("is not a directory"), "{err}");
     }
 
@@ -1513,36 +1651,68 @@ mod tests {
 
         let mut fields = f.fields();
         fields[5] = Field::node("separated", 1, FieldValues::U8(&f.separated[..3]));
-        let msg = writer.write_frame(&f.data(&fields)).unwrap_err().to_string();
+        let msg = writer
+            .write_frame(&f.data(&fields))
+            .unwrap_err()
+            .to_string();
         assert!(
             msg.contains("field `separated` has 3 values, expected n_element_nodes*1 = 8"),
             "{msg}"
         );
 
-        let fields: Vec<Field<'_>> =
-            f.fields().into_iter().filter(|x| x.name != "velocity").collect();
-        let msg = writer.write_frame(&f.data(&fields)).unwrap_err().to_string();
-        assert!(msg.contains("standard field `velocity` is missing"), "{msg}");
+        let fields: Vec<Field<'_>> = f
+            .fields()
+            .into_iter()
+            .filter(|x| x.name != "velocity")
+            .collect();
+        let msg = writer
+            .write_frame(&f.data(&fields))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("standard field `velocity` is missing"),
+            "{msg}"
+        );
 
         let mut fields = f.fields();
         fields[7] = Field::other("contacts", 3, FieldValues::F64(&[1.0, 2.0]));
-        let msg = writer.write_frame(&f.data(&fields)).unwrap_err().to_string();
+        let msg = writer
+            .write_frame(&f.data(&fields))
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("not a whole number of rows of 3"), "{msg}");
 
         let mut fields = f.fields();
-        fields.push(Field::cell("bad/name", 1, FieldValues::F64(&f.plastic_strain)));
-        let msg = writer.write_frame(&f.data(&fields)).unwrap_err().to_string();
+        fields.push(Field::cell(
+            "bad/name",
+            1,
+            FieldValues::F64(&f.plastic_strain),
+        ));
+        let msg = writer
+            .write_frame(&f.data(&fields))
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("`bad/name`"), "{msg}");
 
         let mut fields = f.fields();
         fields[0] = Field::node("position", 1, FieldValues::F64(&f.stress[..8]));
-        let msg = writer.write_frame(&f.data(&fields)).unwrap_err().to_string();
-        assert!(msg.contains("`position` must be node f64 with 2 components"), "{msg}");
+        let msg = writer
+            .write_frame(&f.data(&fields))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("`position` must be node f64 with 2 components"),
+            "{msg}"
+        );
 
         let fields = f.fields();
         let mut data = f.data(&fields);
         data.time = f64::NAN;
-        assert!(writer.write_frame(&data).unwrap_err().to_string().contains("not finite"));
+        assert!(writer
+            .write_frame(&data)
+            .unwrap_err()
+            .to_string()
+            .contains("not finite"));
 
         // Series type and path checks.
         let msg = writer
@@ -1550,10 +1720,18 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(msg.contains("reserved"), "{msg}");
-        writer.append_series("h/a", FieldValues::F64(&[1.0])).unwrap();
-        let msg = writer.append_series("h/a", FieldValues::U8(&[1])).unwrap_err().to_string();
+        writer
+            .append_series("h/a", FieldValues::F64(&[1.0]))
+            .unwrap();
+        let msg = writer
+            .append_series("h/a", FieldValues::U8(&[1]))
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("holds f64 values, got u8"), "{msg}");
-        let msg = writer.append_series("h/a/b", FieldValues::U8(&[1])).unwrap_err().to_string();
+        let msg = writer
+            .append_series("h/a/b", FieldValues::U8(&[1]))
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("is a series, not a group"), "{msg}");
 
         // Nothing was written; a good frame still gets index 0.
@@ -1577,7 +1755,9 @@ mod tests {
         let mesh = SampleMesh::new();
         let mut data = mesh.data(&[]);
         data.reference_position = &mesh.reference_position[..15];
-        let msg = H5Writer::create(&path, &header(), &data).unwrap_err().to_string();
+        let msg = H5Writer::create(&path, &header(), &data)
+            .unwrap_err()
+            .to_string();
         assert!(
             msg.contains("`reference_position` has 15 values, expected n_element_nodes*2 = 16"),
             "{msg}"
@@ -1585,7 +1765,9 @@ mod tests {
         let bad_nodes = [0, 1, 2, 3, 4, 5, 6, 8];
         let mut data = mesh.data(&[]);
         data.element_nodes = &bad_nodes;
-        let msg = H5Writer::create(&path, &header(), &data).unwrap_err().to_string();
+        let msg = H5Writer::create(&path, &header(), &data)
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("`element_nodes[7]` = 8"), "{msg}");
         assert!(!path.exists());
     }
@@ -1598,7 +1780,10 @@ mod tests {
         b.create_dataset("x").with_f64_data(&[1.0]);
         b.write(&foreign).unwrap();
         let msg = H5Reader::open(&foreign).unwrap_err().to_string();
-        assert!(msg.contains("is not a flem output file") && msg.contains("foreign.h5"), "{msg}");
+        assert!(
+            msg.contains("is not a flem output file") && msg.contains("foreign.h5"),
+            "{msg}"
+        );
 
         let other = dir.path().join("other.h5");
         let mut b = FileBuilder::new();
@@ -1613,13 +1798,23 @@ mod tests {
         b.set_attr("format_version", AttrValue::I64(FORMAT_VERSION + 1));
         b.write(&newer).unwrap();
         let err = H5Reader::open(&newer).unwrap_err();
-        assert!(matches!(err, OutputError::UnsupportedVersion { found: 2, supported: 1, .. }));
+        assert!(matches!(
+            err,
+            OutputError::UnsupportedVersion {
+                found: 2,
+                supported: 1,
+                ..
+            }
+        ));
         assert!(err.to_string().contains("newer than version 1"), "{err}");
 
         let text = dir.path().join("text.h5");
         std::fs::write(&text, b"not hdf5 at all").unwrap();
         let msg = H5Reader::open(&text).unwrap_err().to_string();
-        assert!(msg.starts_with("cannot open") && msg.contains("text.h5"), "{msg}");
+        assert!(
+            msg.starts_with("cannot open") && msg.contains("text.h5"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -1631,20 +1826,30 @@ mod tests {
             series_chunk: 1_000_000, // clamped
             ..no_xdmf()
         };
-        let mut writer = H5Writer::create_with_options(&path, &header(), &mesh.data(&[]), options).unwrap();
+        let mut writer =
+            H5Writer::create_with_options(&path, &header(), &mesh.data(&[]), options).unwrap();
         let big: Vec<f64> = (0..200_000).map(f64::from).collect();
-        writer.append_series("history/big", FieldValues::F64(&big)).unwrap();
+        writer
+            .append_series("history/big", FieldValues::F64(&big))
+            .unwrap();
         writer.flush().unwrap();
-        writer.append_series("history/big", FieldValues::F64(&big[..70_001])).unwrap();
+        writer
+            .append_series("history/big", FieldValues::F64(&big[..70_001]))
+            .unwrap();
         let small: Vec<u8> = vec![1; 200_000];
-        writer.append_series("history/small", FieldValues::U8(&small)).unwrap();
+        writer
+            .append_series("history/small", FieldValues::U8(&small))
+            .unwrap();
         writer.close().unwrap();
 
         let file = File::open(&path).unwrap();
         for name in ["history/big", "history/small", "time", "step"] {
             let ds = file.dataset(name).unwrap();
             let chunk = ds.chunk_shape().unwrap().expect("chunked");
-            assert!(chunk.iter().all(|&c| c <= MAX_CHUNK_ELEMENTS), "{name}: {chunk:?}");
+            assert!(
+                chunk.iter().all(|&c| c <= MAX_CHUNK_ELEMENTS),
+                "{name}: {chunk:?}"
+            );
             assert_eq!(ds.maxshape().unwrap(), Some(vec![MaxExtent::Unlimited]));
         }
         let reader = H5Reader::open(&path).unwrap();
@@ -1722,11 +1927,18 @@ mod tests {
         };
         let t = Instant::now();
         let mut writer = H5Writer::create(&path, &header(), &mesh).unwrap();
-        println!("create (mesh of 4M element nodes): {:.3} s", t.elapsed().as_secs_f64());
+        println!(
+            "create (mesh of 4M element nodes): {:.3} s",
+            t.elapsed().as_secs_f64()
+        );
         let nn = junction.len();
         let ne = material.len();
         let displacement: Vec<f64> = (0..2 * nn).map(|i| 1e-3 * (i as f64).sin()).collect();
-        let position: Vec<f64> = reference.iter().zip(&displacement).map(|(a, b)| a + b).collect();
+        let position: Vec<f64> = reference
+            .iter()
+            .zip(&displacement)
+            .map(|(a, b)| a + b)
+            .collect();
         let velocity = displacement.clone();
         let stress: Vec<f64> = (0..4 * ne).map(|i| i as f64).collect();
         let group: Vec<u32> = (0..nn as u32).collect();
@@ -1741,7 +1953,10 @@ mod tests {
             Field::node("separated", 1, FieldValues::U8(&separated)),
             Field::cell("plastic_strain", 1, FieldValues::F64(&plastic)),
         ];
-        let payload: usize = fields.iter().map(|f| f.values.len() * f.values.value_type().size()).sum();
+        let payload: usize = fields
+            .iter()
+            .map(|f| f.values.len() * f.values.value_type().size())
+            .sum();
         for k in 0..3 {
             let frame = FrameData {
                 time: k as f64,
@@ -1767,7 +1982,10 @@ mod tests {
         let frame = reader.frame(2).unwrap();
         println!("read one frame: {:.3} s", t.elapsed().as_secs_f64());
         assert_eq!(frame.f64_field("position").unwrap().len(), 2 * nn);
-        println!("file size: {:.0} MB", std::fs::metadata(&path).unwrap().len() as f64 / 1e6);
+        println!(
+            "file size: {:.0} MB",
+            std::fs::metadata(&path).unwrap().len() as f64 / 1e6
+        );
     }
 
     /// Per-frame cost against the number of frames already written.
@@ -1785,6 +2003,9 @@ mod tests {
             (false, XdmfUpdate::EveryFrame),
             (false, XdmfUpdate::Never),
         ] {
+            if std::env::var("FLEM_PERF_ONLY_FAST").is_ok() && (sync || xdmf != XdmfUpdate::Never) {
+                continue;
+            }
             let dir = tempfile::tempdir_in(".").unwrap();
             let path = dir.path().join("many.h5");
             let (en, junction, reference, material) = grid_mesh(20, 20);
@@ -1800,14 +2021,17 @@ mod tests {
                 xdmf,
                 ..WriterOptions::default()
             };
-            let mut writer = H5Writer::create_with_options(&path, &header(), &mesh, options).unwrap();
+            let mut writer =
+                H5Writer::create_with_options(&path, &header(), &mesh, options).unwrap();
             let mut times = Vec::new();
             let mut sizes = Vec::new();
             for k in 0..n_frames {
                 let f = SampleFrame::new(k, &reference);
                 let fields = f.fields();
                 let t = Instant::now();
-                writer.append_series("history/k", FieldValues::F64(&[k as f64])).unwrap();
+                writer
+                    .append_series("history/k", FieldValues::F64(&[k as f64]))
+                    .unwrap();
                 writer.write_frame(&f.data(&fields)).unwrap();
                 times.push(t.elapsed().as_secs_f64());
                 sizes.push(std::fs::metadata(&path).unwrap().len());
@@ -1831,7 +2055,58 @@ mod tests {
             if std::env::var("FLEM_PERF_KEEP").is_ok() {
                 let keep = PathBuf::from(std::env::var("FLEM_PERF_KEEP").unwrap());
                 std::fs::copy(&path, &keep).unwrap();
+                let xdmf = crate::output::xdmf::xdmf_path_for(&path);
+                if xdmf.exists() {
+                    let text = std::fs::read_to_string(&xdmf).unwrap();
+                    let name = keep.file_name().unwrap().to_str().unwrap();
+                    std::fs::write(
+                        crate::output::xdmf::xdmf_path_for(&keep),
+                        text.replace("many.h5:", &format!("{name}:")),
+                    )
+                    .unwrap();
+                }
             }
         }
+    }
+
+    /// Keeps a writer open on `$FLEM_HOLD_OPEN` for 6 s after two frames, to
+    /// try readers (h5py, meshio) against a running writer by hand.
+    #[test]
+    #[ignore = "manual concurrency check"]
+    fn hold_writer_open() {
+        let path = PathBuf::from(std::env::var("FLEM_HOLD_OPEN").expect("set FLEM_HOLD_OPEN"));
+        let mesh = SampleMesh::new();
+        let mut writer = H5Writer::create(&path, &header(), &mesh.data(&[])).unwrap();
+        for k in 0..2 {
+            let f = SampleFrame::new(k, &mesh.reference_position);
+            let fields = f.fields();
+            writer.write_frame(&f.data(&fields)).unwrap();
+        }
+        std::thread::sleep(std::time::Duration::from_secs(6));
+        writer.close().unwrap();
+    }
+
+    #[test]
+    fn a_file_being_written_is_not_replaced() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.h5");
+        let mesh = SampleMesh::new();
+        let mut first =
+            H5Writer::create_with_options(&path, &header(), &mesh.data(&[]), no_xdmf()).unwrap();
+        let f = SampleFrame::new(0, &mesh.reference_position);
+        first.write_frame(&f.data(&f.fields())).unwrap();
+        let err = H5Writer::create(&path, &header(), &mesh.data(&[])).unwrap_err();
+        assert!(
+            err.to_string().contains("being written by another process"),
+            "{err}"
+        );
+        assert_eq!(H5Reader::open(&path).unwrap().frame_count(), 1);
+        first.close().unwrap();
+        // Once closed, it may be replaced.
+        H5Writer::create(&path, &header(), &mesh.data(&[]))
+            .unwrap()
+            .close()
+            .unwrap();
+        assert_eq!(H5Reader::open(&path).unwrap().frame_count(), 0);
     }
 }

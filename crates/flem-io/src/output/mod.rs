@@ -78,9 +78,35 @@
 //! the next commit (the next frame, [`H5Writer::flush`] or
 //! [`H5Writer::close`]).
 //!
+//! # Reading a file that is being written
+//!
+//! The writer holds an exclusive advisory lock (`flock`) on the file for the
+//! whole run; [`H5Writer::create`] refuses to replace a file another writer
+//! holds. [`H5Reader`] takes no lock and reads the frames committed when it
+//! was opened ([`H5Reader::refresh`] picks up newer ones). The reference HDF5
+//! library (h5py, ParaView) takes a shared lock when it opens a file, which
+//! fails while a run is writing it: set `HDF5_USE_FILE_LOCKING=FALSE` in the
+//! environment (h5py: `h5py.File(path, "r", locking=False)`) to look at a
+//! running output. Such a reader sees a consistent file as of some commit;
+//! the writer later reuses the space its commits free (old copies of the
+//! root, `/frames`, `/time`, `/step` and series), so reopen rather than keep
+//! a reader open across many frames.
+//!
+//! # Cost per frame
+//!
+//! A frame's data is written once, contiguously (about 150 MB/s here, close
+//! to the disk's rate with `fsync`). On top of that, each commit of
+//! `hdf5-pure` 0.47 that rebuilds a group other than the root (here
+//! `/frames`) or relocates a dataset header (the appends to `/time`, `/step`
+//! and series) walks the whole link graph once, parsing every object header
+//! in the file: the per-frame overhead grows linearly with the number of
+//! objects already written (about 10 per frame), roughly 5 µs per frame
+//! already written, i.e. ~5 ms at frame 1000 and ~50 ms at frame 10 000 on
+//! the development machine.
+//!
 //! # XDMF
 //!
-//! See [`xdmf`](crate::output::xdmf) for what the `.xdmf` index contains and
+//! See [`xdmf`] for what the `.xdmf` index contains and
 //! which readers it was checked against.
 
 mod error;
@@ -473,7 +499,9 @@ impl FieldArray {
 
     /// Values per row (1 for a 1-D dataset).
     pub fn components(&self) -> usize {
-        self.shape.get(1..).map_or(1, |d| d.iter().product::<u64>() as usize)
+        self.shape
+            .get(1..)
+            .map_or(1, |d| d.iter().product::<u64>() as usize)
     }
 }
 
@@ -645,7 +673,9 @@ pub(crate) mod test_support {
                 .collect();
             let mut velocity: Vec<f64> = (0..2 * nn).map(|i| 0.1 / (1.0 + i as f64 + kf)).collect();
             velocity[0] = -0.0;
-            let stress = (0..4 * ne).map(|i| -1.0e5 * (i as f64 + 1.0) * (kf + 0.5)).collect();
+            let stress = (0..4 * ne)
+                .map(|i| -1.0e5 * (i as f64 + 1.0) * (kf + 0.5))
+                .collect();
             let mut plastic_strain: Vec<f64> = (0..ne).map(|e| 1e-4 * (e as f64) * kf).collect();
             plastic_strain[0] = f64::MIN_POSITIVE / 8.0; // subnormal
             let n_contacts = (k % 3) as usize; // 0, 1, 2 rows
@@ -654,13 +684,19 @@ pub(crate) mod test_support {
                 time: 0.5 * kf,
                 step: 100 * k,
                 stage: u32::from(k >= 2),
-                stage_name: if k >= 2 { "load".into() } else { "gravity".into() },
+                stage_name: if k >= 2 {
+                    "load".into()
+                } else {
+                    "gravity".into()
+                },
                 position,
                 displacement,
                 velocity,
                 stress,
                 group: (0..nn as u32).map(|i| i / 4 + k as u32).collect(),
-                separated: (0..nn).map(|i| u8::from((i + k as usize) % 2 == 0)).collect(),
+                separated: (0..nn)
+                    .map(|i| u8::from((i + k as usize).is_multiple_of(2)))
+                    .collect(),
                 plastic_strain,
                 contacts,
                 attrs: vec![

@@ -361,7 +361,11 @@ mod tests {
             .map(|t| t.parse().unwrap())
             .collect();
         assert_eq!(read_times, times);
-        assert_eq!(xml.matches("TopologyType=\"Quadrilateral\" NumberOfElements=\"2\"").count(), times.len());
+        assert_eq!(
+            xml.matches("TopologyType=\"Quadrilateral\" NumberOfElements=\"2\"")
+                .count(),
+            times.len()
+        );
         // Every referenced dataset exists, with the declared dimensions.
         let file = hdf5_pure::File::open(h5).unwrap();
         let items = all_between(xml, "<DataItem ", "</DataItem>");
@@ -374,16 +378,34 @@ mod tests {
             let reference = item.rsplit('>').next().unwrap();
             let (file_name, object) = reference.split_once(':').unwrap();
             assert_eq!(file_name, "run.h5");
-            let ds = file.dataset(object).unwrap_or_else(|e| panic!("{object}: {e}"));
+            let ds = file
+                .dataset(object)
+                .unwrap_or_else(|e| panic!("{object}: {e}"));
             assert_eq!(ds.shape().unwrap(), dims, "{object}");
         }
         // Tables are not listed; everything else is.
         assert!(!xml.contains("contacts"));
-        for name in ["position", "displacement", "velocity", "stress", "group", "separated", "plastic_strain"] {
-            assert_eq!(xml.matches(&format!("<Attribute Name=\"{name}\"")).count(), times.len(), "{name}");
+        for name in [
+            "position",
+            "displacement",
+            "velocity",
+            "stress",
+            "group",
+            "separated",
+            "plastic_strain",
+        ] {
+            assert_eq!(
+                xml.matches(&format!("<Attribute Name=\"{name}\"")).count(),
+                times.len(),
+                "{name}"
+            );
         }
-        assert!(xml.contains("<Attribute Name=\"stress\" AttributeType=\"Matrix\" Center=\"Cell\">"));
-        assert!(xml.contains("<Attribute Name=\"displacement\" AttributeType=\"Vector\" Center=\"Node\">"));
+        assert!(
+            xml.contains("<Attribute Name=\"stress\" AttributeType=\"Matrix\" Center=\"Cell\">")
+        );
+        assert!(xml.contains(
+            "<Attribute Name=\"displacement\" AttributeType=\"Vector\" Center=\"Node\">"
+        ));
         assert!(xml.contains("DataType=\"UChar\" Precision=\"1\" Dimensions=\"8\""));
         assert!(xml.contains("DataType=\"UInt\" Precision=\"4\" Dimensions=\"2 4\""));
     }
@@ -464,7 +486,10 @@ mod tests {
         };
         let dir = tempfile::tempdir().unwrap();
         let err = write_xdmf(&dir.path().join("x.h5"), &desc).unwrap_err();
-        assert!(err.to_string().contains("no node field `position`"), "{err}");
+        assert!(
+            err.to_string().contains("no node field `position`"),
+            "{err}"
+        );
     }
 
     /// Writes a sample output (with an `.xdmf`) for `scripts/check_output.py`:
@@ -492,7 +517,11 @@ mod tests {
                 .unwrap();
         }
         writer.close().unwrap();
-        println!("wrote {} and {}", path.display(), xdmf_path_for(&path).display());
+        println!(
+            "wrote {} and {}",
+            path.display(),
+            xdmf_path_for(&path).display()
+        );
     }
 
     use crate::output::{Field, FieldValues};

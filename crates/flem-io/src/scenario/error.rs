@@ -127,14 +127,20 @@ impl<'a> Src<'a> {
     /// "invalid `leaf` in context: reason".
     pub fn invalid(&self, span: Range<usize>, reason: impl fmt::Display) -> ScenarioError {
         let loc = self.at(&span);
-        self.error(span, format!("invalid `{}` in {}: {reason}", loc.leaf, loc.context))
+        self.error(
+            span,
+            format!("invalid `{}` in {}: {reason}", loc.leaf, loc.context),
+        )
     }
 }
 
 /// 1-based line and column (in characters) of byte offset `pos`.
 pub(crate) fn line_column(text: &str, pos: usize) -> (usize, usize) {
     let pos = pos.min(text.len());
-    let before = text.as_bytes()[..pos].iter().filter(|&&b| b == b'\n').count();
+    let before = text.as_bytes()[..pos]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count();
     let line_start = text.as_bytes()[..pos]
         .iter()
         .rposition(|&b| b == b'\n')

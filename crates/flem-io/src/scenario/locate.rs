@@ -12,7 +12,7 @@ pub(crate) struct Location {
     /// empty when the offset is on a table header.
     pub leaf: String,
     /// The table it belongs to, for messages: `[time]`, `[[material]] "soil"`,
-    /// `[[boundary]] #2`, or `the top level`.
+    /// `[[boundary]] #2`, or `the top-level table`.
     pub context: String,
 }
 
@@ -28,54 +28,69 @@ pub(crate) fn locate(text: &str, pos: usize) -> Location {
         return Location::default();
     };
     let mut path = Vec::new();
-    search_table(root.get_ref(), pos, &mut path);
-    describe(root.get_ref(), &path)
+    let on_key = search_table(root.get_ref(), pos, &mut path) == Some(Hit::Key);
+    describe(root.get_ref(), &path, on_key)
 }
 
 fn contains(span: &std::ops::Range<usize>, pos: usize) -> bool {
     span.contains(&pos) || (span.is_empty() && span.start == pos)
 }
 
-fn search_table(t: &DeTable<'_>, pos: usize, path: &mut Vec<Seg>) -> bool {
+/// What the offset was found on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Hit {
+    /// A key (e.g. an unknown key).
+    Key,
+    /// A value or a table header.
+    Value,
+}
+
+fn search_table(t: &DeTable<'_>, pos: usize, path: &mut Vec<Seg>) -> Option<Hit> {
     for (k, v) in t.iter() {
         path.push(Seg::Key(k.get_ref().to_string()));
-        if contains(&k.span(), pos) || search_value(v, pos, path) {
-            return true;
+        if contains(&k.span(), pos) {
+            return Some(Hit::Key);
+        }
+        if let Some(hit) = search_value(v, pos, path) {
+            return Some(hit);
         }
         path.pop();
     }
-    false
+    None
 }
 
-fn search_value(v: &Spanned<DeValue<'_>>, pos: usize, path: &mut Vec<Seg>) -> bool {
+fn search_value(v: &Spanned<DeValue<'_>>, pos: usize, path: &mut Vec<Seg>) -> Option<Hit> {
     match v.get_ref() {
         DeValue::Table(t) => {
-            if search_table(t, pos, path) {
-                return true;
+            if let Some(hit) = search_table(t, pos, path) {
+                return Some(hit);
             }
         }
         DeValue::Array(a) => {
             for (i, e) in a.iter().enumerate() {
                 path.push(Seg::Index(i));
-                if search_value(e, pos, path) {
-                    return true;
+                if let Some(hit) = search_value(e, pos, path) {
+                    return Some(hit);
                 }
                 path.pop();
             }
         }
         _ => {}
     }
-    contains(&v.span(), pos)
+    contains(&v.span(), pos).then_some(Hit::Value)
 }
 
-fn describe(root: &DeTable<'_>, path: &[Seg]) -> Location {
+/// Key path and context of `path`; with `on_key` the context is the table holding the
+/// last key, even when that key names a table.
+fn describe(root: &DeTable<'_>, path: &[Seg], on_key: bool) -> Location {
     let mut key = String::new();
     let mut leaf = String::new();
     let mut table_keys: Vec<String> = Vec::new();
-    let mut context = "the top level".to_string();
+    let mut context = "the top-level table".to_string();
     let mut table: Option<&DeTable<'_>> = Some(root);
     let mut array: Option<&[Spanned<DeValue<'_>>]> = None;
-    for seg in path {
+    for (depth, seg) in path.iter().enumerate() {
+        let last_key = on_key && depth + 1 == path.len();
         let node = match seg {
             Seg::Key(k) => {
                 if !key.is_empty() {
@@ -95,6 +110,7 @@ fn describe(root: &DeTable<'_>, path: &[Seg]) -> Location {
         table = None;
         array = None;
         match node.map(|n| n.get_ref()) {
+            Some(DeValue::Table(_)) if last_key => {}
             Some(DeValue::Table(t)) => {
                 table = Some(t);
                 leaf.clear();
@@ -114,9 +130,5 @@ fn describe(root: &DeTable<'_>, path: &[Seg]) -> Location {
             _ => {}
         }
     }
-    Location {
-        key,
-        leaf,
-        context,
-    }
+    Location { key, leaf, context }
 }

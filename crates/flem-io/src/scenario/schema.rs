@@ -37,12 +37,42 @@
 //! kind = "equilibrium"
 //! ```
 
-use serde::de::{self, IgnoredAny, Unexpected, Visitor};
+use std::marker::PhantomData;
+
+use serde::de::{self, IgnoredAny, SeqAccess, Unexpected, Visitor};
 use serde::{Deserialize, Deserializer};
 use toml::Spanned;
 
 /// A value with its byte range in the file.
 pub type S<T> = Spanned<T>;
+
+/// A TOML array of exactly `N` entries (serde's own arrays ignore extra entries).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fixed<T, const N: usize>(pub [T; N]);
+
+impl<'de, T: Deserialize<'de>, const N: usize> Deserialize<'de> for Fixed<T, N> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct V<T, const N: usize>(PhantomData<T>);
+        impl<'de, T: Deserialize<'de>, const N: usize> Visitor<'de> for V<T, N> {
+            type Value = Fixed<T, N>;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                write!(f, "an array of {N} entries")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+                let mut items = Vec::with_capacity(N);
+                while let Some(item) = seq.next_element()? {
+                    items.push(item);
+                }
+                let len = items.len();
+                items
+                    .try_into()
+                    .map(Fixed)
+                    .map_err(|_| de::Error::invalid_length(len, &self))
+            }
+        }
+        deserializer.deserialize_seq(V(PhantomData))
+    }
+}
 
 /// The whole file.
 #[derive(Debug, Deserialize)]
@@ -50,8 +80,8 @@ pub type S<T> = Spanned<T>;
 pub struct File {
     /// Free text describing the scenario (written to the output). Optional.
     pub title: Option<S<String>>,
-    /// Gravitational acceleration `[gx, gy]` [m/s²]. Optional, default `[0, 0]`.
-    pub gravity: Option<S<[f64; 2]>>,
+    /// Gravitational acceleration `[gx, gy]` \[m/s²\]. Optional, default `[0, 0]`.
+    pub gravity: Option<S<Fixed<f64, 2>>>,
     /// `[mesh]`: the regions to mesh and the user-defined sets.
     pub mesh: S<MeshTable>,
     /// Placeholder so that `material` is listed among the allowed keys; materials are
@@ -130,14 +160,14 @@ pub struct RegionTable {
     pub name: S<String>,
     /// `"rectangle"` or `"quad"`.
     pub kind: S<RegionKind>,
-    /// Rectangle only: lower-left corner `[x, y]` [m].
-    pub origin: Option<S<[f64; 2]>>,
-    /// Rectangle only: `[width, height]` [m], both positive.
-    pub size: Option<S<[f64; 2]>>,
-    /// Quad only: four corners `[[x, y], ...]` [m], counter-clockwise.
-    pub corners: Option<S<[[f64; 2]; 4]>>,
+    /// Rectangle only: lower-left corner `[x, y]` \[m\].
+    pub origin: Option<S<Fixed<f64, 2>>>,
+    /// Rectangle only: `[width, height]` \[m\], both positive.
+    pub size: Option<S<Fixed<f64, 2>>>,
+    /// Quad only: four corners `[[x, y], ...]` \[m\], counter-clockwise.
+    pub corners: Option<S<Fixed<Fixed<f64, 2>, 4>>>,
     /// `[nx, ny]`: elements along x (quad: side 0 -> 1) and along y (quad: side 1 -> 2).
-    pub divisions: S<[u32; 2]>,
+    pub divisions: S<Fixed<u32, 2>>,
     /// Name of the `[[material]]` of its elements.
     pub material: S<String>,
 }
@@ -148,13 +178,13 @@ pub struct RegionTable {
 pub struct NodeSetTable {
     /// Set name (unique among node sets, automatic ones included).
     pub name: S<String>,
-    /// `[xmin, ymin, xmax, ymax]` [m]: the points inside (inclusive, with a tolerance of
+    /// `[xmin, ymin, xmax, ymax]` \[m\]: the points inside (inclusive, with a tolerance of
     /// 1e-6 x the mesh diagonal).
     #[serde(rename = "box")]
-    pub bbox: Option<S<[f64; 4]>>,
-    /// `[x, y]` [m]: the single nearest point (at most half the smallest element edge
+    pub bbox: Option<S<Fixed<f64, 4>>>,
+    /// `[x, y]` \[m\]: the single nearest point (at most half the smallest element edge
     /// away).
-    pub point: Option<S<[f64; 2]>>,
+    pub point: Option<S<Fixed<f64, 2>>>,
     /// Names of node sets (defined above, or automatic) to unite.
     pub union: Option<S<Vec<S<String>>>>,
     /// Keep only points that are also in this node set.
@@ -167,10 +197,10 @@ pub struct NodeSetTable {
 pub struct EdgeSetTable {
     /// Set name (unique among edge sets, automatic ones included).
     pub name: S<String>,
-    /// `[xmin, ymin, xmax, ymax]` [m]: edges of the mesh boundary with both end points
+    /// `[xmin, ymin, xmax, ymax]` \[m\]: edges of the mesh boundary with both end points
     /// inside.
     #[serde(rename = "box")]
-    pub bbox: Option<S<[f64; 4]>>,
+    pub bbox: Option<S<Fixed<f64, 4>>>,
     /// Names of edge sets to unite.
     pub union: Option<S<Vec<S<String>>>>,
     /// Keep only edges that are also in this edge set.
@@ -183,9 +213,9 @@ pub struct EdgeSetTable {
 pub struct ElementSetTable {
     /// Set name (unique among element sets, automatic ones included).
     pub name: S<String>,
-    /// `[xmin, ymin, xmax, ymax]` [m]: elements whose centroid is inside.
+    /// `[xmin, ymin, xmax, ymax]` \[m\]: elements whose centroid is inside.
     #[serde(rename = "box")]
-    pub bbox: Option<S<[f64; 4]>>,
+    pub bbox: Option<S<Fixed<f64, 4>>>,
     /// Names of element sets to unite.
     pub union: Option<S<Vec<S<String>>>>,
     /// Keep only elements that are also in this element set.
@@ -210,11 +240,11 @@ pub struct ElasticTable {
     pub name: S<String>,
     /// `"elastic"`.
     pub model: S<String>,
-    /// Mass density [kg/m³], positive.
+    /// Mass density \[kg/m³\], positive.
     pub density: S<f64>,
-    /// Young's modulus [Pa], positive.
+    /// Young's modulus \[Pa\], positive.
     pub young: S<f64>,
-    /// Poisson's ratio [-], -1 < poisson < 0.5.
+    /// Poisson's ratio \[-\], -1 < poisson < 0.5.
     pub poisson: S<f64>,
 }
 
@@ -223,7 +253,7 @@ pub struct ElasticTable {
 #[serde(deny_unknown_fields)]
 pub struct TimeTable {
     /// `"auto"` (default: `safety` x the critical step, re-evaluated by the solver) or a
-    /// fixed step [s], positive.
+    /// fixed step \[s\], positive.
     pub dt: Option<S<TimeStepValue>>,
     /// Fraction of the critical step used by `dt = "auto"`, 0 < safety <= 1 (default
     /// 0.8). Not allowed with a fixed `dt`.
@@ -274,9 +304,9 @@ impl<'de> Deserialize<'de> for TimeStepValue {
 pub struct CurveTable {
     /// Curve name (unique).
     pub name: S<String>,
-    /// `[[t, factor], ...]`: time [s] and factor [-]; at least two points, strictly
+    /// `[[t, factor], ...]`: time \[s\] and factor \[-\]; at least two points, strictly
     /// increasing time. Constant beyond the first and last points.
-    pub points: S<Vec<S<[f64; 2]>>>,
+    pub points: S<Vec<S<Fixed<f64, 2>>>>,
 }
 
 /// Displacement components: `"x"`, `"y"` or `"xy"`.
@@ -304,8 +334,8 @@ pub struct BoundaryTable {
     pub elements: Option<S<String>>,
     /// Fixed components (zero velocity): `"x"`, `"y"` or `"xy"`.
     pub fix: Option<S<ComponentsValue>>,
-    /// Prescribed velocity `[vx, vy]` [m/s]; requires `velocity_components`.
-    pub velocity: Option<S<[f64; 2]>>,
+    /// Prescribed velocity `[vx, vy]` \[m/s\]; requires `velocity_components`.
+    pub velocity: Option<S<Fixed<f64, 2>>>,
     /// Which components `velocity` prescribes: `"x"`, `"y"` or `"xy"`; must not overlap
     /// `fix`.
     pub velocity_components: Option<S<ComponentsValue>>,
@@ -321,7 +351,7 @@ pub struct BoundaryTable {
 pub struct PressureTable {
     /// Edge set loaded.
     pub edges: S<String>,
-    /// Pressure [Pa]; positive pushes into the body.
+    /// Pressure \[Pa\]; positive pushes into the body.
     pub value: S<f64>,
     /// Optional `[[curve]]` multiplying `value`.
     pub curve: Option<S<String>>,
@@ -335,8 +365,8 @@ pub struct PressureTable {
 pub struct NodalForceTable {
     /// Node set loaded.
     pub nodes: S<String>,
-    /// Force `[fx, fy]` per point [N per m of thickness].
-    pub value: S<[f64; 2]>,
+    /// Force `[fx, fy]` per point \[N per m of thickness\].
+    pub value: S<Fixed<f64, 2>>,
     /// Optional `[[curve]]` multiplying `value`.
     pub curve: Option<S<String>>,
     /// Stages in which it acts (default: all).
@@ -350,8 +380,8 @@ pub struct NodalForceTable {
 pub struct InitialStressTable {
     /// Element set.
     pub elements: S<String>,
-    /// `[sxx, syy, sxy, szz]` [Pa], tension positive.
-    pub value: S<[f64; 4]>,
+    /// `[sxx, syy, sxy, szz]` \[Pa\], tension positive.
+    pub value: S<Fixed<f64, 4>>,
 }
 
 /// `[[initial_velocity]]`: initial velocity of a node set (later entries override).
@@ -360,8 +390,8 @@ pub struct InitialStressTable {
 pub struct InitialVelocityTable {
     /// Node set.
     pub nodes: S<String>,
-    /// `[vx, vy]` [m/s].
-    pub value: S<[f64; 2]>,
+    /// `[vx, vy]` \[m/s\].
+    pub value: S<Fixed<f64, 2>>,
 }
 
 /// Stage kinds.
@@ -401,17 +431,17 @@ pub struct StageTable {
     /// Equilibrium only: step limit, >= 1 (default 200000); reaching it is reported as
     /// not converged.
     pub max_steps: Option<S<u64>>,
-    /// Dynamic only, required: duration [s], positive.
+    /// Dynamic only, required: duration \[s\], positive.
     pub duration: Option<S<f64>>,
     /// Cundall local damping coefficient, 0 <= local_damping < 1 (default 0.8 for
     /// equilibrium, 0 for dynamic stages).
     pub local_damping: Option<S<f64>>,
-    /// Mass-proportional viscous damping alpha [1/s], >= 0 (default 0).
+    /// Mass-proportional viscous damping alpha \[1/s\], >= 0 (default 0).
     pub viscous_alpha: Option<S<f64>>,
-    /// Alternative to `viscous_alpha`: damping ratio zeta [-] at `damping_frequency`
+    /// Alternative to `viscous_alpha`: damping ratio zeta \[-\] at `damping_frequency`
     /// (alpha = 4 pi f zeta).
     pub damping_ratio: Option<S<f64>>,
-    /// Frequency f [Hz] at which `damping_ratio` holds; required with it.
+    /// Frequency f \[Hz\] at which `damping_ratio` holds; required with it.
     pub damping_frequency: Option<S<f64>>,
     /// At the start of the stage, set displacements to zero (the current positions become
     /// the reference); stresses are kept. Default false.
@@ -430,6 +460,6 @@ pub struct OutputTable {
     /// Write a frame every this many steps, >= 1 (default 1000 when `every_time` is not
     /// given).
     pub every_steps: Option<S<u64>>,
-    /// Write a frame every this much time [s], positive; exclusive with `every_steps`.
+    /// Write a frame every this much time \[s\], positive; exclusive with `every_steps`.
     pub every_time: Option<S<f64>>,
 }

@@ -1,0 +1,214 @@
+//! Turns a checked [`Scenario`] and its generated [`Mesh`] into the engine's
+//! [`Model`], initial [`State`] and list of [`StagePlan`]s.
+
+use flem_core::model::{DofKind, EdgePressure, NodalForce, NodeCondition};
+use flem_core::stage::{EquilibriumMethod as CoreMethod, StageKind as CoreStageKind, StagePlan};
+use flem_core::{choose_time_step, critical_time_step, CoreError, ElasticParams, Material, Model, State, TimeCurve, TimeStepChoice};
+
+use crate::mesh::Mesh;
+use crate::scenario::{EquilibriumMethod, MaterialModel, Scenario, StageKind, TimeStep};
+
+/// What a run needs, built from a scenario.
+#[derive(Debug, Clone)]
+pub struct BuiltModel {
+    /// The model (conditions and loads of the first stage are set when it runs).
+    pub model: Model,
+    /// The initial state (initial stresses and velocities applied).
+    pub state: State,
+    /// The stages, each with its own conditions and loads.
+    pub stages: Vec<StagePlan>,
+    /// The time step used by every stage [s].
+    pub dt: f64,
+    /// The critical time step of the initial configuration [s].
+    pub critical_dt: f64,
+    /// The element that sets the critical step.
+    pub critical_element: u32,
+}
+
+/// Builds the model. Errors from the engine (an inverted element, a time step above the
+/// critical one, two conditions on one degree of freedom) are returned as they are; they
+/// name the entity.
+pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreError> {
+    let materials = scenario
+        .materials
+        .iter()
+        .map(|m| match m.model {
+            MaterialModel::Elastic { young, poisson } => Material::Elastic(ElasticParams {
+                density: m.density,
+                young,
+                poisson,
+            }),
+        })
+        .collect();
+    let mut model = Model::new(&mesh.points, &mesh.elements, mesh.element_material.clone(), materials)?;
+    model.gravity = scenario.gravity;
+    model.curves = scenario
+        .curves
+        .iter()
+        .map(|c| TimeCurve::new(&c.points).map_err(|e| CoreError::InvalidModel(format!("curve `{}`: {e}", c.name))))
+        .collect::<Result<_, _>>()?;
+
+    let nodes_at = JunctionIndex::new(&model);
+    let mut state = State::at_rest(&model);
+    for s in &scenario.initial_stresses {
+        for &e in &mesh.element_sets[&s.elements.name] {
+            state.stress[e as usize] = [s.value; 4];
+        }
+    }
+    for v in &scenario.initial_velocities {
+        for &p in &mesh.node_sets[&v.nodes.name] {
+            for &en in nodes_at.of(p) {
+                state.motion[model.nodes.group[en as usize] as usize].v = v.value;
+            }
+        }
+    }
+
+    let (critical_dt, critical_element) = critical_time_step(&model, &state);
+    let choice = match scenario.time.dt {
+        TimeStep::Auto { safety } => TimeStepChoice::Auto { safety },
+        TimeStep::Fixed(dt) => TimeStepChoice::Fixed(dt),
+    };
+    let dt = choose_time_step(&model, &state, choice)?;
+
+    let stages = scenario
+        .stages
+        .iter()
+        .enumerate()
+        .map(|(i, s)| stage_plan(scenario, mesh, &nodes_at, i, s, dt))
+        .collect();
+    Ok(BuiltModel {
+        model,
+        state,
+        stages,
+        dt,
+        critical_dt,
+        critical_element,
+    })
+}
+
+fn stage_plan(
+    scenario: &Scenario,
+    mesh: &Mesh,
+    nodes_at: &JunctionIndex,
+    index: usize,
+    spec: &crate::scenario::StageSpec,
+    dt: f64,
+) -> StagePlan {
+    let active = |stages: &[usize]| stages.is_empty() || stages.contains(&index);
+    let mut conditions = Vec::new();
+    for b in scenario.boundaries.iter().filter(|b| active(&b.stages)) {
+        let only = b.elements.as_ref().map(|set| &mesh.element_sets[&set.name]);
+        let mut kind = [DofKind::Free; 2];
+        let mut velocity = [0.0; 2];
+        if b.fix.x {
+            kind[0] = DofKind::Fixed;
+        }
+        if b.fix.y {
+            kind[1] = DofKind::Fixed;
+        }
+        let mut curve = None;
+        if let Some(v) = &b.velocity {
+            if v.components.x {
+                kind[0] = DofKind::Velocity;
+                velocity[0] = v.value[0];
+            }
+            if v.components.y {
+                kind[1] = DofKind::Velocity;
+                velocity[1] = v.value[1];
+            }
+            curve = v.curve.map(|c| c as u32);
+        }
+        for &p in &mesh.node_sets[&b.nodes.name] {
+            for &en in nodes_at.of(p) {
+                let element = en / 4;
+                if only.is_some_and(|set| set.binary_search(&element).is_err()) {
+                    continue;
+                }
+                conditions.push(NodeCondition {
+                    node: en,
+                    kind,
+                    velocity,
+                    curve,
+                });
+            }
+        }
+    }
+    let mut nodal_forces = Vec::new();
+    for f in scenario.nodal_forces.iter().filter(|f| active(&f.stages)) {
+        for &p in &mesh.node_sets[&f.nodes.name] {
+            // One force per mesh point, carried by its first element node.
+            nodal_forces.push(NodalForce {
+                node: nodes_at.of(p)[0],
+                force: f.value,
+                curve: f.curve.map(|c| c as u32),
+            });
+        }
+    }
+    let mut pressures = Vec::new();
+    for p in scenario.pressures.iter().filter(|p| active(&p.stages)) {
+        for &(element, edge) in &mesh.edge_sets[&p.edges.name] {
+            pressures.push(EdgePressure {
+                element,
+                edge,
+                pressure: p.value,
+                curve: p.curve.map(|c| c as u32),
+            });
+        }
+    }
+    let kind = match spec.kind {
+        StageKind::Equilibrium {
+            method,
+            tolerance,
+            max_steps,
+        } => CoreStageKind::Equilibrium {
+            tolerance,
+            max_steps,
+            method: match method {
+                EquilibriumMethod::Explicit => CoreMethod::Explicit,
+                EquilibriumMethod::Implicit => CoreMethod::Implicit,
+            },
+        },
+        StageKind::Dynamic { duration } => CoreStageKind::Dynamic { duration },
+    };
+    StagePlan {
+        name: spec.name.clone(),
+        kind,
+        dt,
+        local_damping: spec.local_damping,
+        viscous_alpha: spec.viscous_alpha,
+        reset_displacement: spec.reset_displacement,
+        reset_velocity: spec.reset_velocity,
+        conditions,
+        nodal_forces,
+        pressures,
+    }
+}
+
+/// Element nodes at each mesh point, in id order.
+struct JunctionIndex {
+    start: Vec<u32>,
+    nodes: Vec<u32>,
+}
+
+impl JunctionIndex {
+    fn new(model: &Model) -> Self {
+        let mut start = vec![0u32; model.n_junctions + 1];
+        for &j in &model.nodes.junction {
+            start[j as usize + 1] += 1;
+        }
+        for j in 0..model.n_junctions {
+            start[j + 1] += start[j];
+        }
+        let mut fill = start.clone();
+        let mut nodes = vec![0; model.nodes.len()];
+        for (en, &j) in model.nodes.junction.iter().enumerate() {
+            nodes[fill[j as usize] as usize] = en as u32;
+            fill[j as usize] += 1;
+        }
+        JunctionIndex { start, nodes }
+    }
+
+    fn of(&self, junction: u32) -> &[u32] {
+        &self.nodes[self.start[junction as usize] as usize..self.start[junction as usize + 1] as usize]
+    }
+}

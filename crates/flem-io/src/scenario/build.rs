@@ -1,0 +1,200 @@
+//! [`Scenario::build_mesh`]: generating the mesh and checking the sets that are used.
+
+use std::collections::BTreeMap;
+use std::ops::Range;
+
+use super::error::{ScenarioError, Src};
+use super::spec::{Scenario, SetRef, SetSpans, SetSpec};
+use super::suggest::{did_you_mean, list};
+use crate::mesh::{generate, Mesh, MeshError, Region, SetKind};
+
+impl Scenario {
+    /// Generates the mesh: meshes and joins the regions, evaluates the user sets in file
+    /// order, then checks that every set named by a boundary, load or initial condition
+    /// exists and is not empty.
+    ///
+    /// # Errors
+    /// A [`ScenarioError`] located at the region, set or referencing key at fault.
+    pub fn build_mesh(&self) -> Result<Mesh, ScenarioError> {
+        let src = Src::new(&self.path, &self.source_text);
+        let regions: Vec<Region> = self
+            .mesh
+            .regions
+            .iter()
+            .map(|r| Region {
+                name: r.name.clone(),
+                shape: r.shape.clone(),
+                divisions: r.divisions,
+                material: r.material as u32,
+            })
+            .collect();
+        let mut mesh = generate(&regions).map_err(|e| self.region_error(&src, e))?;
+        for s in &self.mesh.node_sets {
+            check_inputs(&src, &mesh.node_sets, SetKind::Node, s)?;
+            let within = s.within.as_ref().map(|w| w.name.as_str());
+            mesh.add_node_set(&s.name, &s.selector, within)
+                .map_err(|e| set_error(&src, e, &s.spans))?;
+        }
+        for s in &self.mesh.edge_sets {
+            check_inputs(&src, &mesh.edge_sets, SetKind::Edge, s)?;
+            let within = s.within.as_ref().map(|w| w.name.as_str());
+            mesh.add_edge_set(&s.name, &s.selector, within)
+                .map_err(|e| set_error(&src, e, &s.spans))?;
+        }
+        for s in &self.mesh.element_sets {
+            check_inputs(&src, &mesh.element_sets, SetKind::Element, s)?;
+            let within = s.within.as_ref().map(|w| w.name.as_str());
+            mesh.add_element_set(&s.name, &s.selector, within)
+                .map_err(|e| set_error(&src, e, &s.spans))?;
+        }
+        self.check_references(&src, &mesh)?;
+        Ok(mesh)
+    }
+
+    fn region_error(&self, src: &Src<'_>, err: MeshError) -> ScenarioError {
+        let index = |name: &str| self.mesh.regions.iter().position(|r| r.name == name);
+        let region = match &err {
+            MeshError::InvalidRegion { region, .. } | MeshError::InvalidElement { region, .. } => {
+                index(region)
+            }
+            MeshError::HangingNode {
+                point_region,
+                edge_region,
+                ..
+            } => index(point_region).max(index(edge_region)),
+            _ => None,
+        };
+        let span = self.mesh.regions[region.unwrap_or(0)].span.clone();
+        src.error(span, err.to_string())
+    }
+
+    fn check_references(&self, src: &Src<'_>, mesh: &Mesh) -> Result<(), ScenarioError> {
+        for b in &self.boundaries {
+            let nodes = require(src, &mesh.node_sets, SetKind::Node, &b.nodes)?;
+            if let Some(elements) = &b.elements {
+                let els = require(src, &mesh.element_sets, SetKind::Element, elements)?;
+                let touches = els.iter().any(|&e| {
+                    mesh.elements[e as usize]
+                        .iter()
+                        .any(|p| nodes.binary_search(p).is_ok())
+                });
+                if !touches {
+                    let ctx = src.at(&elements.span).context;
+                    return Err(src
+                        .error(
+                            elements.span.clone(),
+                            format!(
+                                "no element of element set `{}` has a corner in node set `{}` \
+                                 (in {ctx}), so the condition would act nowhere",
+                                elements.name, b.nodes.name
+                            ),
+                        )
+                        .with_help("choose elements that touch the node set"));
+                }
+            }
+        }
+        for p in &self.pressures {
+            require(src, &mesh.edge_sets, SetKind::Edge, &p.edges)?;
+        }
+        for f in &self.nodal_forces {
+            require(src, &mesh.node_sets, SetKind::Node, &f.nodes)?;
+        }
+        for s in &self.initial_stresses {
+            require(src, &mesh.element_sets, SetKind::Element, &s.elements)?;
+        }
+        for v in &self.initial_velocities {
+            require(src, &mesh.node_sets, SetKind::Node, &v.nodes)?;
+        }
+        Ok(())
+    }
+}
+
+/// The named set, which must exist and not be empty.
+fn require<'m, T>(
+    src: &Src<'_>,
+    sets: &'m BTreeMap<String, Vec<T>>,
+    kind: SetKind,
+    set: &SetRef,
+) -> Result<&'m [T], ScenarioError> {
+    let loc = src.at(&set.span);
+    match sets.get(&set.name) {
+        Some(ids) if !ids.is_empty() => Ok(ids),
+        Some(_) => Err(src.error(
+            set.span.clone(),
+            format!(
+                "{kind} set `{}` for `{}` in {} is empty",
+                set.name, loc.leaf, loc.context
+            ),
+        )),
+        None => Err(unknown_set(
+            src,
+            sets,
+            kind,
+            set,
+            &loc.leaf,
+            &loc.context,
+            "",
+        )),
+    }
+}
+
+fn unknown_set<T>(
+    src: &Src<'_>,
+    sets: &BTreeMap<String, Vec<T>>,
+    kind: SetKind,
+    set: &SetRef,
+    leaf: &str,
+    context: &str,
+    note: &str,
+) -> ScenarioError {
+    let names = || sets.keys().map(String::as_str);
+    let err = src.error(
+        set.span.clone(),
+        format!(
+            "unknown {kind} set `{}` for `{leaf}` in {context}{note}",
+            set.name
+        ),
+    );
+    let available = format!("available {kind} sets: {}", list(names(), 30));
+    match did_you_mean(&set.name, names()) {
+        Some(h) => err.with_help(format!("{h} ({available})")),
+        None => err.with_help(available),
+    }
+}
+
+/// The sets a user set is built from (its `union` entries and `within`) must exist.
+fn check_inputs<T, Sel>(
+    src: &Src<'_>,
+    sets: &BTreeMap<String, Vec<T>>,
+    kind: SetKind,
+    spec: &SetSpec<Sel>,
+) -> Result<(), ScenarioError> {
+    let note = " (a set can only use automatic sets and sets defined above it)";
+    for set in spec.union.iter().chain(spec.within.as_ref()) {
+        if !sets.contains_key(&set.name) {
+            let loc = src.at(&set.span);
+            let leaf = loc.leaf.split('[').next().unwrap_or_default().to_string();
+            return Err(unknown_set(src, sets, kind, set, &leaf, &loc.context, note));
+        }
+    }
+    Ok(())
+}
+
+fn set_error(src: &Src<'_>, err: MeshError, spans: &SetSpans) -> ScenarioError {
+    let (span, help): (Range<usize>, Option<&str>) = match &err {
+        MeshError::DuplicateSet { .. } => (
+            spans.name.clone(),
+            Some("an automatic set of the mesh has this name; choose another"),
+        ),
+        MeshError::EmptySet { .. } | MeshError::PointTooFar { .. } => (
+            spans.selector.clone(),
+            Some("check the coordinates against the extent of the mesh"),
+        ),
+        _ => (spans.selector.clone(), None),
+    };
+    let err = src.error(span, err.to_string());
+    match help {
+        Some(h) => err.with_help(h),
+        None => err,
+    }
+}

@@ -1,0 +1,328 @@
+//! The resolved scenario: checked values in SI units, references as indices.
+
+use std::ops::Range;
+use std::path::PathBuf;
+
+use crate::mesh::{EdgeSelector, ElementSelector, NodeSelector, Shape};
+
+/// A checked scenario, ready for a model builder.
+///
+/// Names of sets are kept as [`SetRef`]s; [`Scenario::build_mesh`] generates the mesh and
+/// checks that every referenced set exists and is not empty. References to materials,
+/// curves and stages are indices into the vectors of this struct.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Optional title.
+    pub title: Option<String>,
+    /// Regions and user sets.
+    pub mesh: MeshSpec,
+    /// Materials, in file order.
+    pub materials: Vec<MaterialSpec>,
+    /// Gravitational acceleration \[m/s²\] (`[0, 0]` when not given).
+    pub gravity: [f64; 2],
+    /// Time step control.
+    pub time: TimeSpec,
+    /// Time curves, in file order.
+    pub curves: Vec<CurveSpec>,
+    /// Fixed / prescribed-velocity conditions, in file order.
+    pub boundaries: Vec<BoundarySpec>,
+    /// Edge pressures, in file order.
+    pub pressures: Vec<PressureSpec>,
+    /// Nodal forces, in file order.
+    pub nodal_forces: Vec<NodalForceSpec>,
+    /// Initial stresses, in file order (later ones override earlier ones).
+    pub initial_stresses: Vec<InitialStressSpec>,
+    /// Initial velocities, in file order (later ones override earlier ones).
+    pub initial_velocities: Vec<InitialVelocitySpec>,
+    /// Stages, in the order they run; at least one.
+    pub stages: Vec<StageSpec>,
+    /// Output file and frequency.
+    pub output: OutputSpec,
+    /// The scenario text (for error messages).
+    pub source_text: String,
+    /// The scenario file path as given (for error messages and relative paths).
+    pub path: PathBuf,
+}
+
+/// A reference to a named set, with the position of the name in the file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SetRef {
+    /// Set name.
+    pub name: String,
+    /// Byte range of the reference in [`Scenario::source_text`].
+    pub span: Range<usize>,
+}
+
+/// `[mesh]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshSpec {
+    /// Regions, in file order; at least one.
+    pub regions: Vec<RegionSpec>,
+    /// User node sets, evaluated in order.
+    pub node_sets: Vec<NodeSetSpec>,
+    /// User edge sets, evaluated in order.
+    pub edge_sets: Vec<EdgeSetSpec>,
+    /// User element sets, evaluated in order.
+    pub element_sets: Vec<ElementSetSpec>,
+}
+
+/// One `[[mesh.region]]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegionSpec {
+    /// Region name.
+    pub name: String,
+    /// Geometry.
+    pub shape: Shape,
+    /// `[nx, ny]`, both >= 1.
+    pub divisions: [u32; 2],
+    /// Index into [`Scenario::materials`].
+    pub material: usize,
+    /// Byte range of the region's table header.
+    pub span: Range<usize>,
+}
+
+/// A user-defined set: a selection, optionally intersected with another set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SetSpec<Sel> {
+    /// Set name.
+    pub name: String,
+    /// What it selects.
+    pub selector: Sel,
+    /// Optional set to intersect with.
+    pub within: Option<SetRef>,
+    /// The entries of a `union` selector with their positions (empty for other
+    /// selectors).
+    pub union: Vec<SetRef>,
+    /// Where the name and the selector are in the file.
+    pub spans: SetSpans,
+}
+
+/// Positions of a user set's keys in the file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SetSpans {
+    /// The `name` value.
+    pub name: Range<usize>,
+    /// The selector value (`box`, `point` or `union`).
+    pub selector: Range<usize>,
+}
+
+/// A user node set.
+pub type NodeSetSpec = SetSpec<NodeSelector>;
+/// A user edge set.
+pub type EdgeSetSpec = SetSpec<EdgeSelector>;
+/// A user element set.
+pub type ElementSetSpec = SetSpec<ElementSelector>;
+
+/// One `[[material]]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaterialSpec {
+    /// Name.
+    pub name: String,
+    /// Mass density \[kg/m³\], positive.
+    pub density: f64,
+    /// Constitutive model and its parameters (angles in radians).
+    pub model: MaterialModel,
+}
+
+/// Constitutive models (the `model` key of `[[material]]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MaterialModel {
+    /// Isotropic linear elasticity.
+    Elastic {
+        /// Young's modulus \[Pa\], positive.
+        young: f64,
+        /// Poisson's ratio, in (-1, 0.5).
+        poisson: f64,
+    },
+}
+
+impl MaterialModel {
+    /// Whether the model is linear elastic (allowed with the implicit method).
+    pub fn is_linear_elastic(&self) -> bool {
+        match self {
+            MaterialModel::Elastic { .. } => true,
+        }
+    }
+}
+
+/// Time step choice.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeStep {
+    /// `safety` x the critical time step.
+    Auto {
+        /// Fraction of the critical step, in (0, 1].
+        safety: f64,
+    },
+    /// A fixed step \[s\], positive.
+    Fixed(f64),
+}
+
+/// `[time]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeSpec {
+    /// The time step.
+    pub dt: TimeStep,
+}
+
+/// One `[[curve]]`: piecewise linear, constant beyond its ends.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurveSpec {
+    /// Name.
+    pub name: String,
+    /// `(time [s], factor)`, at least two, strictly increasing time.
+    pub points: Vec<[f64; 2]>,
+}
+
+/// A choice of displacement components.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Components {
+    /// The x component.
+    pub x: bool,
+    /// The y component.
+    pub y: bool,
+}
+
+impl Components {
+    /// Neither component.
+    pub const NONE: Components = Components { x: false, y: false };
+
+    /// Whether neither component is chosen.
+    pub fn is_empty(&self) -> bool {
+        !self.x && !self.y
+    }
+}
+
+/// One `[[boundary]]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundarySpec {
+    /// Node set.
+    pub nodes: SetRef,
+    /// Optional element set: only the element nodes of these elements.
+    pub elements: Option<SetRef>,
+    /// Fixed components (may be [`Components::NONE`] when only a velocity is given).
+    pub fix: Components,
+    /// Prescribed velocity, if any.
+    pub velocity: Option<VelocitySpec>,
+    /// Indices of the stages in which it acts (sorted; all stages when not given).
+    pub stages: Vec<usize>,
+}
+
+/// A prescribed velocity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VelocitySpec {
+    /// `[vx, vy]` \[m/s\]; only the chosen components are used.
+    pub value: [f64; 2],
+    /// Prescribed components (disjoint from the boundary's `fix`, not empty).
+    pub components: Components,
+    /// Index into [`Scenario::curves`] of a multiplier.
+    pub curve: Option<usize>,
+}
+
+/// One `[[pressure]]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PressureSpec {
+    /// Edge set.
+    pub edges: SetRef,
+    /// Pressure \[Pa\], positive into the body.
+    pub value: f64,
+    /// Index into [`Scenario::curves`] of a multiplier.
+    pub curve: Option<usize>,
+    /// Indices of the stages in which it acts (sorted).
+    pub stages: Vec<usize>,
+}
+
+/// One `[[nodal_force]]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodalForceSpec {
+    /// Node set.
+    pub nodes: SetRef,
+    /// Force per point `[fx, fy]` \[N/m\].
+    pub value: [f64; 2],
+    /// Index into [`Scenario::curves`] of a multiplier.
+    pub curve: Option<usize>,
+    /// Indices of the stages in which it acts (sorted).
+    pub stages: Vec<usize>,
+}
+
+/// One `[[initial_stress]]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InitialStressSpec {
+    /// Element set.
+    pub elements: SetRef,
+    /// `[sxx, syy, sxy, szz]` \[Pa\], tension positive.
+    pub value: [f64; 4],
+}
+
+/// One `[[initial_velocity]]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InitialVelocitySpec {
+    /// Node set.
+    pub nodes: SetRef,
+    /// `[vx, vy]` \[m/s\].
+    pub value: [f64; 2],
+}
+
+/// One `[[stage]]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageSpec {
+    /// Name.
+    pub name: String,
+    /// Kind and kind-specific settings.
+    pub kind: StageKind,
+    /// Cundall local damping coefficient, in [0, 1).
+    pub local_damping: f64,
+    /// Mass-proportional viscous damping alpha \[1/s\], >= 0 (from `viscous_alpha`, or
+    /// `4 pi damping_frequency damping_ratio`).
+    pub viscous_alpha: f64,
+    /// Zero the displacements (new reference configuration) at the start.
+    pub reset_displacement: bool,
+    /// Zero the velocities at the start.
+    pub reset_velocity: bool,
+}
+
+/// Stage kinds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StageKind {
+    /// Run until the unbalanced-force ratio drops below `tolerance`.
+    Equilibrium {
+        /// Explicit relaxation or implicit solve.
+        method: EquilibriumMethod,
+        /// Unbalanced-force ratio to stop at, in (0, 1).
+        tolerance: f64,
+        /// Step limit, >= 1.
+        max_steps: u64,
+    },
+    /// Run for `duration` seconds.
+    Dynamic {
+        /// Duration \[s\], positive.
+        duration: f64,
+    },
+}
+
+/// Equilibrium solution methods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EquilibriumMethod {
+    /// Damped explicit relaxation.
+    #[default]
+    Explicit,
+    /// Direct sparse solve (linear elastic materials only).
+    Implicit,
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputSpec {
+    /// HDF5 file path (relative paths already joined to the scenario's folder).
+    pub file: PathBuf,
+    /// Frame interval; a frame is also written at the start and end of every stage.
+    pub every: OutputInterval,
+}
+
+/// How often to write frames.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum OutputInterval {
+    /// Every this many steps (>= 1).
+    Steps(u64),
+    /// Every this much time \[s\] (positive).
+    Time(f64),
+}

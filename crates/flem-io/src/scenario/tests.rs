@@ -1,0 +1,711 @@
+use std::path::Path;
+
+use super::*;
+use crate::mesh::NodeSelector;
+
+const COLUMN: &str = include_str!("../../../../data/column/column.toml");
+
+fn parse(text: &str) -> Result<Scenario, ScenarioError> {
+    Scenario::from_str(text, Path::new("column.toml"))
+}
+
+fn err(text: &str) -> ScenarioError {
+    match parse(text) {
+        Ok(_) => panic!("expected an error for:\n{text}"),
+        Err(e) => e,
+    }
+}
+
+/// The column scenario with the first `from` replaced by `to`.
+fn mutate(from: &str, to: &str) -> String {
+    assert!(COLUMN.contains(from), "`{from}` not in column.toml");
+    COLUMN.replacen(from, to, 1)
+}
+
+/// 1-based line of the first occurrence of `needle`.
+fn line_of(text: &str, needle: &str) -> usize {
+    let at = text
+        .find(needle)
+        .unwrap_or_else(|| panic!("`{needle}` not found"));
+    text[..at].matches('\n').count() + 1
+}
+
+fn assert_has(e: &ScenarioError, parts: &[&str]) {
+    let text = e.to_string();
+    for p in parts {
+        assert!(text.contains(p), "expected `{p}` in:\n{text}");
+    }
+}
+
+#[test]
+fn column_example_parses() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/column/column.toml");
+    let s = Scenario::from_path(&path).unwrap();
+    assert_eq!(s.title.as_deref(), Some("Elastic column under self-weight"));
+    assert_eq!(s.gravity, [0.0, -9.81]);
+    assert_eq!(s.materials.len(), 1);
+    assert_eq!(
+        s.materials[0].model,
+        MaterialModel::Elastic {
+            young: 1.0e8,
+            poisson: 0.3
+        }
+    );
+    assert_eq!(s.materials[0].density, 2000.0);
+    assert_eq!(s.mesh.regions[0].divisions, [2, 20]);
+    assert_eq!(s.mesh.regions[0].material, 0);
+    assert_eq!(s.time.dt, TimeStep::Auto { safety: 0.8 });
+    assert_eq!(s.boundaries.len(), 3);
+    assert_eq!(s.boundaries[0].fix, Components { x: true, y: false });
+    assert_eq!(s.boundaries[2].fix, Components { x: true, y: true });
+    assert_eq!(s.boundaries[2].stages, vec![0]);
+    assert_eq!(s.stages.len(), 1);
+    assert_eq!(
+        s.stages[0].kind,
+        StageKind::Equilibrium {
+            method: EquilibriumMethod::Explicit,
+            tolerance: 1e-6,
+            max_steps: 200_000
+        }
+    );
+    assert_eq!(s.stages[0].local_damping, DEFAULT_LOCAL_DAMPING_EQUILIBRIUM);
+    assert_eq!(s.output.every, OutputInterval::Steps(2000));
+    assert!(
+        s.output.file.ends_with("data/column/column.h5"),
+        "{:?}",
+        s.output.file
+    );
+    let mesh = s.build_mesh().unwrap();
+    assert_eq!(mesh.num_elements(), 40);
+    assert_eq!(mesh.num_points(), 63);
+}
+
+#[test]
+fn unknown_key() {
+    let text = mutate("young = 1.0e8", "yung = 1.0e8");
+    let e = err(&text);
+    let line = line_of(&text, "yung");
+    assert_eq!(
+        e.to_string().lines().next().unwrap(),
+        format!(
+            "column.toml:{line}:1: unknown key `yung` in [[material]] \"soil\" (expected one \
+             of: name, model, density, young, poisson)"
+        )
+    );
+    assert_eq!(e.line, line);
+    assert_eq!(e.column, 1);
+    assert_eq!(e.key, "material[0].yung");
+    assert_eq!(e.help.as_deref(), Some("did you mean `young`?"));
+    assert_eq!(&e.source[e.span.clone().unwrap()], "yung");
+}
+
+#[test]
+fn wrong_type() {
+    let text = mutate("density = 2000.0", "density = \"heavy\"");
+    let e = err(&text);
+    let line = line_of(&text, "\"heavy\"");
+    assert_has(
+        &e,
+        &[
+            &format!("column.toml:{line}:11: wrong type for `density` in [[material]] \"soil\""),
+            "found string \"heavy\", expected a number",
+        ],
+    );
+    assert_eq!(e.key, "material[0].density");
+}
+
+#[test]
+fn region_refers_to_missing_material() {
+    let text = mutate("material = \"soil\"", "material = \"rock\"");
+    let e = err(&text);
+    let line = line_of(&text, "\"rock\"");
+    assert_has(
+        &e,
+        &[&format!(
+            "column.toml:{line}:12: unknown material `rock` for `material` in [[mesh.region]] \
+             \"soil\" (defined materials: soil)"
+        )],
+    );
+    assert_eq!(e.key, "mesh.region[0].material");
+}
+
+#[test]
+fn negative_dt() {
+    let text = mutate("dt = \"auto\"", "dt = -1");
+    let e = err(&text);
+    let line = line_of(&text, "dt = -1");
+    assert_has(
+        &e,
+        &[&format!(
+            "column.toml:{line}:6: invalid `dt` in [time]: must be positive (seconds) or \"auto\", got -1"
+        )],
+    );
+    assert_eq!(e.key, "time.dt");
+}
+
+#[test]
+fn unknown_node_set_in_boundary() {
+    let text = mutate("nodes = \"bottom\"", "nodes = \"botom\"");
+    let s = parse(&text).unwrap();
+    let e = s.build_mesh().unwrap_err();
+    let line = line_of(&text, "\"botom\"");
+    assert_has(
+        &e,
+        &[
+            &format!(
+                "column.toml:{line}:9: unknown node set `botom` for `nodes` in [[boundary]] #3"
+            ),
+            "did you mean `bottom`?",
+        ],
+    );
+    assert_eq!(e.key, "boundary[2].nodes");
+}
+
+#[test]
+fn poisson_one_half() {
+    let text = mutate("poisson = 0.3", "poisson = 0.5");
+    let e = err(&text);
+    let line = line_of(&text, "poisson = 0.5");
+    assert_has(
+        &e,
+        &[
+            &format!("column.toml:{line}:11: invalid `poisson` in [[material]] \"soil\""),
+            "less than 0.5, got 0.5",
+            "incompressible",
+        ],
+    );
+    assert_eq!(e.key, "material[0].poisson");
+}
+
+#[test]
+fn dynamic_stage_without_duration() {
+    let text = mutate(
+        "kind = \"equilibrium\"\nmethod = \"explicit\"\ntolerance = 1e-6\nmax_steps = 200000",
+        "kind = \"dynamic\"",
+    );
+    let e = err(&text);
+    let line = line_of(&text, "kind = \"dynamic\"");
+    assert_has(
+        &e,
+        &[&format!(
+            "column.toml:{line}:8: missing key `duration` in [[stage]] \"gravity\": a dynamic \
+             stage needs its duration"
+        )],
+    );
+    assert_eq!(e.key, "stage[0].kind");
+}
+
+#[test]
+fn duration_on_equilibrium_stage() {
+    let text = mutate("tolerance = 1e-6", "tolerance = 1e-6\nduration = 1.0");
+    let e = err(&text);
+    let line = line_of(&text, "duration = 1.0");
+    assert_has(
+        &e,
+        &[&format!(
+            "column.toml:{line}:12: `duration` is not allowed in [[stage]] \"gravity\": it is \
+             only for dynamic stages"
+        )],
+    );
+    assert_eq!(e.key, "stage[0].duration");
+}
+
+#[test]
+fn equilibrium_keys_on_dynamic_stage() {
+    let text = mutate(
+        "kind = \"equilibrium\"",
+        "kind = \"dynamic\"\nduration = 1.0",
+    );
+    let e = err(&text);
+    // `method` comes first in the checks? No: tolerance is checked first.
+    assert_has(&e, &["`tolerance` is not allowed in [[stage]] \"gravity\""]);
+}
+
+#[test]
+fn top_level_key_after_a_table_gets_a_hint() {
+    let text = COLUMN.replacen("gravity = [0.0, -9.81]", "", 1) + "\ngravity = [0.0, -9.81]\n";
+    let e = err(&text);
+    assert_has(
+        &e,
+        &[
+            "unknown key `gravity` in [output]",
+            "move it above the first [table] header",
+        ],
+    );
+}
+
+#[test]
+fn syntax_error_is_located() {
+    let text = mutate("poisson = 0.3", "poisson = 0.3.1");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "poisson = 0.3.1"));
+    assert!(e.to_string().starts_with("column.toml:"), "{e}");
+}
+
+#[test]
+fn missing_required_key() {
+    let text = mutate("divisions = [2, 20]\n", "");
+    let e = err(&text);
+    assert_has(
+        &e,
+        &[
+            &format!("column.toml:{}:", line_of(&text, "[[mesh.region]]")),
+            "missing key `divisions` in [[mesh.region]] \"soil\"",
+        ],
+    );
+}
+
+#[test]
+fn unknown_enum_value() {
+    let text = mutate("fix = \"xy\"", "fix = \"z\"");
+    let e = err(&text);
+    assert_has(
+        &e,
+        &[
+            &format!("column.toml:{}:7:", line_of(&text, "\"z\"")),
+            "invalid value `z` for `fix` in [[boundary]] #3 (expected one of: \"x\", \"y\", \"xy\")",
+        ],
+    );
+}
+
+#[test]
+fn unknown_material_model() {
+    let text = mutate("model = \"elastic\"", "model = \"elastik\"");
+    let e = err(&text);
+    assert_has(
+        &e,
+        &[
+            "unknown material model `elastik` for `model` in [[material]] \"soil\"",
+            "did you mean `elastic`?",
+        ],
+    );
+}
+
+#[test]
+fn boundary_checks() {
+    let overlap = mutate(
+        "nodes = \"left\"\nfix = \"x\"",
+        "nodes = \"left\"\nfix = \"x\"\nvelocity = [0.1, 0.0]\nvelocity_components = \"xy\"",
+    );
+    assert_has(
+        &err(&overlap),
+        &["invalid `velocity_components` in [[boundary]] #1: it overlaps `fix`"],
+    );
+    let no_comps = mutate(
+        "nodes = \"left\"\nfix = \"x\"",
+        "nodes = \"left\"\nvelocity = [0.1, 0.0]",
+    );
+    assert_has(&err(&no_comps), &["`velocity` needs `velocity_components`"]);
+    let nothing = mutate("nodes = \"left\"\nfix = \"x\"", "nodes = \"left\"");
+    assert_has(
+        &err(&nothing),
+        &["[[boundary]] #1 neither fixes nor prescribes anything"],
+    );
+    let bad_stage = mutate(
+        "nodes = \"left\"\nfix = \"x\"",
+        "nodes = \"left\"\nfix = \"x\"\nstages = [\"shear\"]",
+    );
+    let e = err(&bad_stage);
+    assert_has(
+        &e,
+        &[
+            &format!("column.toml:{}:", line_of(&bad_stage, "\"shear\"")),
+            "unknown stage `shear` for `stages[0]` in [[boundary]] #1 (defined stages: gravity)",
+        ],
+    );
+}
+
+#[test]
+fn damping_checks() {
+    let ratio_only = mutate("tolerance = 1e-6", "tolerance = 1e-6\ndamping_ratio = 0.05");
+    assert_has(
+        &err(&ratio_only),
+        &["invalid `damping_ratio`", "needs `damping_frequency`"],
+    );
+    let both = mutate(
+        "tolerance = 1e-6",
+        "tolerance = 1e-6\nviscous_alpha = 1.0\ndamping_ratio = 0.05\ndamping_frequency = 10.0",
+    );
+    assert_has(&err(&both), &["are both given in [[stage]] \"gravity\""]);
+    let ok = mutate(
+        "tolerance = 1e-6",
+        "tolerance = 1e-6\ndamping_ratio = 0.05\ndamping_frequency = 10.0",
+    );
+    let s = parse(&ok).unwrap();
+    approx::assert_relative_eq!(
+        s.stages[0].viscous_alpha,
+        4.0 * std::f64::consts::PI * 10.0 * 0.05
+    );
+}
+
+#[test]
+fn duplicate_names_and_missing_stage() {
+    let dup = format!("{COLUMN}\n[[stage]]\nname = \"gravity\"\nkind = \"equilibrium\"\n");
+    let e = err(&dup);
+    assert_has(
+        &e,
+        &[
+            "duplicate stage name `gravity` (first defined on line",
+            &format!("column.toml:{}:", dup.matches('\n').count() - 1),
+        ],
+    );
+    let no_stage = mutate("[[stage]]\nname = \"gravity\"\nkind = \"equilibrium\"\nmethod = \"explicit\"\ntolerance = 1e-6\nmax_steps = 200000\n", "");
+    assert_has(&err(&no_stage), &["no [[stage]] defined"]);
+}
+
+#[test]
+fn output_and_time_checks() {
+    let both = mutate("every_steps = 2000", "every_steps = 2000\nevery_time = 0.1");
+    assert_has(
+        &err(&both),
+        &["`every_steps` and `every_time` are both given"],
+    );
+    let fixed = mutate("dt = \"auto\"\nsafety = 0.8", "dt = 1e-4");
+    assert_eq!(parse(&fixed).unwrap().time.dt, TimeStep::Fixed(1e-4));
+    let fixed_safety = mutate("dt = \"auto\"", "dt = 1e-4");
+    assert_has(
+        &err(&fixed_safety),
+        &["`safety` only applies to dt = \"auto\""],
+    );
+    let bad_dt = mutate("dt = \"auto\"", "dt = \"fast\"");
+    assert_has(
+        &err(&bad_dt),
+        &[
+            "invalid value for `dt` in [time]",
+            "\"auto\" or a time step in seconds",
+        ],
+    );
+}
+
+const TWO_REGIONS: &str = r#"
+title = "embankment"
+gravity = [0.0, -9.81]
+
+[mesh]
+[[mesh.region]]
+name = "base"
+kind = "rectangle"
+origin = [0.0, 0.0]
+size = [4.0, 1.0]
+divisions = [4, 2]
+material = "rock"
+
+[[mesh.region]]
+name = "bank"
+kind = "quad"
+corners = [[0, 1], [4, 1], [3, 2], [1, 2]]
+divisions = [4, 2]
+material = "soil"
+
+[[mesh.node_set]]
+name = "crest_mid"
+point = [2.0, 2.0]
+
+[[mesh.node_set]]
+name = "sides"
+union = ["base.left", "base.right"]
+
+[[mesh.node_set]]
+name = "low_left"
+box = [-1, -1, 1, 0.5]
+within = "base.left"
+
+[[mesh.edge_set]]
+name = "crest"
+box = [1.0, 1.99, 3.0, 2.01]
+
+[[mesh.element_set]]
+name = "upper"
+box = [0, 1, 4, 2]
+
+[[material]]
+name = "rock"
+model = "elastic"
+density = 2500
+young = 1e9
+poisson = 0.25
+
+[[material]]
+name = "soil"
+model = "elastic"
+density = 1800.0
+young = 2e7
+poisson = 0.3
+
+[[curve]]
+name = "ramp"
+points = [[0.0, 0.0], [1.0, 1.0]]
+
+[[boundary]]
+nodes = "base.bottom"
+fix = "xy"
+
+[[boundary]]
+nodes = "sides"
+fix = "x"
+
+[[boundary]]
+nodes = "crest_mid"
+elements = "upper"
+velocity = [0.0, -0.01]
+velocity_components = "y"
+curve = "ramp"
+stages = ["load"]
+
+[[pressure]]
+edges = "crest"
+value = 1e4
+curve = "ramp"
+stages = ["load"]
+
+[[nodal_force]]
+nodes = "crest_mid"
+value = [0.0, -1000.0]
+
+[[initial_stress]]
+elements = "all"
+value = [-1e4, -2e4, 0, -1e4]
+
+[[initial_velocity]]
+nodes = "all"
+value = [0, 0]
+
+[[stage]]
+name = "gravity"
+kind = "equilibrium"
+
+[[stage]]
+name = "load"
+kind = "dynamic"
+duration = 1.0
+damping_ratio = 0.02
+damping_frequency = 5.0
+reset_displacement = true
+
+[output]
+every_time = 0.01
+"#;
+
+#[test]
+fn two_region_scenario_with_user_sets() {
+    let s = Scenario::from_str(TWO_REGIONS, Path::new("runs/bank.toml")).unwrap();
+    assert_eq!(s.mesh.regions[1].material, 1);
+    assert_eq!(s.output.file, Path::new("runs/bank.h5"));
+    assert_eq!(s.output.every, OutputInterval::Time(0.01));
+    assert_eq!(s.boundaries[2].stages, vec![1]);
+    assert_eq!(s.boundaries[0].stages, vec![0, 1]);
+    assert_eq!(s.boundaries[2].velocity.unwrap().curve, Some(0));
+    assert_eq!(s.stages[1].local_damping, 0.0);
+    assert_eq!(s.stages[1].kind, StageKind::Dynamic { duration: 1.0 });
+    assert!(s.stages[1].reset_displacement);
+    assert_eq!(
+        s.mesh.node_sets[0].selector,
+        NodeSelector::Point([2.0, 2.0])
+    );
+    let mesh = s.build_mesh().unwrap();
+    assert_eq!(mesh.num_points(), 15 + 15 - 5);
+    approx::assert_relative_eq!(mesh.total_area(), 4.0 + 3.0, max_relative = 1e-12);
+    assert_eq!(
+        mesh.points[mesh.node_sets["crest_mid"][0] as usize],
+        [2.0, 2.0]
+    );
+    assert_eq!(mesh.node_sets["sides"].len(), 6);
+    assert_eq!(mesh.node_sets["low_left"].len(), 2);
+    assert_eq!(mesh.edge_sets["crest"].len(), 4);
+    assert_eq!(mesh.element_sets["upper"], mesh.element_sets["bank"]);
+    assert!(!mesh.node_sets.contains_key("left"));
+}
+
+#[test]
+fn set_errors_point_at_the_selector() {
+    let off = TWO_REGIONS.replace("box = [1.0, 1.99, 3.0, 2.01]", "box = [10, 10, 11, 11]");
+    let e = Scenario::from_str(&off, Path::new("bank.toml"))
+        .unwrap()
+        .build_mesh()
+        .unwrap_err();
+    assert_has(
+        &e,
+        &[
+            &format!("bank.toml:{}:7:", line_of(&off, "box = [10, 10")),
+            "edge set `crest` is empty",
+            "the mesh spans x = 0 .. 4, y = 0 .. 2",
+        ],
+    );
+    let later = TWO_REGIONS.replace(
+        "union = [\"base.left\", \"base.right\"]",
+        "union = [\"base.left\", \"low_left\"]",
+    );
+    let e = Scenario::from_str(&later, Path::new("bank.toml"))
+        .unwrap()
+        .build_mesh()
+        .unwrap_err();
+    assert_has(
+        &e,
+        &[
+            "unknown node set `low_left` for `union` in [[mesh.node_set]] \"sides\"",
+            "sets defined above it",
+        ],
+    );
+    let taken = TWO_REGIONS
+        .replace("name = \"sides\"", "name = \"all\"")
+        .replace("nodes = \"sides\"", "nodes = \"all\"");
+    let e = Scenario::from_str(&taken, Path::new("bank.toml"))
+        .unwrap()
+        .build_mesh()
+        .unwrap_err();
+    assert_has(&e, &["node set `all` already exists", "automatic set"]);
+}
+
+#[test]
+fn hanging_node_points_at_a_region() {
+    let text = TWO_REGIONS.replace(
+        "divisions = [4, 2]\nmaterial = \"soil\"",
+        "divisions = [3, 2]\nmaterial = \"soil\"",
+    );
+    let e = Scenario::from_str(&text, Path::new("bank.toml"))
+        .unwrap()
+        .build_mesh()
+        .unwrap_err();
+    let line = text
+        .match_indices("[[mesh.region]]")
+        .nth(1)
+        .map(|(i, _)| text[..i].matches('\n').count() + 1)
+        .unwrap();
+    assert_has(
+        &e,
+        &[
+            &format!("bank.toml:{line}:1:"),
+            "regions `",
+            "do not conform",
+        ],
+    );
+}
+
+#[test]
+fn region_kind_keys() {
+    let text = mutate(
+        "size = [1.0, 10.0]",
+        "size = [1.0, 10.0]\ncorners = [[0,0],[1,0],[1,1],[0,1]]",
+    );
+    assert_has(
+        &err(&text),
+        &["`corners` is not allowed in [[mesh.region]] \"soil\""],
+    );
+    let text = mutate("kind = \"rectangle\"", "kind = \"quad\"");
+    assert_has(
+        &err(&text),
+        &["`origin` is not allowed in [[mesh.region]] \"soil\""],
+    );
+    let cw = TWO_REGIONS.replace(
+        "[[0, 1], [4, 1], [3, 2], [1, 2]]",
+        "[[0, 1], [1, 2], [3, 2], [4, 1]]",
+    );
+    let e = Scenario::from_str(&cw, Path::new("bank.toml")).unwrap_err();
+    assert_has(
+        &e,
+        &["invalid `corners` in [[mesh.region]] \"bank\": the corners are clockwise"],
+    );
+}
+
+#[test]
+fn unreadable_file() {
+    let e = Scenario::from_path(Path::new("/nonexistent/x.toml")).unwrap_err();
+    assert_eq!(e.line, 0);
+    assert!(
+        e.to_string()
+            .starts_with("/nonexistent/x.toml: cannot read"),
+        "{e}"
+    );
+}
+
+mod fuzz {
+    use proptest::prelude::*;
+
+    use super::*;
+
+    #[derive(Debug, Clone)]
+    enum Edit {
+        DeleteChar(usize),
+        DuplicateChar(usize),
+        ReplaceChar(usize, char),
+        DeleteLine(usize),
+        DuplicateLine(usize),
+        SwapLines(usize, usize),
+    }
+
+    fn edit() -> impl Strategy<Value = Edit> {
+        let chars = prop::sample::select(vec![
+            '"', '\'', '[', ']', '{', '}', '=', ',', '.', '-', '#', '\n', ' ', '0', '5', 'e', 'x',
+            'a', 'é',
+        ]);
+        prop_oneof![
+            any::<usize>().prop_map(Edit::DeleteChar),
+            any::<usize>().prop_map(Edit::DuplicateChar),
+            (any::<usize>(), chars).prop_map(|(i, c)| Edit::ReplaceChar(i, c)),
+            any::<usize>().prop_map(Edit::DeleteLine),
+            any::<usize>().prop_map(Edit::DuplicateLine),
+            (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::SwapLines(a, b)),
+        ]
+    }
+
+    fn apply(text: &str, edit: &Edit) -> String {
+        let mut chars: Vec<char> = text.chars().collect();
+        let mut lines: Vec<&str> = text.lines().collect();
+        let n = chars.len().max(1);
+        let m = lines.len().max(1);
+        match *edit {
+            Edit::DeleteChar(i) if !chars.is_empty() => {
+                chars.remove(i % n);
+            }
+            Edit::DuplicateChar(i) if !chars.is_empty() => {
+                let c = chars[i % n];
+                chars.insert(i % n, c);
+            }
+            Edit::ReplaceChar(i, c) if !chars.is_empty() => chars[i % n] = c,
+            Edit::DeleteLine(i) if !lines.is_empty() => {
+                lines.remove(i % m);
+                return lines.join("\n");
+            }
+            Edit::DuplicateLine(i) if !lines.is_empty() => {
+                let l = lines[i % m];
+                lines.insert(i % m, l);
+                return lines.join("\n");
+            }
+            Edit::SwapLines(a, b) if !lines.is_empty() => {
+                lines.swap(a % m, b % m);
+                return lines.join("\n");
+            }
+            _ => {}
+        }
+        chars.into_iter().collect()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+        #[test]
+        fn mutated_column_never_panics(edits in prop::collection::vec(edit(), 1..6)) {
+            let mut text = COLUMN.to_string();
+            for e in &edits {
+                text = apply(&text, e);
+            }
+            match Scenario::from_str(&text, Path::new("column.toml")) {
+                Ok(s) => {
+                    let small = s.mesh.regions.iter().all(|r| {
+                        (r.divisions[0] as u64) * (r.divisions[1] as u64) <= 100_000
+                    });
+                    if small {
+                        let _ = s.build_mesh();
+                    }
+                }
+                Err(e) => {
+                    // Every error is located inside the text.
+                    prop_assert!(e.line >= 1, "{}", e);
+                    if let Some(span) = &e.span {
+                        prop_assert!(span.start <= text.len(), "{}", e);
+                    }
+                    let _ = e.to_string();
+                }
+            }
+        }
+    }
+}

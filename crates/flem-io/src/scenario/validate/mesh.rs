@@ -1,0 +1,308 @@
+//! Checks of `[mesh]`: regions and user sets.
+
+use super::{set_ref, Checker, Names, Result};
+use crate::mesh::{EdgeSelector, ElementSelector, NodeSelector, Shape, GLOBAL_SET_NAMES};
+use crate::scenario::schema::{
+    EdgeSetTable, ElementSetTable, Fixed, MeshTable, NodeSetTable, RegionKind, RegionTable, S,
+};
+use crate::scenario::spec::{
+    EdgeSetSpec, ElementSetSpec, MeshSpec, NodeSetSpec, RegionSpec, SetRef, SetSpans, SetSpec,
+};
+
+impl Checker<'_> {
+    pub(super) fn mesh(&self, mesh: &S<MeshTable>, materials: &Names) -> Result<MeshSpec> {
+        let m = mesh.get_ref();
+        if m.region.is_empty() {
+            return Err(self
+                .src
+                .error(mesh.span(), "the mesh has no region")
+                .with_help("add a [[mesh.region]] section"));
+        }
+        self.names(m.region.iter().map(|r| &r.get_ref().name), "region")?;
+        let regions = m
+            .region
+            .iter()
+            .map(|r| self.region(r, materials))
+            .collect::<Result<Vec<_>>>()?;
+        self.names(m.node_set.iter().map(|s| &s.get_ref().name), "node set")?;
+        self.names(m.edge_set.iter().map(|s| &s.get_ref().name), "edge set")?;
+        self.names(
+            m.element_set.iter().map(|s| &s.get_ref().name),
+            "element set",
+        )?;
+        Ok(MeshSpec {
+            regions,
+            node_sets: m
+                .node_set
+                .iter()
+                .map(|s| self.node_set(s))
+                .collect::<Result<_>>()?,
+            edge_sets: m
+                .edge_set
+                .iter()
+                .map(|s| self.edge_set(s))
+                .collect::<Result<_>>()?,
+            element_sets: m
+                .element_set
+                .iter()
+                .map(|s| self.element_set(s))
+                .collect::<Result<_>>()?,
+        })
+    }
+
+    fn region(&self, table: &S<RegionTable>, materials: &Names) -> Result<RegionSpec> {
+        let r = table.get_ref();
+        let name = r.name.get_ref();
+        if name.contains('.') || GLOBAL_SET_NAMES.contains(&name.as_str()) {
+            return Err(self
+                .src
+                .invalid(
+                    r.name.span(),
+                    format!(
+                        "`{name}` cannot name a region (no `.`, and not one of: {})",
+                        GLOBAL_SET_NAMES.join(", ")
+                    ),
+                )
+                .with_help("these names are used by the automatic sets; pick another"));
+        }
+        let material = self.lookup(&r.material, materials)?;
+        let [nx, ny] = r.divisions.get_ref().0;
+        if nx == 0 || ny == 0 {
+            return Err(self.src.invalid(
+                r.divisions.span(),
+                format!("both must be at least 1, got [{nx}, {ny}]"),
+            ));
+        }
+        let ctx = self.src.at(&r.kind.span()).context;
+        let missing = |key: &str, kind: &str, keys: &str| {
+            self.src.error(
+                r.kind.span(),
+                format!("missing key `{key}` in {ctx}: a {kind} region needs {keys}"),
+            )
+        };
+        let shape = match r.kind.get_ref() {
+            RegionKind::Rectangle => {
+                let why = "it is only for kind = \"quad\"";
+                self.reject(
+                    &r.corners,
+                    "corners",
+                    why,
+                    "use origin and size for a rectangle, or set kind = \"quad\"",
+                )?;
+                let origin = r.origin.as_ref().ok_or_else(|| {
+                    missing(
+                        "origin",
+                        "rectangle",
+                        "origin = [x, y] and size = [width, height]",
+                    )
+                })?;
+                let size = r.size.as_ref().ok_or_else(|| {
+                    missing(
+                        "size",
+                        "rectangle",
+                        "origin = [x, y] and size = [width, height]",
+                    )
+                })?;
+                let origin = self.finite_array(origin)?;
+                let size_v = self.finite_array(size)?;
+                if !(size_v[0] > 0.0 && size_v[1] > 0.0) {
+                    return Err(self.src.invalid(
+                        size.span(),
+                        format!(
+                            "width and height must be positive, got [{}, {}]",
+                            size_v[0], size_v[1]
+                        ),
+                    ));
+                }
+                Shape::Rectangle {
+                    origin,
+                    size: size_v,
+                }
+            }
+            RegionKind::Quad => {
+                let why = "it is only for kind = \"rectangle\"";
+                let help = "give the four corners instead, or set kind = \"rectangle\"";
+                self.reject(&r.origin, "origin", why, help)?;
+                self.reject(&r.size, "size", why, help)?;
+                let corners = r.corners.as_ref().ok_or_else(|| {
+                    missing(
+                        "corners",
+                        "quad",
+                        "corners = [[x0, y0], [x1, y1], [x2, y2], [x3, y3]]",
+                    )
+                })?;
+                let c = corners.get_ref().0.map(|p| p.0);
+                if c.iter().flatten().any(|x| !x.is_finite()) {
+                    return Err(self
+                        .src
+                        .invalid(corners.span(), "all coordinates must be finite"));
+                }
+                let area = Shape::Quad { corners: c }.signed_area();
+                if area <= 0.0 {
+                    let why = if area < 0.0 {
+                        format!("the corners are clockwise (signed area {area})")
+                    } else {
+                        "the corners enclose no area".to_string()
+                    };
+                    return Err(self
+                        .src
+                        .invalid(corners.span(), why)
+                        .with_help("list the four corners counter-clockwise"));
+                }
+                Shape::Quad { corners: c }
+            }
+        };
+        Ok(RegionSpec {
+            name: name.clone(),
+            shape,
+            divisions: [nx, ny],
+            material,
+            span: table.span(),
+        })
+    }
+
+    fn bbox(&self, b: &S<Fixed<f64, 4>>) -> Result<[f64; 4]> {
+        let v = self.finite_array(b)?;
+        if v[0] > v[2] || v[1] > v[3] {
+            return Err(self
+                .src
+                .invalid(
+                    b.span(),
+                    format!(
+                        "expected [xmin, ymin, xmax, ymax], got [{}, {}, {}, {}]",
+                        v[0], v[1], v[2], v[3]
+                    ),
+                )
+                .with_help("xmin must not exceed xmax, nor ymin ymax"));
+        }
+        Ok(v)
+    }
+
+    fn union(&self, u: &S<Vec<S<String>>>) -> Result<(Vec<String>, Vec<SetRef>)> {
+        if u.get_ref().is_empty() {
+            return Err(self.src.invalid(u.span(), "the list of sets is empty"));
+        }
+        Ok((
+            u.get_ref().iter().map(|s| s.get_ref().clone()).collect(),
+            u.get_ref().iter().map(set_ref).collect(),
+        ))
+    }
+
+    /// Exactly one selector key: returns the index of the one given.
+    fn one_selector(
+        &self,
+        table_span: std::ops::Range<usize>,
+        given: &[(&str, Option<std::ops::Range<usize>>)],
+    ) -> Result<usize> {
+        let present: Vec<usize> = (0..given.len()).filter(|&i| given[i].1.is_some()).collect();
+        let keys: Vec<String> = given.iter().map(|(k, _)| format!("`{k}`")).collect();
+        match present.as_slice() {
+            [one] => Ok(*one),
+            [] => {
+                let ctx = self.src.at(&table_span).context;
+                Err(self.src.error(
+                    table_span,
+                    format!("{ctx} needs exactly one of {}", keys.join(", ")),
+                ))
+            }
+            [first, second, ..] => {
+                let span = given[*second].1.clone().unwrap_or(table_span);
+                let ctx = self.src.at(&span).context;
+                Err(self.src.error(
+                    span,
+                    format!(
+                        "`{}` and `{}` are both given in {ctx}: a set takes exactly one of {}",
+                        given[*first].0,
+                        given[*second].0,
+                        keys.join(", ")
+                    ),
+                ))
+            }
+        }
+    }
+
+    fn node_set(&self, t: &S<NodeSetTable>) -> Result<NodeSetSpec> {
+        let s = t.get_ref();
+        let which = self.one_selector(
+            t.span(),
+            &[
+                ("box", s.bbox.as_ref().map(|b| b.span())),
+                ("point", s.point.as_ref().map(|b| b.span())),
+                ("union", s.union.as_ref().map(|b| b.span())),
+            ],
+        )?;
+        let (selector, span, union) = match (which, &s.bbox, &s.point, &s.union) {
+            (0, Some(b), _, _) => (NodeSelector::Box(self.bbox(b)?), b.span(), Vec::new()),
+            (1, _, Some(p), _) => (
+                NodeSelector::Point(self.finite_array(p)?),
+                p.span(),
+                Vec::new(),
+            ),
+            (_, _, _, Some(u)) => {
+                let (names, spans) = self.union(u)?;
+                (NodeSelector::Union(names), u.span(), spans)
+            }
+            _ => unreachable!("one_selector returned a present key"),
+        };
+        Ok(user_set(&s.name, selector, span, union, &s.within))
+    }
+
+    fn edge_set(&self, t: &S<EdgeSetTable>) -> Result<EdgeSetSpec> {
+        let s = t.get_ref();
+        let which = self.one_selector(
+            t.span(),
+            &[
+                ("box", s.bbox.as_ref().map(|b| b.span())),
+                ("union", s.union.as_ref().map(|b| b.span())),
+            ],
+        )?;
+        let (selector, span, union) = match (which, &s.bbox, &s.union) {
+            (0, Some(b), _) => (EdgeSelector::Box(self.bbox(b)?), b.span(), Vec::new()),
+            (_, _, Some(u)) => {
+                let (names, spans) = self.union(u)?;
+                (EdgeSelector::Union(names), u.span(), spans)
+            }
+            _ => unreachable!("one_selector returned a present key"),
+        };
+        Ok(user_set(&s.name, selector, span, union, &s.within))
+    }
+
+    fn element_set(&self, t: &S<ElementSetTable>) -> Result<ElementSetSpec> {
+        let s = t.get_ref();
+        let which = self.one_selector(
+            t.span(),
+            &[
+                ("box", s.bbox.as_ref().map(|b| b.span())),
+                ("union", s.union.as_ref().map(|b| b.span())),
+            ],
+        )?;
+        let (selector, span, union) = match (which, &s.bbox, &s.union) {
+            (0, Some(b), _) => (ElementSelector::Box(self.bbox(b)?), b.span(), Vec::new()),
+            (_, _, Some(u)) => {
+                let (names, spans) = self.union(u)?;
+                (ElementSelector::Union(names), u.span(), spans)
+            }
+            _ => unreachable!("one_selector returned a present key"),
+        };
+        Ok(user_set(&s.name, selector, span, union, &s.within))
+    }
+}
+
+fn user_set<Sel>(
+    name: &S<String>,
+    selector: Sel,
+    selector_span: std::ops::Range<usize>,
+    union: Vec<SetRef>,
+    within: &Option<S<String>>,
+) -> SetSpec<Sel> {
+    SetSpec {
+        name: name.get_ref().clone(),
+        selector,
+        within: within.as_ref().map(set_ref),
+        union,
+        spans: SetSpans {
+            name: name.span(),
+            selector: selector_span,
+        },
+    }
+}

@@ -1,0 +1,200 @@
+//! Checks of `[[stage]]`, `[time]` and `[output]`.
+
+use std::path::{Path, PathBuf};
+
+use super::{
+    Checker, Result, DEFAULT_EVERY_STEPS, DEFAULT_LOCAL_DAMPING_EQUILIBRIUM, DEFAULT_MAX_STEPS,
+    DEFAULT_SAFETY, DEFAULT_TOLERANCE,
+};
+use crate::scenario::schema::{
+    MethodValue, OutputTable, StageKindValue, StageTable, TimeStepValue, TimeTable,
+};
+use crate::scenario::spec::{
+    EquilibriumMethod, OutputInterval, OutputSpec, StageKind, StageSpec, TimeSpec, TimeStep,
+};
+
+impl Checker<'_> {
+    pub(super) fn stage(&self, s: &StageTable) -> Result<StageSpec> {
+        let kind = match *s.kind.get_ref() {
+            StageKindValue::Equilibrium => {
+                self.reject(
+                    &s.duration,
+                    "duration",
+                    "it is only for dynamic stages, and this stage has kind = \"equilibrium\"",
+                    "remove `duration` (an equilibrium stage runs until `tolerance` or \
+                     `max_steps` is reached), or set kind = \"dynamic\"",
+                )?;
+                let tolerance = match &s.tolerance {
+                    Some(t) => self.in_range(t, 0.0, false, 1.0, false)?,
+                    None => DEFAULT_TOLERANCE,
+                };
+                let max_steps = match &s.max_steps {
+                    Some(m) if *m.get_ref() == 0 => {
+                        return Err(self.src.invalid(m.span(), "must be at least 1"));
+                    }
+                    Some(m) => *m.get_ref(),
+                    None => DEFAULT_MAX_STEPS,
+                };
+                let method = match s.method.as_ref().map(|m| *m.get_ref()) {
+                    None | Some(MethodValue::Explicit) => EquilibriumMethod::Explicit,
+                    Some(MethodValue::Implicit) => EquilibriumMethod::Implicit,
+                };
+                StageKind::Equilibrium {
+                    method,
+                    tolerance,
+                    max_steps,
+                }
+            }
+            StageKindValue::Dynamic => {
+                let why =
+                    "it is only for equilibrium stages, and this stage has kind = \"dynamic\"";
+                self.reject(&s.tolerance, "tolerance", why, "remove it (a dynamic stage runs for `duration`), or set kind = \"equilibrium\"")?;
+                self.reject(&s.max_steps, "max_steps", why, "remove it (a dynamic stage runs for `duration`), or set kind = \"equilibrium\"")?;
+                self.reject(
+                    &s.method,
+                    "method",
+                    why,
+                    "remove it (dynamic stages are explicit), or set kind = \"equilibrium\"",
+                )?;
+                let Some(duration) = &s.duration else {
+                    let ctx = self.src.at(&s.kind.span()).context;
+                    return Err(self
+                        .src
+                        .error(
+                            s.kind.span(),
+                            format!("missing key `duration` in {ctx}: a dynamic stage needs its duration"),
+                        )
+                        .with_help("add duration = <seconds>"));
+                };
+                StageKind::Dynamic {
+                    duration: self.positive(duration, " (seconds)")?,
+                }
+            }
+        };
+        let local_damping = match &s.local_damping {
+            Some(d) => self.in_range(d, 0.0, true, 1.0, false)?,
+            None => match kind {
+                StageKind::Equilibrium { .. } => DEFAULT_LOCAL_DAMPING_EQUILIBRIUM,
+                StageKind::Dynamic { .. } => 0.0,
+            },
+        };
+        let viscous_alpha = self.viscous_alpha(s)?;
+        Ok(StageSpec {
+            name: s.name.get_ref().clone(),
+            kind,
+            local_damping,
+            viscous_alpha,
+            reset_displacement: s.reset_displacement.as_ref().is_some_and(|b| *b.get_ref()),
+            reset_velocity: s.reset_velocity.as_ref().is_some_and(|b| *b.get_ref()),
+        })
+    }
+
+    fn viscous_alpha(&self, s: &StageTable) -> Result<f64> {
+        match (&s.viscous_alpha, &s.damping_ratio, &s.damping_frequency) {
+            (Some(a), None, None) => self.in_range(a, 0.0, true, f64::INFINITY, false),
+            (None, None, None) => Ok(0.0),
+            (Some(_), Some(r), _) | (Some(_), None, Some(r)) => {
+                let ctx = self.src.at(&r.span()).context;
+                Err(self
+                    .src
+                    .error(
+                        r.span(),
+                        format!("`viscous_alpha` and `damping_ratio` / `damping_frequency` are both given in {ctx}"),
+                    )
+                    .with_help("give either viscous_alpha, or damping_ratio with damping_frequency"))
+            }
+            (None, Some(r), None) => Err(self
+                .src
+                .invalid(r.span(), "`damping_ratio` needs `damping_frequency`")
+                .with_help("add damping_frequency = <Hz>: alpha = 4 pi f zeta")),
+            (None, None, Some(f)) => Err(self
+                .src
+                .invalid(f.span(), "`damping_frequency` needs `damping_ratio`")
+                .with_help("add damping_ratio = <zeta>, or remove damping_frequency")),
+            (None, Some(r), Some(f)) => {
+                let zeta = self.in_range(r, 0.0, true, f64::INFINITY, false)?;
+                let freq = self.positive(f, " (Hz)")?;
+                Ok(4.0 * std::f64::consts::PI * freq * zeta)
+            }
+        }
+    }
+
+    pub(super) fn time(&self, t: Option<&TimeTable>) -> Result<TimeSpec> {
+        let dt = t.and_then(|t| t.dt.as_ref());
+        let safety = t.and_then(|t| t.safety.as_ref());
+        let dt = match dt.map(|d| (d, *d.get_ref())) {
+            None | Some((_, TimeStepValue::Auto)) => TimeStep::Auto {
+                safety: match safety {
+                    Some(s) => self.in_range(s, 0.0, false, 1.0, true)?,
+                    None => DEFAULT_SAFETY,
+                },
+            },
+            Some((d, TimeStepValue::Seconds(x))) => {
+                if !(x > 0.0 && x.is_finite()) {
+                    return Err(self
+                        .src
+                        .invalid(
+                            d.span(),
+                            format!("must be positive (seconds) or \"auto\", got {x}"),
+                        )
+                        .with_help(
+                            "write dt = \"auto\" to use a fraction of the critical time step",
+                        ));
+                }
+                if let Some(s) = safety {
+                    return Err(self
+                        .src
+                        .invalid(s.span(), "`safety` only applies to dt = \"auto\"")
+                        .with_help("remove safety, or set dt = \"auto\""));
+                }
+                TimeStep::Fixed(x)
+            }
+        };
+        Ok(TimeSpec { dt })
+    }
+
+    pub(super) fn output(&self, o: Option<&OutputTable>) -> Result<OutputSpec> {
+        let base: PathBuf = self
+            .src
+            .path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
+        let default_name = match self.src.path.file_stem() {
+            Some(stem) => PathBuf::from(stem).with_extension("h5"),
+            None => PathBuf::from("output.h5"),
+        };
+        let file = match o.and_then(|o| o.file.as_ref()) {
+            Some(f) if f.get_ref().trim().is_empty() => {
+                return Err(self.src.invalid(f.span(), "the file name is empty"));
+            }
+            Some(f) => PathBuf::from(f.get_ref()),
+            None => default_name,
+        };
+        let file = if file.is_absolute() {
+            file
+        } else {
+            base.join(file)
+        };
+        let every = match (
+            o.and_then(|o| o.every_steps.as_ref()),
+            o.and_then(|o| o.every_time.as_ref()),
+        ) {
+            (Some(_), Some(t)) => {
+                return Err(self
+                    .src
+                    .invalid(t.span(), "`every_steps` and `every_time` are both given")
+                    .with_help("give exactly one of them"));
+            }
+            (Some(s), None) => {
+                if *s.get_ref() == 0 {
+                    return Err(self.src.invalid(s.span(), "must be at least 1"));
+                }
+                OutputInterval::Steps(*s.get_ref())
+            }
+            (None, Some(t)) => OutputInterval::Time(self.positive(t, " (seconds)")?),
+            (None, None) => OutputInterval::Steps(DEFAULT_EVERY_STEPS),
+        };
+        Ok(OutputSpec { file, every })
+    }
+}

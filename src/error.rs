@@ -1,0 +1,41 @@
+//! Errors of the program, with what a user needs to fix them.
+
+use std::path::PathBuf;
+
+use flem_core::stage::RunError;
+use flem_core::CoreError;
+use flem_io::output::OutputError;
+use flem_io::scenario::ScenarioError;
+use thiserror::Error;
+
+/// Anything that stops `flem run` or `flem check`.
+#[derive(Debug, Error)]
+pub enum FlemError {
+    /// The scenario file is wrong (syntax, keys, values, sets).
+    #[error("{0}")]
+    Scenario(#[from] ScenarioError),
+    /// The model cannot be built (inverted element, unstable time step, conflicts).
+    #[error("{file}: {source}")]
+    Model {
+        /// Scenario file.
+        file: PathBuf,
+        /// What the engine said.
+        source: CoreError,
+    },
+    /// The output cannot be created or written.
+    #[error("{0}")]
+    Output(#[from] OutputError),
+    /// The run stopped on a numerical fault; frames written before it are readable.
+    #[error("the run stopped: {source}\n  every frame written before the fault is in {output} ({frames} frames)")]
+    Run {
+        /// The fault.
+        source: RunError,
+        /// Output file.
+        output: PathBuf,
+        /// Frames committed.
+        frames: u64,
+    },
+    /// Bad command-line use.
+    #[error("{0}")]
+    Usage(String),
+}

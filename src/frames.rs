@@ -1,0 +1,105 @@
+//! Writing frames of a running model to the HDF5 output (the observer side of a run).
+
+use flem_core::{Model, State};
+use flem_io::output::{FieldValues, Field, FrameData, H5Writer, OutputError};
+use flem_io::scenario::OutputInterval;
+
+/// Decides when to write and turns the state into output arrays; buffers are reused, so
+/// writing a frame allocates nothing in the solver's arrays.
+pub struct FrameWriter {
+    writer: H5Writer,
+    interval: OutputInterval,
+    next_time: f64,
+    last_step: Option<u64>,
+    position: Vec<[f64; 2]>,
+    displacement: Vec<[f64; 2]>,
+    velocity: Vec<[f64; 2]>,
+    stress: Vec<[f64; 4]>,
+    group: Vec<u32>,
+}
+
+impl FrameWriter {
+    /// Writes frames to `writer` at `interval`.
+    pub fn new(writer: H5Writer, interval: OutputInterval) -> Self {
+        FrameWriter {
+            writer,
+            interval,
+            next_time: 0.0,
+            last_step: None,
+            position: Vec::new(),
+            displacement: Vec::new(),
+            velocity: Vec::new(),
+            stress: Vec::new(),
+            group: Vec::new(),
+        }
+    }
+
+    /// Whether the regular interval asks for a frame now.
+    pub fn due(&self, state: &State) -> bool {
+        match self.interval {
+            OutputInterval::Steps(n) => state.step % n == 0,
+            OutputInterval::Time(_) => state.time >= self.next_time,
+        }
+    }
+
+    /// Whether a frame of this very step is already written.
+    pub fn has_step(&self, step: u64) -> bool {
+        self.last_step == Some(step)
+    }
+
+    /// Writes a frame of the current state.
+    pub fn write(&mut self, model: &Model, state: &State, stage: usize, stage_name: &str) -> Result<u64, OutputError> {
+        state.element_node_positions(model, &mut self.position);
+        state.element_node_displacements(model, &mut self.displacement);
+        state.element_node_velocities(model, &mut self.velocity);
+        state.element_stresses(model, &mut self.stress);
+        self.group.clear();
+        self.group.extend_from_slice(&model.nodes.group);
+        let fields = [
+            Field::node("position", 2, FieldValues::F64(flat2(&self.position))),
+            Field::node("displacement", 2, FieldValues::F64(flat2(&self.displacement))),
+            Field::node("velocity", 2, FieldValues::F64(flat2(&self.velocity))),
+            Field::cell("stress", 4, FieldValues::F64(flat4(&self.stress))),
+            Field::node("group", 1, FieldValues::U32(&self.group)),
+        ];
+        let frame = FrameData {
+            time: state.time,
+            step: state.step,
+            stage: stage as u32,
+            stage_name,
+            fields: &fields,
+            attrs: &[],
+        };
+        let index = self.writer.write_frame(&frame)?;
+        self.last_step = Some(state.step);
+        if let OutputInterval::Time(dt) = self.interval {
+            while self.next_time <= state.time {
+                self.next_time += dt;
+            }
+        }
+        Ok(index)
+    }
+
+    /// Frames committed so far.
+    pub fn frames_written(&self) -> u64 {
+        self.writer.frames_written()
+    }
+
+    /// Output path.
+    pub fn path(&self) -> &std::path::Path {
+        self.writer.path()
+    }
+
+    /// Flushes and closes the file.
+    pub fn close(self) -> Result<(), OutputError> {
+        self.writer.close()
+    }
+}
+
+fn flat2(v: &[[f64; 2]]) -> &[f64] {
+    v.as_flattened()
+}
+
+fn flat4(v: &[[f64; 4]]) -> &[f64] {
+    v.as_flattened()
+}

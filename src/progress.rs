@@ -1,0 +1,80 @@
+//! The progress line of `flem run` (hidden when stderr is not a terminal).
+
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// A progress bar per stage: stage, step, time, steps/s and ETA (dynamic stages) or the
+/// unbalanced-force ratio (equilibrium stages).
+pub struct Progress {
+    bar: Option<ProgressBar>,
+    started: Instant,
+    last_draw: Instant,
+}
+
+impl Progress {
+    /// A progress display on stderr; `enabled = false` (or a non-terminal stderr) hides it.
+    pub fn new(enabled: bool) -> Self {
+        Progress {
+            bar: enabled.then(|| ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr())),
+            started: Instant::now(),
+            last_draw: Instant::now(),
+        }
+    }
+
+    /// A new stage begins: `steps` is its planned length for dynamic stages (`None`
+    /// for equilibrium stages, whose length is not known).
+    pub fn start_stage(&mut self, name: &str, steps: Option<u64>) {
+        self.started = Instant::now();
+        if let Some(bar) = &self.bar {
+            bar.reset();
+            match steps {
+                Some(n) => {
+                    bar.set_length(n);
+                    bar.set_style(
+                        ProgressStyle::with_template(
+                            "{prefix} [{bar:30}] {pos}/{len} steps  {msg}  {per_sec}  ETA {eta}",
+                        )
+                        .unwrap_or_else(|_| ProgressStyle::default_bar())
+                        .progress_chars("=> "),
+                    );
+                }
+                None => {
+                    bar.unset_length();
+                    bar.set_style(
+                        ProgressStyle::with_template("{prefix} {spinner} step {pos}  {msg}  {per_sec}")
+                            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+                    );
+                }
+            }
+            bar.set_prefix(format!("stage `{name}`"));
+        }
+    }
+
+    /// After a step (cheap: redraws at most ten times a second).
+    pub fn step(&mut self, stage_step: u64, time: f64, ratio: Option<f64>) {
+        let Some(bar) = &self.bar else { return };
+        let now = Instant::now();
+        if now.duration_since(self.last_draw) < Duration::from_millis(100) {
+            return;
+        }
+        self.last_draw = now;
+        bar.set_position(stage_step);
+        match ratio {
+            Some(r) => bar.set_message(format!("t = {time:.4e} s  ratio = {r:.2e}")),
+            None => bar.set_message(format!("t = {time:.4e} s")),
+        }
+    }
+
+    /// Seconds since the stage started.
+    pub fn stage_seconds(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+
+    /// Removes the bar.
+    pub fn finish(&mut self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
