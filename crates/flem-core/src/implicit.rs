@@ -5,7 +5,7 @@
 //! # Operator
 //!
 //! The system matrix is assembled from [`element_stiffness`], the 8x8 stiffness obtained by
-//! probing the explicit kernel itself ([`strain_increments`](crate::element::strain_increments),
+//! probing the explicit kernel itself ([`strain_increments`],
 //! the elastic increment and [`nodal_forces`](crate::element::nodal_forces)), evaluated on
 //! the current configuration (`State::corners`). So the direct solve and the explicit
 //! relaxation discretise the same equations: same mixed-discretisation quadrilateral, same
@@ -74,14 +74,16 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization};
 use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
-    SymmetricOrdering,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::{CreationError, FaerError, SparseColMat, Triplet};
 use faer::{Conj, MatMut, Side};
 use rayon::prelude::*;
 
-use crate::element::{element_stiffness, strain_increments, triangle_geometry, update_element, Stress};
+use crate::element::{
+    element_stiffness, strain_increments, triangle_geometry, update_element, Stress,
+};
 use crate::error::{CoreError, Result};
 use crate::model::{DofKind, Model, State};
 use crate::par::{Par, ELEMENT_CHUNK};
@@ -142,7 +144,7 @@ impl Default for ImplicitOptions {
     }
 }
 
-/// Wall-clock times of the phases of one implicit solve [s].
+/// Wall-clock times of the phases of one implicit solve, in seconds.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ImplicitTimings {
     /// Support checks, element stiffnesses, triplets and the compressed-column matrix.
@@ -166,7 +168,7 @@ pub struct ImplicitReport {
     pub matrix_nnz: usize,
     /// Stored values of the Cholesky factor (supernodal blocks included).
     pub factor_nnz: usize,
-    /// Memory of the numeric factor's values [bytes].
+    /// Memory of the numeric factor's values, in bytes.
     pub factor_bytes: usize,
     /// Whether faer chose its supernodal kernel (else simplicial).
     pub supernodal: bool,
@@ -176,7 +178,7 @@ pub struct ImplicitReport {
     pub initial_ratio: f64,
     /// Unbalanced-force ratio of the solved state.
     pub final_ratio: f64,
-    /// Largest displacement increment magnitude of a group [m].
+    /// Largest displacement increment magnitude of a group, in metres.
     pub max_increment: f64,
     /// Phase times.
     pub timings: ImplicitTimings,
@@ -261,8 +263,10 @@ pub fn solve_elastic_equilibrium_with(
     })?;
     values.resize(symbolic.len_val(), 0.0f64);
     {
-        let mut mem = MemBuffer::try_new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()))
-            .map_err(|_| faer_error("the numeric factorisation", FaerError::OutOfMemory))?;
+        let mut mem = MemBuffer::try_new(
+            symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+        )
+        .map_err(|_| faer_error("the numeric factorisation", FaerError::OutOfMemory))?;
         symbolic
             .factorize_numeric_llt(
                 &mut values,
@@ -273,7 +277,9 @@ pub fn solve_elastic_equilibrium_with(
                 MemStack::new(&mut mem),
                 Default::default(),
             )
-            .map_err(|LltError::NonPositivePivot { index }| singular_pivot(model, &dofs, &symbolic, index, None))?;
+            .map_err(|LltError::NonPositivePivot { index }| {
+                singular_pivot(model, &dofs, &symbolic, index, None)
+            })?;
     }
     drop(k);
     check_pivots(model, &dofs, &symbolic, &values, &k_diag)?;
@@ -314,7 +320,7 @@ pub fn solve_elastic_equilibrium_with(
             break;
         }
         let next_ratio = measure_unbalanced_ratio(model, &next);
-        if !(next_ratio < ratio) {
+        if next_ratio.is_nan() || next_ratio >= ratio {
             // Round-off floor (or no convergence): keep the better state.
             break;
         }
@@ -342,7 +348,9 @@ pub fn solve_elastic_equilibrium_with(
 fn check_materials(model: &Model) -> Result<()> {
     for (e, &m) in model.element_material.iter().enumerate() {
         let material = model.materials.get(m as usize).ok_or_else(|| {
-            CoreError::Implicit(format!("element {e} uses material {m}, which does not exist"))
+            CoreError::Implicit(format!(
+                "element {e} uses material {m}, which does not exist"
+            ))
         })?;
         if !material.is_linear_elastic() {
             return Err(CoreError::Implicit(format!(
@@ -367,7 +375,9 @@ fn faer_error(phase: &str, e: FaerError) -> CoreError {
             "{phase} exceeds the 32-bit index range of the sparse solver; \
              use explicit relaxation for a model this large"
         ),
-        FaerError::OutOfMemory => format!("out of memory in {phase}; use explicit relaxation for a model this large"),
+        FaerError::OutOfMemory => {
+            format!("out of memory in {phase}; use explicit relaxation for a model this large")
+        }
         _ => format!("{phase} failed: {e:?}"),
     })
 }
@@ -395,7 +405,11 @@ impl DofMap {
             }
         }
         let n_free = dof.len();
-        DofMap { equation, dof, n_free }
+        DofMap {
+            equation,
+            dof,
+            n_free,
+        }
     }
 
     fn scatter(&self, x: &[f64], out: &mut [[f64; 2]]) {
@@ -414,7 +428,7 @@ impl DofMap {
         format!(
             "junction {} ({}), element node {first}",
             model.nodes.junction[first as usize],
-            if d % 2 == 0 { "x" } else { "y" }
+            if d.is_multiple_of(2) { "x" } else { "y" }
         )
     }
 }
@@ -441,12 +455,12 @@ fn set_reactions(model: &Model, state: &mut State) {
             f[0] += fe[0];
             f[1] += fe[1];
         }
-        for d in 0..2 {
-            state.reaction[g][d] = if model.groups.dof[g].kind[d] == DofKind::Free {
-                0.0
-            } else {
-                -f[d]
-            };
+        for (d, (r, kind)) in state.reaction[g]
+            .iter_mut()
+            .zip(model.groups.dof[g].kind)
+            .enumerate()
+        {
+            *r = if kind == DofKind::Free { 0.0 } else { -f[d] };
         }
     }
 }
@@ -577,17 +591,20 @@ fn check_supports(model: &Model, state: &State, dofs: &DofMap) -> Result<()> {
 fn rank3(a: &[[f64; 3]; 3]) -> usize {
     let mut a = *a;
     let scale = (0..3).map(|i| a[i][i]).fold(0.0, f64::max);
-    if !(scale > 0.0) {
+    if scale.is_nan() || scale <= 0.0 {
         return 0;
     }
     let mut used = [false; 3];
     let mut rank = 0;
     for _ in 0..3 {
-        let Some(p) = (0..3).filter(|&i| !used[i]).max_by(|&i, &j| a[i][i].total_cmp(&a[j][j])) else {
+        let Some(p) = (0..3)
+            .filter(|&i| !used[i])
+            .max_by(|&i, &j| a[i][i].total_cmp(&a[j][j]))
+        else {
             break;
         };
         let pivot = a[p][p];
-        if !(pivot > 1e-9 * scale) {
+        if pivot.is_nan() || pivot <= 1e-9 * scale {
             break;
         }
         used[p] = true;
@@ -625,6 +642,8 @@ fn assemble(model: &Model, state: &State, dofs: &DofMap) -> Result<SparseColMat<
             let g = &model.nodes.group[4 * e..4 * e + 4];
             let eq = |a: usize| dofs.equation[2 * g[a / 2] as usize + a % 2];
             let mut s = 0;
+            // `a`, `b` are element dofs: they index `k` both ways and the equations.
+            #[allow(clippy::needless_range_loop)]
             for a in 0..8 {
                 let ra = eq(a);
                 for b in a..8 {
@@ -632,7 +651,11 @@ fn assemble(model: &Model, state: &State, dofs: &DofMap) -> Result<SparseColMat<
                     slots[s] = if ra < 0 || rb < 0 {
                         Triplet::new(-1, -1, 0.0)
                     } else {
-                        let mut v = if a == b { k[a][a] } else { 0.5 * (k[a][b] + k[b][a]) };
+                        let mut v = if a == b {
+                            k[a][a]
+                        } else {
+                            0.5 * (k[a][b] + k[b][a])
+                        };
                         if a != b && ra == rb {
                             // Two corners in one group: both mirrored entries land on
                             // the diagonal.
@@ -649,12 +672,13 @@ fn assemble(model: &Model, state: &State, dofs: &DofMap) -> Result<SparseColMat<
         .par_chunks_mut(PAIRS * ELEMENT_CHUNK)
         .enumerate()
         .for_each(|(ci, out)| fill(ci, out));
-    SparseColMat::<Ix, f64>::try_new_from_nonnegative_triplets(dofs.n_free, dofs.n_free, &triplets).map_err(|e| match e {
-        CreationError::Generic(e) => faer_error("the assembly", e),
-        CreationError::OutOfBounds { row, col } => {
-            CoreError::Implicit(format!("internal error: stiffness entry ({row}, {col}) out of range"))
-        }
-    })
+    SparseColMat::<Ix, f64>::try_new_from_nonnegative_triplets(dofs.n_free, dofs.n_free, &triplets)
+        .map_err(|e| match e {
+            CreationError::Generic(e) => faer_error("the assembly", e),
+            CreationError::OutOfBounds { row, col } => CoreError::Implicit(format!(
+                "internal error: stiffness entry ({row}, {col}) out of range"
+            )),
+        })
 }
 
 /// Diagonal of an upper-triangular compressed-column matrix.
@@ -683,7 +707,7 @@ fn check_pivots(
     let mut worst: Option<(usize, f64)> = None;
     let mut visit = |j: usize, l: f64| {
         let ratio = l * l / k_diag[original(j)];
-        if !(ratio >= PIVOT_TOLERANCE) && worst.is_none_or(|(_, w)| ratio < w) {
+        if (ratio.is_nan() || ratio < PIVOT_TOLERANCE) && worst.is_none_or(|(_, w)| ratio < w) {
             worst = Some((j, ratio));
         }
     };
@@ -733,40 +757,46 @@ fn singular_pivot(
 }
 
 /// Moves the groups by `du` and updates the stresses; forces are left for `prepare`.
-fn apply_increment(model: &Model, state: &mut State, du: &[[f64; 2]], update: StressUpdate) -> Result<()> {
+fn apply_increment(
+    model: &Model,
+    state: &mut State,
+    du: &[[f64; 2]],
+    update: StressUpdate,
+) -> Result<()> {
     let motion = &state.motion;
     let groups = &model.nodes.group;
-    let element = |e: usize, stress: &mut [Stress; 4]| -> std::result::Result<(), (usize, u8, f64)> {
-        let g = &groups[4 * e..4 * e + 4];
-        let mut x0 = [[0.0; 2]; 4];
-        let mut d = [[0.0; 2]; 4];
-        let mut x1 = [[0.0; 2]; 4];
-        for k in 0..4 {
-            x0[k] = motion[g[k] as usize].x;
-            d[k] = du[g[k] as usize];
-            x1[k] = [x0[k][0] + d[k][0], x0[k][1] + d[k][1]];
-        }
-        let c = &model.constants[model.element_material[e] as usize];
-        match update {
-            StressUpdate::Kernel => update_element(&x1, &d, 1.0, stress, c)
-                .map(|_| ())
-                .map_err(|inv| (e, inv.triangle, inv.area)),
-            StressUpdate::SmallStrain => {
-                let (de, _) = strain_increments(&triangle_geometry(&x0), &d);
-                for t in 0..4 {
-                    let ds = c.elastic_increment(de[t]);
-                    for (s, v) in stress[t].iter_mut().zip(ds) {
-                        *s += v;
+    let element =
+        |e: usize, stress: &mut [Stress; 4]| -> std::result::Result<(), (usize, u8, f64)> {
+            let g = &groups[4 * e..4 * e + 4];
+            let mut x0 = [[0.0; 2]; 4];
+            let mut d = [[0.0; 2]; 4];
+            let mut x1 = [[0.0; 2]; 4];
+            for k in 0..4 {
+                x0[k] = motion[g[k] as usize].x;
+                d[k] = du[g[k] as usize];
+                x1[k] = [x0[k][0] + d[k][0], x0[k][1] + d[k][1]];
+            }
+            let c = &model.constants[model.element_material[e] as usize];
+            match update {
+                StressUpdate::Kernel => update_element(&x1, &d, 1.0, stress, c)
+                    .map(|_| ())
+                    .map_err(|inv| (e, inv.triangle, inv.area)),
+                StressUpdate::SmallStrain => {
+                    let (de, _) = strain_increments(&triangle_geometry(&x0), &d);
+                    for t in 0..4 {
+                        let ds = c.elastic_increment(de[t]);
+                        for (s, v) in stress[t].iter_mut().zip(ds) {
+                            *s += v;
+                        }
+                    }
+                    let g1 = triangle_geometry(&x1);
+                    match (0..4).find(|&t| g1.area2[t].is_nan() || g1.area2[t] <= 0.0) {
+                        Some(t) => Err((e, t as u8, 0.5 * g1.area2[t])),
+                        None => Ok(()),
                     }
                 }
-                let g1 = triangle_geometry(&x1);
-                match (0..4).find(|&t| !(g1.area2[t] > 0.0)) {
-                    Some(t) => Err((e, t as u8, 0.5 * g1.area2[t])),
-                    None => Ok(()),
-                }
             }
-        }
-    };
+        };
     let fault = state
         .stress
         .par_chunks_mut(ELEMENT_CHUNK)

@@ -5,8 +5,9 @@
 use flem_core::implicit::{solve_elastic_equilibrium_with, ImplicitOptions, StressUpdate};
 use flem_core::stage::{run_stage, ObserverResult};
 use flem_core::{
-    critical_time_step, solve_elastic_equilibrium, Control, CoreError, DofKind, ElasticParams, EquilibriumMethod,
-    Material, Model, NodeCondition, Par, Solver, StageKind, StageObserver, StageOutcome, StagePlan, State, StepInfo,
+    critical_time_step, solve_elastic_equilibrium, Control, CoreError, DofKind, ElasticParams,
+    EquilibriumMethod, Material, Model, NodeCondition, Par, Solver, StageKind, StageObserver,
+    StageOutcome, StagePlan, State, StepInfo,
 };
 
 const W: f64 = 1.0;
@@ -50,7 +51,10 @@ fn column_conditions(model: &Model) -> Vec<NodeCondition> {
         if side || base {
             out.push(NodeCondition {
                 node: en as u32,
-                kind: [DofKind::Fixed, if base { DofKind::Fixed } else { DofKind::Free }],
+                kind: [
+                    DofKind::Fixed,
+                    if base { DofKind::Fixed } else { DofKind::Free },
+                ],
                 velocity: [0.0; 2],
                 curve: None,
             });
@@ -61,7 +65,8 @@ fn column_conditions(model: &Model) -> Vec<NodeCondition> {
 
 fn column(young: f64) -> (Model, State) {
     let (points, quads) = grid(2, 20, W, H);
-    let mut model = Model::new(&points, &quads, vec![0; quads.len()], vec![elastic(young)]).unwrap();
+    let mut model =
+        Model::new(&points, &quads, vec![0; quads.len()], vec![elastic(young)]).unwrap();
     model.gravity = [0.0, -G];
     let conditions = column_conditions(&model);
     model.set_stage_loads(conditions, vec![], vec![]).unwrap();
@@ -104,18 +109,36 @@ fn stresses(model: &Model, state: &State) -> Vec<[f64; 4]> {
 struct Quiet;
 
 impl StageObserver for Quiet {
-    fn stage_started(&mut self, _: usize, _: &StagePlan, _: &Model, _: &State) -> ObserverResult<()> {
+    fn stage_started(
+        &mut self,
+        _: usize,
+        _: &StagePlan,
+        _: &Model,
+        _: &State,
+    ) -> ObserverResult<()> {
         Ok(())
     }
     fn step_done(&mut self, _: &Model, _: &State, _: &StepInfo) -> ObserverResult<Control> {
         Ok(Control::Continue)
     }
-    fn stage_finished(&mut self, _: usize, _: &StagePlan, _: &Model, _: &State, _: &StageOutcome) -> ObserverResult<()> {
+    fn stage_finished(
+        &mut self,
+        _: usize,
+        _: &StagePlan,
+        _: &Model,
+        _: &State,
+        _: &StageOutcome,
+    ) -> ObserverResult<()> {
         Ok(())
     }
 }
 
-fn equilibrium_plan(model: &Model, state: &State, tolerance: f64, method: EquilibriumMethod) -> StagePlan {
+fn equilibrium_plan(
+    model: &Model,
+    state: &State,
+    tolerance: f64,
+    method: EquilibriumMethod,
+) -> StagePlan {
     StagePlan {
         name: "gravity".into(),
         kind: StageKind::Equilibrium {
@@ -138,8 +161,20 @@ fn explicit_equilibrium(young: f64, tolerance: f64) -> (Model, State, StageOutco
     let (mut model, mut state) = column(young);
     let plan = equilibrium_plan(&model, &state, tolerance, EquilibriumMethod::Explicit);
     let mut solver = Solver::new(&model, Par::Seq);
-    let outcome = run_stage(0, &plan, &mut model, &mut state, &mut solver, &mut Quiet, None).unwrap();
-    assert!(outcome.converged, "explicit relaxation did not converge: {outcome:?}");
+    let outcome = run_stage(
+        0,
+        &plan,
+        &mut model,
+        &mut state,
+        &mut solver,
+        &mut Quiet,
+        None,
+    )
+    .unwrap();
+    assert!(
+        outcome.converged,
+        "explicit relaxation did not converge: {outcome:?}"
+    );
     (model, state, outcome)
 }
 
@@ -151,7 +186,6 @@ fn max_stress_difference(a: &[[f64; 4]], b: &[[f64; 4]]) -> f64 {
         .map(|(sa, sb)| (0..4).map(|k| (sa[k] - sb[k]).abs()).fold(0.0, f64::max) / sb[1].abs())
         .fold(0.0, f64::max)
 }
-
 
 /// The closed form of the self-weight column in uniaxial strain: `syy = -rho g depth`,
 /// `sxx = K0 syy`, top settlement `rho g H^2 / (2 M)`. Linear elements with lumped
@@ -192,21 +226,33 @@ fn implicit_matches_closed_form() {
         assert!(err_syy < 0.01, "syy error {err_syy}");
         assert!(err_sxx < 0.02, "sxx / syy error {err_sxx}");
         assert!(err_u.abs() < 0.02, "settlement error {err_u}");
-        assert!(report.final_ratio < 1e-10, "unbalanced ratio {}", report.final_ratio);
+        assert!(
+            report.final_ratio < 1e-10,
+            "unbalanced ratio {}",
+            report.final_ratio
+        );
         // ... and what the discretisation actually gives.
         assert!(err_syy < 1e-10 && err_sxx < 1e-10, "{err_syy} {err_sxx}");
         match update {
-            StressUpdate::SmallStrain => assert!(err_u.abs() < 1e-10, "small-strain settlement error {err_u}"),
+            StressUpdate::SmallStrain => {
+                assert!(err_u.abs() < 1e-10, "small-strain settlement error {err_u}")
+            }
             StressUpdate::Kernel => {
                 // Each layer shortens to h exp(syy / M) (log strain).
                 let h = H / 20.0;
                 let finite: f64 = (0..20)
                     .map(|j| h * (1.0 - (-RHO * G * (H - (j as f64 + 0.5) * h) / m).exp()))
                     .sum();
+                // One kernel increment integrates the log strain by the midpoint rule
+                // (error ~ eps^2 / 12, 1.8e-7 at the base here).
                 let err = (u - finite) / finite;
-                assert!(err.abs() < 1e-8, "finite-strain settlement error {err}");
+                assert!(err.abs() < 1e-6, "finite-strain settlement error {err}");
                 let eps_max = RHO * G * H / m;
-                assert!((err_u + eps_max / 3.0).abs() < 0.01 * eps_max, "{err_u} vs {}", -eps_max / 3.0);
+                assert!(
+                    (err_u + eps_max / 3.0).abs() < 0.01 * eps_max,
+                    "{err_u} vs {}",
+                    -eps_max / 3.0
+                );
             }
         }
     }
@@ -256,7 +302,10 @@ fn implicit_matches_explicit_relaxation() {
     solve_elastic_equilibrium_with(&model_l, &mut state_l, &linear).unwrap();
     let du_l = (top_settlement(&model_l, &state_l) - u_e) / u_e;
     let eps_max = RHO * G * H / p_wave_modulus(young);
-    eprintln!("small-strain solve vs explicit: settlement {du_l:+.3e} (eps_max / 3 = {:.3e})", eps_max / 3.0);
+    eprintln!(
+        "small-strain solve vs explicit: settlement {du_l:+.3e} (eps_max / 3 = {:.3e})",
+        eps_max / 3.0
+    );
     assert!((du_l - eps_max / 3.0).abs() < 0.01 * eps_max, "{du_l}");
 }
 
@@ -279,7 +328,11 @@ fn implicit_equilibrium_stage() {
     .unwrap();
     assert_eq!(outcome.steps, 0);
     assert!(outcome.converged);
-    assert!(outcome.unbalanced_ratio < 1e-10, "{}", outcome.unbalanced_ratio);
+    assert!(
+        outcome.unbalanced_ratio < 1e-10,
+        "{}",
+        outcome.unbalanced_ratio
+    );
 
     let (model_d, mut state_d) = column(1e8);
     solve_elastic_equilibrium(&model_d, &mut state_d).unwrap();
@@ -288,17 +341,24 @@ fn implicit_equilibrium_stage() {
 
     let weight = model.total_mass() * G;
     let carried: f64 = state.reaction.iter().map(|r| r[1]).sum();
-    assert!((carried - weight).abs() < 1e-9 * weight, "reactions {carried} vs weight {weight}");
+    assert!(
+        (carried - weight).abs() < 1e-9 * weight,
+        "reactions {carried} vs weight {weight}"
+    );
 }
 
 /// The assembly runs on the rayon pool; the result must not depend on its size.
 #[test]
 fn result_does_not_depend_on_thread_count() {
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let (points, quads) = grid(40, 30, 40.0, 30.0);
-            let mut model = Model::new(&points, &quads, vec![0; quads.len()], vec![elastic(1e8)]).unwrap();
+            let mut model =
+                Model::new(&points, &quads, vec![0; quads.len()], vec![elastic(1e8)]).unwrap();
             model.gravity = [0.0, -G];
             let mut conditions = Vec::new();
             for (en, x) in model.nodes.reference.iter().enumerate() {
@@ -306,7 +366,10 @@ fn result_does_not_depend_on_thread_count() {
                     let base = x[1] == 0.0;
                     conditions.push(NodeCondition {
                         node: en as u32,
-                        kind: [DofKind::Fixed, if base { DofKind::Fixed } else { DofKind::Free }],
+                        kind: [
+                            DofKind::Fixed,
+                            if base { DofKind::Fixed } else { DofKind::Free },
+                        ],
                         velocity: [0.0; 2],
                         curve: None,
                     });
@@ -335,7 +398,9 @@ fn no_supports_is_singular() {
     eprintln!("{msg}");
     assert!(matches!(err, CoreError::Implicit(_)));
     assert!(
-        msg.contains("the stiffness is singular: the model needs supports that prevent rigid motion"),
+        msg.contains(
+            "the stiffness is singular: the model needs supports that prevent rigid motion"
+        ),
         "{msg}"
     );
     assert!(msg.contains("has no supports"), "{msg}");
@@ -348,7 +413,9 @@ fn no_supports_is_singular() {
         .filter(|c| model.nodes.reference[c.node as usize][1] > 0.0)
         .collect();
     model.set_stage_loads(sides, vec![], vec![]).unwrap();
-    let msg = solve_elastic_equilibrium(&model, &mut state).unwrap_err().to_string();
+    let msg = solve_elastic_equilibrium(&model, &mut state)
+        .unwrap_err()
+        .to_string();
     eprintln!("{msg}");
     assert!(msg.contains("free to move in y"), "{msg}");
 }
@@ -381,7 +448,9 @@ fn mechanism_is_singular() {
         .collect();
     model.set_stage_loads(base, vec![], vec![]).unwrap();
     let mut state = State::at_rest(&model);
-    let msg = solve_elastic_equilibrium(&model, &mut state).unwrap_err().to_string();
+    let msg = solve_elastic_equilibrium(&model, &mut state)
+        .unwrap_err()
+        .to_string();
     eprintln!("{msg}");
     assert!(msg.contains("the stiffness is singular"), "{msg}");
     assert!(msg.contains("mechanism"), "{msg}");

@@ -70,9 +70,10 @@ pub enum XdmfUpdate {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct WriterOptions {
     /// `fsync` at every commit (default `true`): a committed frame survives a
-    /// power loss. With `false` a committed frame survives a crash or kill of
-    /// the process (its bytes are in the OS page cache) but not a power loss;
-    /// everything is forced to disk on [`H5Writer::close`].
+    /// power loss. With `false` nothing is `fsync`ed before
+    /// [`H5Writer::close`]: a committed frame survives a crash or kill of the
+    /// process (its bytes are in the OS page cache), but a power loss during
+    /// the run can leave the whole file unreadable.
     pub sync_each_frame: bool,
     /// When to maintain the `.xdmf` index (default [`XdmfUpdate::EveryFrame`]).
     pub xdmf: XdmfUpdate,
@@ -511,6 +512,9 @@ impl H5Writer {
         let mut staged_groups = BTreeSet::new();
         for (key, data) in &self.pending {
             if self.series.contains_key(key) {
+                if data.is_empty() {
+                    continue;
+                }
                 file.dataset(key)?.append_staged(|a| match data {
                     ArrayData::F64(v) => {
                         a.append_f64(v);
@@ -1014,7 +1018,6 @@ impl H5Reader {
             .group(object)
             .map_err(|e| self.read_error(object, e))
     }
-
 
     fn value_type(&self, object: &str, ds: &hdf5_pure::Dataset) -> Result<ValueType, OutputError> {
         match ds.dtype().map_err(|e| self.read_error(object, e))? {
@@ -1836,6 +1839,16 @@ mod tests {
         writer
             .append_series("history/big", FieldValues::F64(&big[..70_001]))
             .unwrap();
+        writer
+            .append_series("history/empty", FieldValues::I64(&[]))
+            .unwrap();
+        writer.flush().unwrap();
+        writer
+            .append_series("history/empty", FieldValues::I64(&[]))
+            .unwrap();
+        writer
+            .append_series("history/big", FieldValues::F64(&[]))
+            .unwrap();
         let small: Vec<u8> = vec![1; 200_000];
         writer
             .append_series("history/small", FieldValues::U8(&small))
@@ -1857,6 +1870,8 @@ mod tests {
         assert_eq!(read.len(), 270_001);
         assert_eq!(read[..200_000], big[..]);
         assert_eq!(read[200_000..], big[..70_001]);
+        let empty = reader.series("history/empty").unwrap();
+        assert_eq!((empty.shape, empty.data), (vec![0], ArrayData::I64(vec![])));
     }
 
     #[test]
@@ -2108,5 +2123,151 @@ mod tests {
             .close()
             .unwrap();
         assert_eq!(H5Reader::open(&path).unwrap().frame_count(), 0);
+    }
+
+    /// Fills a small filesystem (`$FLEM_SMALL_FS`, e.g. a 2 MB tmpfs) and
+    /// checks that the failing frame is reported, the file keeps every
+    /// committed frame and the writer carries on once space is freed.
+    #[test]
+    #[ignore = "needs a small filesystem in $FLEM_SMALL_FS"]
+    fn disk_full_loses_only_the_frame_in_progress() {
+        let dir = PathBuf::from(std::env::var("FLEM_SMALL_FS").expect("set FLEM_SMALL_FS"));
+        let path = dir.join("full.h5");
+        let ballast = dir.join("ballast");
+        let (en, junction, reference, material) = grid_mesh(10, 10);
+        let mesh = MeshData {
+            element_nodes: &en,
+            junction: &junction,
+            reference_position: &reference,
+            material: &material,
+            extra: &[],
+        };
+        let mut writer = H5Writer::create(&path, &header(), &mesh).unwrap();
+        // After 3 frames, ballast fills the filesystem but for ~150 kB, so
+        // that a frame soon fails.
+        let mut k = 0;
+        let err = loop {
+            let f = SampleFrame::new(k, &reference);
+            let fields = f.fields();
+            match writer.write_frame(&f.data(&fields)) {
+                Ok(_) => k += 1,
+                Err(e) => break e,
+            }
+            if k == 3 {
+                let mut size = 0usize;
+                let chunk = vec![0u8; 64 * 1024];
+                let mut b = std::fs::File::create(&ballast).unwrap();
+                while b.write_all(&chunk).is_ok() {
+                    size += chunk.len();
+                }
+                drop(b);
+                // Give back a little so a few more frames fit.
+                let f = std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(&ballast)
+                    .unwrap();
+                f.set_len((size.saturating_sub(150_000)) as u64).unwrap();
+            }
+            assert!(k < 1000, "the filesystem never filled up");
+        };
+        let msg = err.to_string();
+        println!("{msg}");
+        assert!(
+            matches!(err, OutputError::WriteFrame { frame, .. } if frame == k),
+            "{err:?}"
+        );
+        assert!(msg.contains(&format!("cannot write frame {k} to")), "{msg}");
+        assert!(
+            msg.contains("os error 28") || msg.contains("No space"),
+            "{msg}"
+        );
+        assert_eq!(writer.frames_written(), k);
+        assert_eq!(H5Reader::open(&path).unwrap().frame_count(), k);
+        // With space back, the same writer goes on with the same index.
+        std::fs::remove_file(&ballast).unwrap();
+        let f = SampleFrame::new(k, &reference);
+        let fields = f.fields();
+        assert_eq!(writer.write_frame(&f.data(&fields)).unwrap(), k);
+        writer.close().unwrap();
+        let reader = H5Reader::open(&path).unwrap();
+        assert_eq!(reader.frame_count(), k + 1);
+        reader.frame(k).unwrap();
+        println!("{} frames committed before the disk filled", k);
+    }
+
+    /// The child side of [`sigkill_loses_at_most_the_frame_in_progress`]:
+    /// writes frames to `$FLEM_KILL_TARGET` until killed.
+    #[test]
+    #[ignore = "run as a child process by sigkill_loses_at_most_the_frame_in_progress"]
+    fn kill_target_writer() {
+        let Ok(path) = std::env::var("FLEM_KILL_TARGET") else {
+            return;
+        };
+        let mesh = SampleMesh::new();
+        let mut writer = H5Writer::create(Path::new(&path), &header(), &mesh.data(&[])).unwrap();
+        for k in 0..1_000_000 {
+            let f = SampleFrame::new(k, &mesh.reference_position);
+            let fields = f.fields();
+            writer.write_frame(&f.data(&fields)).unwrap();
+            writer
+                .append_series("history/k", FieldValues::U32(&[k as u32]))
+                .unwrap();
+        }
+    }
+
+    /// Kills a writer process with SIGKILL at varying moments; the file must
+    /// always open and hold only complete, correct frames.
+    #[cfg(unix)]
+    #[test]
+    fn sigkill_loses_at_most_the_frame_in_progress() {
+        let dir = tempfile::tempdir().unwrap();
+        let exe = std::env::current_exe().unwrap();
+        let mesh = SampleMesh::new();
+        for (round, delay_ms) in [0u64, 3, 7, 13].into_iter().enumerate() {
+            let path = dir.path().join(format!("killed{round}.h5"));
+            let mut child = std::process::Command::new(&exe)
+                .args([
+                    "--ignored",
+                    "--exact",
+                    "output::h5::tests::kill_target_writer",
+                    "--test-threads=1",
+                ])
+                .env("FLEM_KILL_TARGET", &path)
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .unwrap();
+            let start = std::time::Instant::now();
+            loop {
+                if let Ok(r) = H5Reader::open(&path) {
+                    if r.frame_count() >= 2 {
+                        break;
+                    }
+                }
+                assert!(start.elapsed().as_secs() < 60, "the writer never started");
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+            child.kill().unwrap(); // SIGKILL
+            child.wait().unwrap();
+
+            let reader = H5Reader::open(&path).unwrap();
+            let n = reader.frame_count();
+            assert!(n >= 2, "round {round}: {n} frames");
+            println!("round {round}: killed after {n} frames");
+            assert_eq!(reader.frame_times().unwrap().len() as u64, n);
+            for k in [0, n / 2, n - 1] {
+                let frame = reader.frame(k).unwrap();
+                let expected = SampleFrame::new(k, &mesh.reference_position);
+                assert_eq!(
+                    bits(frame.f64_field("position").unwrap()),
+                    bits(&expected.position)
+                );
+                assert_eq!(frame.time, expected.time);
+            }
+            // The series is published with the frame after it was appended.
+            let series = reader.series("history/k").unwrap();
+            assert!(series.rows() as u64 + 1 >= n, "round {round}");
+        }
     }
 }

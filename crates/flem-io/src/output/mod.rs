@@ -70,9 +70,13 @@
 //! crash, `SIGKILL` or full disk at any moment leaves the file as it was after
 //! the previous commit: at most the frame in progress is lost. With
 //! [`WriterOptions::sync_each_frame`] (the default) each commit also `fsync`s
-//! before and after the repoint, so committed frames survive a power loss too;
-//! without it they survive a process crash (the data is in the OS page cache)
-//! and are forced to disk on [`H5Writer::close`].
+//! its data before the repoint and the repoint after it (a few `fsync`s per
+//! frame), so committed frames survive a power loss too. Without it nothing is
+//! `fsync`ed until [`H5Writer::close`]: committed frames still survive a crash
+//! or kill of the process (their bytes are in the OS page cache), but a power
+//! loss or kernel crash during the run can leave the file unreadable, since
+//! the disk may then hold the repointed superblock without the data it points
+//! at. Keep the default unless the output is scratch.
 //!
 //! Values passed to [`H5Writer::append_series`] are buffered and published by
 //! the next commit (the next frame, [`H5Writer::flush`] or
@@ -94,20 +98,29 @@
 //!
 //! # Cost per frame
 //!
-//! A frame's data is written once, contiguously (about 150 MB/s here, close
-//! to the disk's rate with `fsync`). On top of that, each commit of
-//! `hdf5-pure` 0.47 that rebuilds a group other than the root (here
-//! `/frames`) or relocates a dataset header (the appends to `/time`, `/step`
-//! and series) walks the whole link graph once, parsing every object header
-//! in the file: the per-frame overhead grows linearly with the number of
-//! objects already written (about 10 per frame), roughly 5 µs per frame
-//! already written, i.e. ~5 ms at frame 1000 and ~50 ms at frame 10 000 on
-//! the development machine.
+//! A frame's data is written once, contiguously: a frame of 4 M element nodes
+//! (252 MB with the standard fields plus three extra ones) takes about 1.6 to
+//! 2.2 s on the development machine, whose disk does ~220 MB/s with `fsync`.
+//!
+//! On top of that, every commit in `hdf5-pure` 0.47 that rebuilds a group
+//! other than the root (here `/frames`, which gains a link per frame) or
+//! relocates a dataset header (the appends to `/time`, `/step` and series)
+//! walks the whole link graph once, parsing every object header in the file
+//! (`count_incoming_hard_links`). The fixed cost per frame therefore grows
+//! with the number of objects already written (about 10 per frame): with
+//! small frames it went from 0.7 ms for the first frames to ~30 ms at frame
+//! 1000 and ~90 ms at frame 2000. Large runs with many thousands of frames
+//! pay this; putting the frame groups directly under the root would avoid the
+//! walk (the root is exempt), at the price of a different layout.
 //!
 //! # XDMF
 //!
-//! See [`xdmf`] for what the `.xdmf` index contains and
-//! which readers it was checked against.
+//! See [`xdmf`] for what the `.xdmf` index contains and which readers it was
+//! checked against. With [`XdmfUpdate::EveryFrame`] (the default) the index,
+//! about 2 kB per frame, is rewritten after each frame: 2 MB at frame 1000,
+//! 20 MB at frame 10 000. For very long runs [`XdmfUpdate::OnClose`] writes
+//! it once at the end, and [`write_xdmf`] rebuilds it from the `.h5` file at
+//! any time.
 
 mod error;
 pub mod h5;
@@ -116,7 +129,7 @@ pub mod xdmf;
 use std::collections::BTreeMap;
 
 pub use error::OutputError;
-pub use h5::{H5Reader, H5Writer, WriterOptions};
+pub use h5::{H5Reader, H5Writer, WriterOptions, XdmfUpdate, MAX_CHUNK_ELEMENTS};
 pub use xdmf::{write_xdmf, XdmfDescription, XdmfField, XdmfFrame};
 
 /// Value of the root attribute `format`.

@@ -72,21 +72,20 @@ pub(crate) fn resolve(src: &Src<'_>, file: File) -> Result<Scenario> {
         .iter()
         .map(|s| v.stage(s.get_ref()))
         .collect::<Result<Vec<_>>>()?;
-    if let Some((i, method)) = file.stage.iter().enumerate().find_map(|(i, s)| {
+    let implicit = file.stage.iter().find_map(|s| {
         s.get_ref()
             .method
             .as_ref()
             .filter(|m| *m.get_ref() == MethodValue::Implicit)
-            .map(|m| (i, m))
-    }) {
+    });
+    if let Some(method) = implicit {
         if let Some(m) = materials.iter().find(|m| !m.model.is_linear_elastic()) {
             return Err(v.src.invalid(
                 method.span(),
                 format!(
                     "the implicit method needs linear elastic materials, but material `{}` \
-                     is not (stage {})",
-                    m.name,
-                    i + 1
+                     is not",
+                    m.name
                 ),
             ));
         }

@@ -1,0 +1,129 @@
+//! Shared helpers of the verification tests: build a model from scenario text and run
+//! its stages with an observer that records what the test needs.
+#![allow(dead_code)]
+
+use std::path::Path;
+
+use flem::core::stage::{run_stage, Control, ObserverResult, StageObserver, StageOutcome, StagePlan, StepInfo};
+use flem::core::{Model, Par, Solver, State};
+use flem::io::mesh::Mesh;
+use flem::io::model_build::{build_model, BuiltModel};
+use flem::io::scenario::Scenario;
+
+/// Parses scenario text and builds its model (panics with the error text on failure).
+pub fn build(text: &str) -> (Scenario, Mesh, BuiltModel) {
+    let scenario = Scenario::from_str(text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let mesh = scenario.build_mesh().unwrap_or_else(|e| panic!("{e}"));
+    let built = build_model(&scenario, &mesh).unwrap_or_else(|e| panic!("{e}"));
+    (scenario, mesh, built)
+}
+
+/// Calls a closure after every step.
+pub struct EachStep<F: FnMut(&Model, &State, &StepInfo)>(pub F);
+
+impl<F: FnMut(&Model, &State, &StepInfo)> StageObserver for EachStep<F> {
+    fn stage_started(&mut self, _: usize, _: &StagePlan, _: &Model, _: &State) -> ObserverResult<()> {
+        Ok(())
+    }
+    fn step_done(&mut self, model: &Model, state: &State, info: &StepInfo) -> ObserverResult<Control> {
+        (self.0)(model, state, info);
+        Ok(Control::Continue)
+    }
+    fn stage_finished(&mut self, _: usize, _: &StagePlan, _: &Model, _: &State, _: &StageOutcome) -> ObserverResult<()> {
+        Ok(())
+    }
+}
+
+/// Runs every stage of a built model with `par`, calling `each` after every step.
+pub fn run_all(
+    built: &mut BuiltModel,
+    par: Par,
+    each: impl FnMut(&Model, &State, &StepInfo),
+) -> Vec<StageOutcome> {
+    let mut solver = Solver::new(&built.model, par);
+    let mut observer = EachStep(each);
+    let stages = built.stages.clone();
+    stages
+        .iter()
+        .enumerate()
+        .map(|(i, plan)| {
+            run_stage(
+                i,
+                plan,
+                &mut built.model,
+                &mut built.state,
+                &mut solver,
+                &mut observer,
+                Some(flem::core::implicit::solve_elastic_equilibrium),
+            )
+            .unwrap_or_else(|e| panic!("stage {i} failed: {e}"))
+        })
+        .collect()
+}
+
+/// Element centroids in the reference configuration.
+pub fn reference_centroids(model: &Model) -> Vec<[f64; 2]> {
+    (0..model.n_elements())
+        .map(|e| {
+            let c = model.reference_corners(e);
+            [
+                c.iter().map(|p| p[0]).sum::<f64>() / 4.0,
+                c.iter().map(|p| p[1]).sum::<f64>() / 4.0,
+            ]
+        })
+        .collect()
+}
+
+/// Relative difference `|a - b| / |b|`.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+/// Column scenario text: `width` x `height` m, `nx` x `ny` elements, rollers on the
+/// sides, fixed base, with the given stage tables appended.
+pub fn column_text(width: f64, height: f64, nx: u32, ny: u32, gravity: bool, stages: &str) -> String {
+    format!(
+        r#"
+gravity = [0.0, {g}]
+
+[[mesh.region]]
+name = "soil"
+kind = "rectangle"
+origin = [0.0, 0.0]
+size = [{width}, {height}]
+divisions = [{nx}, {ny}]
+material = "soil"
+
+[[material]]
+name = "soil"
+model = "elastic"
+density = 2000.0
+young = 1.0e8
+poisson = 0.3
+
+[time]
+dt = "auto"
+safety = 0.8
+
+[[boundary]]
+nodes = "left"
+fix = "x"
+
+[[boundary]]
+nodes = "right"
+fix = "x"
+
+[[boundary]]
+nodes = "bottom"
+fix = "xy"
+
+{stages}
+"#,
+        g = if gravity { -9.81 } else { 0.0 }
+    )
+}
+
+/// Plane-strain constrained modulus of the test soil (E = 1e8, nu = 0.3) [Pa].
+pub const M_SOIL: f64 = 1.0e8 * 0.7 / (1.3 * 0.4);
+/// Density of the test soil [kg/m^3].
+pub const RHO_SOIL: f64 = 2000.0;
