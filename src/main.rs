@@ -58,8 +58,13 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(FlemError::Scenario(s)) if s.span.is_some() => {
+            eprintln!("{:?}", scenario_report(&s));
+            ExitCode::FAILURE
+        }
         Err(e) => {
-            eprintln!("{:?}", report(e));
+            // Plain text (not wrapped), so the numbers stay greppable in logs.
+            eprintln!("error: {e}");
             ExitCode::FAILURE
         }
     }
@@ -78,24 +83,19 @@ fn set_threads(threads: Option<usize>) -> Result<(), FlemError> {
     Ok(())
 }
 
-/// A miette report; scenario errors show the offending text.
-fn report(e: FlemError) -> Report {
-    match e {
-        FlemError::Scenario(s) if s.span.is_some() => {
-            let span = s.span.clone().unwrap_or(0..0);
-            let mut diag = MietteDiagnostic::new(format!(
-                "{}:{}:{}: {}",
-                s.file.display(),
-                s.line,
-                s.column,
-                s.message
-            ))
-            .with_label(LabeledSpan::at(span, "here"));
-            if let Some(h) = &s.help {
-                diag = diag.with_help(h.clone());
-            }
-            Report::new(diag).with_source_code(NamedSource::new(s.file.display().to_string(), s.source.clone()))
-        }
-        other => Report::msg(other.to_string()),
+/// A miette report that shows the offending text of a scenario error.
+fn scenario_report(s: &flem::io::scenario::ScenarioError) -> Report {
+    let span = s.span.clone().unwrap_or(0..0);
+    let mut diag = MietteDiagnostic::new(format!(
+        "{}:{}:{}: {}",
+        s.file.display(),
+        s.line,
+        s.column,
+        s.message
+    ))
+    .with_label(LabeledSpan::at(span, "here"));
+    if let Some(h) = &s.help {
+        diag = diag.with_help(h.clone());
     }
+    Report::new(diag).with_source_code(NamedSource::new(s.file.display().to_string(), s.source.clone()))
 }

@@ -63,8 +63,9 @@
 //! until the unbalanced-force ratio is below [`ImplicitOptions::tolerance`], stops
 //! decreasing, or the correction count is reached. Each correction costs one pair of
 //! triangular solves and one force pass; it converges by a factor of about the strain per
-//! correction. The state is changed only when the whole solve succeeds; reactions are
-//! set to the support forces of the solved state.
+//! correction. Positions, velocities and stresses change only when the whole solve
+//! succeeds (the forces of the state given are refreshed first in any case); reactions
+//! are set to the support forces of the solved state.
 //!
 //! Only linear elastic materials are accepted.
 
@@ -195,8 +196,8 @@ pub struct ImplicitReport {
 /// # Errors
 /// [`CoreError::Implicit`] if an element's material is not linear elastic, if the supports
 /// do not prevent rigid motion (singular stiffness), if the solved displacement inverts an
-/// element, or if the factorisation runs out of memory or index range; the state is then
-/// unchanged. [`CoreError::InvertedElement`] if the state given is already inverted.
+/// element, or if the factorisation runs out of memory or index range; positions,
+/// velocities and stresses are then unchanged. [`CoreError::InvertedElement`] if the state given is already inverted.
 pub fn solve_elastic_equilibrium(model: &Model, state: &mut State) -> Result<()> {
     solve_elastic_equilibrium_with(model, state, &ImplicitOptions::default()).map(|_| ())
 }

@@ -2223,7 +2223,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let exe = std::env::current_exe().unwrap();
         let mesh = SampleMesh::new();
-        for (round, delay_ms) in [0u64, 3, 7, 13].into_iter().enumerate() {
+        for (round, delay_ms) in [0u64, 10, 40, 120].into_iter().enumerate() {
             let path = dir.path().join(format!("killed{round}.h5"));
             let mut child = std::process::Command::new(&exe)
                 .args([

@@ -1,0 +1,92 @@
+//! Results do not depend on the thread count (core verification test 7): the same
+//! scenario run sequentially, on a 1-thread pool and on a 2-thread pool gives bitwise
+//! identical positions, velocities and stresses.
+
+mod common;
+use common::*;
+use flem::core::{Par, State};
+
+fn run_with(par: Par, threads: usize) -> State {
+    // Large enough for many element and group chunks; loads of every kind.
+    let text = r#"
+gravity = [0.0, -9.81]
+
+[[mesh.region]]
+name = "slope"
+kind = "quad"
+corners = [[0.0, 0.0], [40.0, 0.0], [40.0, 10.0], [0.0, 20.0]]
+divisions = [60, 30]
+material = "soil"
+
+[[material]]
+name = "soil"
+model = "elastic"
+density = 2000.0
+young = 5.0e7
+poisson = 0.3
+
+[[mesh.node_set]]
+name = "toe"
+point = [40.0, 10.0]
+
+[[boundary]]
+nodes = "left"
+fix = "x"
+
+[[boundary]]
+nodes = "right"
+fix = "x"
+
+[[boundary]]
+nodes = "bottom"
+fix = "xy"
+
+[[pressure]]
+edges = "top"
+value = 2.0e4
+
+[[nodal_force]]
+nodes = "toe"
+value = [-1.0e4, 0.0]
+
+[[stage]]
+name = "settle"
+kind = "equilibrium"
+max_steps = 300
+
+[[stage]]
+name = "shake"
+kind = "dynamic"
+duration = 0.05
+viscous_alpha = 2.0
+"#;
+    let (_, _, mut built) = build(text);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        run_all(&mut built, par, |_, _, _| {});
+    });
+    built.state
+}
+
+fn bits(state: &State) -> Vec<u64> {
+    let mut out = Vec::new();
+    for m in &state.motion {
+        out.extend(m.x.iter().chain(&m.v).map(|v| v.to_bits()));
+    }
+    for s in &state.stress {
+        out.extend(s.iter().flatten().map(|v| v.to_bits()));
+    }
+    out.extend(state.force.iter().flatten().map(|v| v.to_bits()));
+    out
+}
+
+#[test]
+fn one_and_two_threads_give_identical_bits() {
+    let seq = bits(&run_with(Par::Seq, 1));
+    let one = bits(&run_with(Par::Rayon, 1));
+    let two = bits(&run_with(Par::Rayon, 2));
+    assert_eq!(seq.len(), two.len());
+    assert!(seq == one, "sequential and 1-thread runs differ");
+    let first = seq.iter().zip(&two).position(|(a, b)| a != b);
+    assert!(first.is_none(), "1 and 2 threads differ first at value {first:?}");
+}
