@@ -7,7 +7,9 @@ Checks, with h5py, the root attributes, the shapes and types of /mesh, of every
 frame's datasets and of /time and /step (one entry per frame, /time finite and
 non-decreasing); then reads path/to/run.xdmf with meshio's
 XDMF TimeSeriesReader and compares its mesh, its time steps and the point
-positions of the last step with the .h5 file.
+positions of the last step with the .h5 file. When the vtk package is
+installed, it also reads the last step with VTK's vtkXdmfReader (ParaView's
+legacy XDMF reader).
 
 Exits 0 and prints "output check: OK (N frames)" on success, exits 1 with a
 message otherwise. Needs numpy, h5py and meshio (pip install h5py meshio).
@@ -137,6 +139,37 @@ def check_xdmf(xdmf, np, meshio, ids, time, first_position, last_position):
              "the point positions of the last XDMF step differ from the .h5 file")
 
 
+def check_vtk_xdmf2(xdmf, np, time, ne, nn, last_position):
+    """Optional: ParaView's legacy XDMF reader (VTK's vtkXdmfReader), when the
+    vtk Python package is installed."""
+    try:
+        from vtkmodules.vtkIOXdmf2 import vtkXdmfReader
+        from vtkmodules.vtkCommonExecutionModel import vtkStreamingDemandDrivenPipeline
+        from vtkmodules.util.numpy_support import vtk_to_numpy
+        from vtkmodules.vtkCommonCore import vtkLogger
+    except ImportError:
+        return
+    # A 4-component "Vector" makes it warn that it cannot be the active vector.
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
+    reader = vtkXdmfReader()
+    reader.SetFileName(str(xdmf))
+    reader.UpdateInformation()
+    steps = reader.GetOutputInformation(0).Get(vtkStreamingDemandDrivenPipeline.TIME_STEPS())
+    need(steps is not None and len(steps) == len(np.unique(time)),
+         f"vtkXdmfReader sees {0 if steps is None else len(steps)} time steps")
+    reader.UpdateTimeStep(float(time[-1]))
+    grid = reader.GetOutputDataObject(0)
+    need(grid.GetNumberOfPoints() == nn and grid.GetNumberOfCells() == ne,
+         f"vtkXdmfReader reads {grid.GetNumberOfPoints()} points, {grid.GetNumberOfCells()} cells")
+    stress = grid.GetCellData().GetArray("stress")
+    need(stress is not None and stress.GetNumberOfTuples() == ne
+         and stress.GetNumberOfComponents() == 4,
+         "vtkXdmfReader does not read stress as one 4-component tuple per element")
+    points = vtk_to_numpy(grid.GetPoints().GetData())[:, :2]
+    need(np.array_equal(points, last_position),
+         "vtkXdmfReader's points of the last step differ from the .h5 file")
+
+
 def main(argv):
     if len(argv) != 2:
         print(__doc__, file=sys.stderr)
@@ -153,7 +186,9 @@ def main(argv):
         need(path.exists(), f"{path} does not exist")
         ids, time, first, last = check_h5(path, np, h5py)
         if len(time) > 0:
-            check_xdmf(path.with_suffix(".xdmf"), np, meshio, ids, time, first, last)
+            xdmf = path.with_suffix(".xdmf")
+            check_xdmf(xdmf, np, meshio, ids, time, first, last)
+            check_vtk_xdmf2(xdmf, np, time, ids.shape[0], 4 * ids.shape[0], last)
     except CheckError as e:
         print(f"output check: FAILED: {path}: {e}", file=sys.stderr)
         return 1

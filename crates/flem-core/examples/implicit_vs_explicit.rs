@@ -12,6 +12,11 @@
 //! ```text
 //! cargo run --release -p flem-core --example implicit_vs_explicit -- --sizes 100,316,1000
 //! ```
+//!
+//! Other flags: `--repeats N` (3), `--tolerance R` (1e-5), `--young E` (1e10),
+//! `--explicit-max-elements N` (200000), `--implicit-only`, `--par-rayon` (factorise on
+//! the rayon pool), `--check-par` (compare the sequential and the rayon factorisation:
+//! time and bitwise equality).
 
 use std::time::Instant;
 
@@ -142,6 +147,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let tolerance: f64 = arg(&args, "--tolerance", 1e-5);
     let explicit_max: usize = arg(&args, "--explicit-max-elements", 200_000);
     let young: f64 = arg(&args, "--young", 1e10);
+    let implicit_only = args.iter().any(|a| a == "--implicit-only");
     let par = if args.iter().any(|a| a == "--par-rayon") {
         Par::Rayon
     } else {
@@ -218,6 +224,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
 
+        if implicit_only {
+            continue;
+        }
         let explicit = if n_el <= explicit_max {
             let mut times = Vec::new();
             let mut steps = 0;

@@ -7,9 +7,9 @@
 //! empty `/time` and `/step`) in memory, writes it to `<file>.tmp`, `fsync`s it
 //! and renames it into place, so a half-written file never carries the final
 //! name. It then opens one `hdf5-pure` read-write session
-//! ([`hdf5_pure::File::open_rw`]) and keeps it for the whole run, which holds an
-//! exclusive advisory lock on the file (readers are not blocked: they take no
-//! lock).
+//! ([`hdf5_pure::File::open_rw`]) and keeps it for the whole run; the session
+//! holds an exclusive advisory lock on the file (see [Reading a file that is
+//! being written](crate::output#reading-a-file-that-is-being-written)).
 //!
 //! Each [`H5Writer::write_frame`] stages the frame group with its attributes
 //! and datasets, one entry on `/time` and `/step` (`append_staged`) and every

@@ -28,14 +28,19 @@
 //!   included (meshio's `TimeSeriesReader` reads the geometry of the first
 //!   grid only, so the moving positions are available to it as point data).
 //!   `Other` fields (tables such as contacts) are left out.
-//! * `AttributeType` follows the component count: 1 `Scalar`, 2 and 3
-//!   `Vector`, 6 `Tensor6`, 9 `Tensor`, anything else (the 4-component
-//!   stress sxx, syy, sxy, szz) `Matrix`. ParaView's Xdmf3 reader takes the
-//!   number of components from the data (values / rows) whatever the type, so
-//!   a 2-component XY vector arrives as a 2-component array and stress as a
-//!   4-component array; for glyphs, which want 3 components, build one with
-//!   the Calculator (`displacement_X*iHat + displacement_Y*jHat`). meshio
-//!   ignores `AttributeType` and reads the dataset with its own shape.
+//! * `AttributeType` follows the component count: 1 `Scalar`, 6 `Tensor6`,
+//!   9 `Tensor`, anything else `Vector`, including the 2-component XY vectors
+//!   and the 4-component stress (sxx, syy, sxy, szz). ParaView's Xdmf3 reader
+//!   takes the number of components from the data (values / rows) whatever
+//!   the type, so vectors arrive with 2 components and stress with 4 (for
+//!   glyphs, which want 3, use the Calculator:
+//!   `displacement_X*iHat + displacement_Y*jHat`). ParaView's legacy "XDMF
+//!   Reader" (VTK's Xdmf2 `vtkXdmfReader`, checked with VTK 9.7) pads 2-component
+//!   vectors to 3 (x, y, 0), reads a 4-component `Vector` correctly (with a
+//!   harmless "Can not set attribute Vectors" warning), but misreads `Matrix`
+//!   (one tuple of 8 values for 2 elements), which is why stress is not
+//!   written as a `Matrix`. meshio ignores `AttributeType` and reads each
+//!   dataset with its own shape.
 //! * Number types: `Float` 8 (f64), `UInt` 4 (u32), `UChar` 1 (u8), `Int` 8
 //!   (i64).
 //!
@@ -246,12 +251,13 @@ impl XdmfDocument {
                 Center::Cell => ("Cell", ne),
                 Center::Other => continue,
             };
+            // See the module docs: "Vector" is the one type both ParaView
+            // readers take for any number of components.
             let kind = match field.components {
                 1 => "Scalar",
-                2 | 3 => "Vector",
                 6 => "Tensor6",
                 9 => "Tensor",
-                _ => "Matrix",
+                _ => "Vector",
             };
             let (data_type, precision) = match field.value_type {
                 ValueType::F64 => ("Float", 8),
@@ -401,7 +407,7 @@ mod tests {
             );
         }
         assert!(
-            xml.contains("<Attribute Name=\"stress\" AttributeType=\"Matrix\" Center=\"Cell\">")
+            xml.contains("<Attribute Name=\"stress\" AttributeType=\"Vector\" Center=\"Cell\">")
         );
         assert!(xml.contains(
             "<Attribute Name=\"displacement\" AttributeType=\"Vector\" Center=\"Node\">"
