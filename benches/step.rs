@@ -7,7 +7,9 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use flem::core::model::{DofKind, NodeCondition};
-use flem::core::{critical_time_step, ElasticParams, Material, Model, Par, Solver, State, StepParams};
+use flem::core::{
+    critical_time_step, ElasticParams, Material, Model, Par, Solver, State, StepParams,
+};
 use std::time::Duration;
 
 /// A gravity-loaded rectangle of `n x n` unit elements on a fixed base.
@@ -18,7 +20,13 @@ fn model(n: u32) -> (Model, State, f64) {
         young: 1e8,
         poisson: 0.3,
     });
-    let mut model = Model::new(&mesh.points, &mesh.elements, vec![0; mesh.elements.len()], vec![mat]).unwrap();
+    let mut model = Model::new(
+        &mesh.points,
+        &mesh.elements,
+        vec![0; mesh.elements.len()],
+        vec![mat],
+    )
+    .unwrap();
     model.gravity = [0.0, -9.81];
     let base = (0..model.nodes.len())
         .filter(|&en| model.nodes.reference[en][1] == 0.0)
@@ -67,7 +75,11 @@ fn bench_step(c: &mut Criterion) {
             let mut state = fresh.clone();
             solver.prepare(&model, &mut state).unwrap();
             group.bench_function(BenchmarkId::new("junction_pass", format!("{par:?}")), |b| {
-                b.iter(|| solver.integrate_groups(&model, &mut state, &params).unwrap())
+                b.iter(|| {
+                    solver
+                        .integrate_groups(&model, &mut state, &params)
+                        .unwrap()
+                })
             });
         }
         group.finish();

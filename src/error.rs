@@ -13,7 +13,7 @@ use thiserror::Error;
 pub enum FlemError {
     /// The scenario file is wrong (syntax, keys, values, sets).
     #[error("{0}")]
-    Scenario(#[from] ScenarioError),
+    Scenario(Box<ScenarioError>),
     /// The model cannot be built (inverted element, unstable time step, conflicts).
     #[error("{file}: {source}")]
     Model {
@@ -38,4 +38,11 @@ pub enum FlemError {
     /// Bad command-line use.
     #[error("{0}")]
     Usage(String),
+}
+
+impl From<ScenarioError> for FlemError {
+    fn from(e: ScenarioError) -> Self {
+        // Boxed: the error carries the scenario text and would bloat every Result.
+        FlemError::Scenario(Box::new(e))
+    }
 }

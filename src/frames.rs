@@ -1,7 +1,7 @@
 //! Writing frames of a running model to the HDF5 output (the observer side of a run).
 
 use flem_core::{Model, State};
-use flem_io::output::{FieldValues, Field, FrameData, H5Writer, OutputError};
+use flem_io::output::{Field, FieldValues, FrameData, H5Writer, OutputError};
 use flem_io::scenario::OutputInterval;
 
 /// Decides when to write and turns the state into output arrays; buffers are reused, so
@@ -37,7 +37,7 @@ impl FrameWriter {
     /// Whether the regular interval asks for a frame now.
     pub fn due(&self, state: &State) -> bool {
         match self.interval {
-            OutputInterval::Steps(n) => state.step % n == 0,
+            OutputInterval::Steps(n) => state.step.is_multiple_of(n),
             OutputInterval::Time(_) => state.time >= self.next_time,
         }
     }
@@ -48,7 +48,13 @@ impl FrameWriter {
     }
 
     /// Writes a frame of the current state.
-    pub fn write(&mut self, model: &Model, state: &State, stage: usize, stage_name: &str) -> Result<u64, OutputError> {
+    pub fn write(
+        &mut self,
+        model: &Model,
+        state: &State,
+        stage: usize,
+        stage_name: &str,
+    ) -> Result<u64, OutputError> {
         state.element_node_positions(model, &mut self.position);
         state.element_node_displacements(model, &mut self.displacement);
         state.element_node_velocities(model, &mut self.velocity);
@@ -57,7 +63,11 @@ impl FrameWriter {
         self.group.extend_from_slice(&model.nodes.group);
         let fields = [
             Field::node("position", 2, FieldValues::F64(flat2(&self.position))),
-            Field::node("displacement", 2, FieldValues::F64(flat2(&self.displacement))),
+            Field::node(
+                "displacement",
+                2,
+                FieldValues::F64(flat2(&self.displacement)),
+            ),
             Field::node("velocity", 2, FieldValues::F64(flat2(&self.velocity))),
             Field::cell("stress", 4, FieldValues::F64(flat4(&self.stress))),
             Field::node("group", 1, FieldValues::U32(&self.group)),

@@ -8,7 +8,11 @@ use flem::{check_scenario, run_scenario, FlemError, RunOptions};
 use miette::{LabeledSpan, MietteDiagnostic, NamedSource, Report};
 
 #[derive(Parser)]
-#[command(name = "flem", version, about = "FLEM-DEM analysis in 2D (plane strain, SI units)")]
+#[command(
+    name = "flem",
+    version,
+    about = "FLEM-DEM analysis in 2D (plane strain, SI units)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -97,5 +101,8 @@ fn scenario_report(s: &flem::io::scenario::ScenarioError) -> Report {
     if let Some(h) = &s.help {
         diag = diag.with_help(h.clone());
     }
-    Report::new(diag).with_source_code(NamedSource::new(s.file.display().to_string(), s.source.clone()))
+    Report::new(diag).with_source_code(NamedSource::new(
+        s.file.display().to_string(),
+        s.source.clone(),
+    ))
 }

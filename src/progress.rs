@@ -42,8 +42,10 @@ impl Progress {
                 None => {
                     bar.unset_length();
                     bar.set_style(
-                        ProgressStyle::with_template("{prefix} {spinner} step {pos}  {msg}  {per_sec}")
-                            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+                        ProgressStyle::with_template(
+                            "{prefix} {spinner} step {pos}  {msg}  {per_sec}",
+                        )
+                        .unwrap_or_else(|_| ProgressStyle::default_spinner()),
                     );
                 }
             }

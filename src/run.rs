@@ -3,7 +3,9 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use flem_core::stage::{run_stage, Control, StageKind, StageObserver, StageOutcome, StagePlan, StepInfo};
+use flem_core::stage::{
+    run_stage, Control, StageKind, StageObserver, StageOutcome, StagePlan, StepInfo,
+};
 use flem_core::{Model, Par, Solver, State};
 use flem_io::model_build::{build_model, BuiltModel};
 use flem_io::output::{FileHeader, H5Writer, MeshData};
@@ -70,7 +72,10 @@ impl std::fmt::Display for RunSummary {
             } else if s.outcome.converged {
                 "done".to_string()
             } else {
-                format!("NOT CONVERGED (ratio {:.3e} at the step limit)", s.outcome.unbalanced_ratio)
+                format!(
+                    "NOT CONVERGED (ratio {:.3e} at the step limit)",
+                    s.outcome.unbalanced_ratio
+                )
             };
             writeln!(
                 f,
@@ -116,10 +121,23 @@ pub fn check_scenario(path: &Path) -> Result<String, FlemError> {
         built.model.nodes.len(),
         mesh.regions.len()
     );
-    let _ = writeln!(out, "total mass: {:.6e} kg per m of thickness", built.model.total_mass());
+    let _ = writeln!(
+        out,
+        "total mass: {:.6e} kg per m of thickness",
+        built.model.total_mass()
+    );
     for (i, m) in scenario.materials.iter().enumerate() {
-        let n = built.model.element_material.iter().filter(|&&k| k as usize == i).count();
-        let _ = writeln!(out, "material `{}`: {:?}, density {} kg/m^3, {} elements", m.name, m.model, m.density, n);
+        let n = built
+            .model
+            .element_material
+            .iter()
+            .filter(|&&k| k as usize == i)
+            .count();
+        let _ = writeln!(
+            out,
+            "material `{}`: {:?}, density {} kg/m^3, {} elements",
+            m.name, m.model, m.density, n
+        );
     }
     let _ = writeln!(
         out,
@@ -132,7 +150,9 @@ pub fn check_scenario(path: &Path) -> Result<String, FlemError> {
                 tolerance,
                 max_steps,
                 method,
-            } => format!("equilibrium ({method:?}, ratio <= {tolerance:e}, at most {max_steps} steps)"),
+            } => format!(
+                "equilibrium ({method:?}, ratio <= {tolerance:e}, at most {max_steps} steps)"
+            ),
             StageKind::Dynamic { duration } => format!(
                 "dynamic, {duration} s ({} steps)",
                 flem_core::stage::dynamic_step_count(duration, s.dt)
@@ -162,7 +182,10 @@ pub fn run_scenario(options: &RunOptions) -> Result<RunSummary, FlemError> {
         critical_dt,
         ..
     } = built;
-    let output = options.output.clone().unwrap_or_else(|| scenario.output.file.clone());
+    let output = options
+        .output
+        .clone()
+        .unwrap_or_else(|| scenario.output.file.clone());
     let element_nodes: Vec<u32> = (0..model.nodes.len() as u32).collect();
     let reference: Vec<f64> = model.nodes.reference.as_flattened().to_vec();
     let writer = H5Writer::create(
@@ -219,7 +242,11 @@ pub fn run_scenario(options: &RunOptions) -> Result<RunSummary, FlemError> {
                     return Err(FlemError::Output(e));
                 }
                 let _ = observer.frames.close();
-                return Err(FlemError::Run { source, output, frames });
+                return Err(FlemError::Run {
+                    source,
+                    output,
+                    frames,
+                });
             }
         }
     }
@@ -245,7 +272,12 @@ struct RunObserver {
 }
 
 impl RunObserver {
-    fn write(&mut self, model: &Model, state: &State, stage: usize) -> flem_core::stage::ObserverResult<()> {
+    fn write(
+        &mut self,
+        model: &Model,
+        state: &State,
+        stage: usize,
+    ) -> flem_core::stage::ObserverResult<()> {
         match self.frames.write(model, state, stage, &self.stage_name) {
             Ok(_) => Ok(()),
             Err(e) => {
@@ -267,7 +299,9 @@ impl StageObserver for RunObserver {
     ) -> flem_core::stage::ObserverResult<()> {
         self.stage_name = plan.name.clone();
         let steps = match plan.kind {
-            StageKind::Dynamic { duration } => Some(flem_core::stage::dynamic_step_count(duration, plan.dt)),
+            StageKind::Dynamic { duration } => {
+                Some(flem_core::stage::dynamic_step_count(duration, plan.dt))
+            }
             StageKind::Equilibrium { .. } => None,
         };
         self.progress.start_stage(&plan.name, steps);
@@ -278,9 +312,17 @@ impl StageObserver for RunObserver {
         Ok(())
     }
 
-    fn step_done(&mut self, model: &Model, state: &State, info: &StepInfo) -> flem_core::stage::ObserverResult<Control> {
-        self.progress
-            .step(info.stage_step, state.time, info.ratio_checked.then_some(info.report.unbalanced_ratio));
+    fn step_done(
+        &mut self,
+        model: &Model,
+        state: &State,
+        info: &StepInfo,
+    ) -> flem_core::stage::ObserverResult<Control> {
+        self.progress.step(
+            info.stage_step,
+            state.time,
+            info.ratio_checked.then_some(info.report.unbalanced_ratio),
+        );
         if self.frames.due(state) {
             self.write(model, state, info.stage)?;
         }

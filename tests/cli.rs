@@ -24,7 +24,11 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn column_scenario() -> String {
-    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/column/column.toml")).unwrap()
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/column/column.toml"
+    ))
+    .unwrap()
 }
 
 #[test]
@@ -32,14 +36,29 @@ fn shipped_column_runs_and_reads_back_exactly() {
     let dir = scratch("column_run");
     let out = dir.join("column.h5");
     let status = flem()
-        .args(["run", concat!(env!("CARGO_MANIFEST_DIR"), "/data/column/column.toml"), "--quiet", "-o"])
+        .args([
+            "run",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/data/column/column.toml"),
+            "--quiet",
+            "-o",
+        ])
         .arg(&out)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&status.stdout);
-    assert!(status.status.success(), "flem run failed: {}", String::from_utf8_lossy(&status.stderr));
-    assert!(stdout.contains("stage `gravity`") && stdout.contains("done"), "{stdout}");
-    assert!(dir.join("column.xdmf").exists(), "no XDMF beside the HDF5 file");
+    assert!(
+        status.status.success(),
+        "flem run failed: {}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    assert!(
+        stdout.contains("stage `gravity`") && stdout.contains("done"),
+        "{stdout}"
+    );
+    assert!(
+        dir.join("column.xdmf").exists(),
+        "no XDMF beside the HDF5 file"
+    );
 
     // The same scenario in-process gives the state the file must hold, bit for bit.
     let (_, _, mut built) = build(&column_scenario());
@@ -52,7 +71,9 @@ fn shipped_column_runs_and_reads_back_exactly() {
     let frame = reader.frame(last).unwrap();
     assert_eq!(frame.step, built.state.step);
     let mut expected = Vec::new();
-    built.state.element_node_positions(&built.model, &mut expected);
+    built
+        .state
+        .element_node_positions(&built.model, &mut expected);
     let position = frame.f64_field("position").unwrap();
     assert_eq!(position.len(), 2 * expected.len());
     for (a, b) in position.iter().zip(expected.as_flattened()) {
@@ -60,7 +81,12 @@ fn shipped_column_runs_and_reads_back_exactly() {
     }
     let mut stress = Vec::new();
     built.state.element_stresses(&built.model, &mut stress);
-    for (a, b) in frame.f64_field("stress").unwrap().iter().zip(stress.as_flattened()) {
+    for (a, b) in frame
+        .f64_field("stress")
+        .unwrap()
+        .iter()
+        .zip(stress.as_flattened())
+    {
         assert_eq!(a.to_bits(), b.to_bits());
     }
     let times = reader.frame_times().unwrap();
@@ -71,7 +97,10 @@ fn shipped_column_runs_and_reads_back_exactly() {
 #[test]
 fn check_reports_the_model() {
     let out = flem()
-        .args(["check", concat!(env!("CARGO_MANIFEST_DIR"), "/data/column/column.toml")])
+        .args([
+            "check",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/data/column/column.toml"),
+        ])
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
@@ -109,7 +138,10 @@ fn unknown_key_names_file_line_and_key() {
 fn wrong_type_is_reported() {
     let text = column_scenario().replace("density = 2000.0", "density = \"heavy\"");
     let err = check_error("wrong_type", &text);
-    assert!(err.contains(&format!("bad.toml:{}:", line_of(&text, "heavy"))), "{err}");
+    assert!(
+        err.contains(&format!("bad.toml:{}:", line_of(&text, "heavy"))),
+        "{err}"
+    );
     assert!(err.contains("density"), "{err}");
 }
 
@@ -118,7 +150,10 @@ fn missing_material_is_reported() {
     let text = column_scenario().replace("material = \"soil\"", "material = \"rock\"");
     let err = check_error("missing_material", &text);
     assert!(err.contains("rock"), "{err}");
-    assert!(err.contains(&format!("bad.toml:{}:", line_of(&text, "\"rock\""))), "{err}");
+    assert!(
+        err.contains(&format!("bad.toml:{}:", line_of(&text, "\"rock\""))),
+        "{err}"
+    );
 }
 
 #[test]

@@ -61,7 +61,10 @@ duration = 0.05
 viscous_alpha = 2.0
 "#;
     let (_, _, mut built) = build(text);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         run_all(&mut built, par, |_, _, _| {});
     });
@@ -88,5 +91,8 @@ fn one_and_two_threads_give_identical_bits() {
     assert_eq!(seq.len(), two.len());
     assert!(seq == one, "sequential and 1-thread runs differ");
     let first = seq.iter().zip(&two).position(|(a, b)| a != b);
-    assert!(first.is_none(), "1 and 2 threads differ first at value {first:?}");
+    assert!(
+        first.is_none(),
+        "1 and 2 threads differ first at value {first:?}"
+    );
 }

@@ -30,7 +30,11 @@ max_steps = 100000
     );
     let (_, _, mut built) = build(&text);
     let outcomes = run_all(&mut built, Par::Rayon, |_, _, _| {});
-    assert!(outcomes[0].converged, "equilibrium not reached: {:?}", outcomes[0]);
+    assert!(
+        outcomes[0].converged,
+        "equilibrium not reached: {:?}",
+        outcomes[0]
+    );
     let model = &built.model;
     let state = &built.state;
     let mut stress = Vec::new();
@@ -38,8 +42,17 @@ max_steps = 100000
     let k0 = nu / (1.0 - nu);
     for (e, c) in reference_centroids(model).iter().enumerate() {
         let syy = -RHO_SOIL * G * (h - c[1]);
-        assert!(rel(stress[e][1], syy) < 0.01, "element {e}: syy {} vs {syy}", stress[e][1]);
-        assert!(rel(stress[e][0], k0 * syy) < 0.02, "element {e}: sxx {} vs {}", stress[e][0], k0 * syy);
+        assert!(
+            rel(stress[e][1], syy) < 0.01,
+            "element {e}: syy {} vs {syy}",
+            stress[e][1]
+        );
+        assert!(
+            rel(stress[e][0], k0 * syy) < 0.02,
+            "element {e}: sxx {} vs {}",
+            stress[e][0],
+            k0 * syy
+        );
     }
     let mut disp = Vec::new();
     state.element_node_displacements(model, &mut disp);
@@ -84,7 +97,14 @@ duration = {}
     assert!(peaks.len() >= 3, "found {} peaks", peaks.len());
     let spacing: Vec<f64> = peaks.windows(2).map(|w| w[1].0 - w[0].0).collect();
     let measured = spacing.iter().sum::<f64>() / spacing.len() as f64;
-    assert!(rel(measured, period) < 0.02, "period {measured} vs 4H/Vp = {period}");
+    assert!(
+        rel(measured, period) < 0.02,
+        "period {measured} vs 4H/Vp = {period}"
+    );
     let peak = -peaks[0].1;
-    assert!(rel(peak, 2.0 * static_settlement) < 0.03, "peak {peak} vs {}", 2.0 * static_settlement);
+    assert!(
+        rel(peak, 2.0 * static_settlement) < 0.03,
+        "peak {peak} vs {}",
+        2.0 * static_settlement
+    );
 }

@@ -20,14 +20,20 @@ fn distorted_grid(n: usize) -> (Vec<[f64; 2]>, Vec<[u32; 4]>) {
     let h = 1.0 / n as f64;
     let mut seed = 12345u64;
     let mut rand = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((seed >> 33) as f64 / (1u64 << 31) as f64) - 0.5
     };
     let mut points = Vec::new();
     for j in 0..=n {
         for i in 0..=n {
             let interior = i > 0 && i < n && j > 0 && j < n;
-            let (dx, dy) = if interior { (0.6 * h * rand(), 0.6 * h * rand()) } else { (0.0, 0.0) };
+            let (dx, dy) = if interior {
+                (0.6 * h * rand(), 0.6 * h * rand())
+            } else {
+                (0.0, 0.0)
+            };
             points.push([i as f64 * h + dx, j as f64 * h + dy]);
         }
     }
@@ -53,7 +59,10 @@ fn patch_test_linear_field_gives_uniform_stress_and_no_interior_force() {
             NodeCondition {
                 node: en as u32,
                 kind: [DofKind::Velocity; 2],
-                velocity: [l[0][0] * x[0] + l[0][1] * x[1], l[1][0] * x[0] + l[1][1] * x[1]],
+                velocity: [
+                    l[0][0] * x[0] + l[0][1] * x[1],
+                    l[1][0] * x[0] + l[1][1] * x[1],
+                ],
                 curve: None,
             }
         })
@@ -70,15 +79,27 @@ fn patch_test_linear_field_gives_uniform_stress_and_no_interior_force() {
     };
     solver.step(&model, &mut state, &params).unwrap();
     // Expected: the gradient of v on the mid-step configuration, G = L (I + L/2)^-1.
-    let a = [[1.0 + 0.5 * l[0][0], 0.5 * l[0][1]], [0.5 * l[1][0], 1.0 + 0.5 * l[1][1]]];
+    let a = [
+        [1.0 + 0.5 * l[0][0], 0.5 * l[0][1]],
+        [0.5 * l[1][0], 1.0 + 0.5 * l[1][1]],
+    ];
     let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-    let inv = [[a[1][1] / det, -a[0][1] / det], [-a[1][0] / det, a[0][0] / det]];
+    let inv = [
+        [a[1][1] / det, -a[0][1] / det],
+        [-a[1][0] / det, a[0][0] / det],
+    ];
     let g = [
-        [l[0][0] * inv[0][0] + l[0][1] * inv[1][0], l[0][0] * inv[0][1] + l[0][1] * inv[1][1]],
-        [l[1][0] * inv[0][0] + l[1][1] * inv[1][0], l[1][0] * inv[0][1] + l[1][1] * inv[1][1]],
+        [
+            l[0][0] * inv[0][0] + l[0][1] * inv[1][0],
+            l[0][0] * inv[0][1] + l[0][1] * inv[1][1],
+        ],
+        [
+            l[1][0] * inv[0][0] + l[1][1] * inv[1][0],
+            l[1][0] * inv[0][1] + l[1][1] * inv[1][1],
+        ],
     ];
     let c = soil().kernel_constants();
-    let mut expected = c.elastic_increment([g[0][0], g[1][1], g[0][1] + g[1][0]]);
+    let expected = c.elastic_increment([g[0][0], g[1][1], g[0][1] + g[1][0]]);
     // The spin of the step rotates the fresh increment only to second order; it was zero
     // before the step, so the stress is the increment itself.
     let scale = expected.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -94,9 +115,11 @@ fn patch_test_linear_field_gives_uniform_stress_and_no_interior_force() {
             }
         }
     }
-    expected[0] = 0.0;
     // Uniform stress is in equilibrium: the element forces cancel at every interior point.
-    let fmax = state.force.iter().fold(0.0f64, |m, f| m.max(f[0].abs()).max(f[1].abs()));
+    let fmax = state
+        .force
+        .iter()
+        .fold(0.0f64, |m, f| m.max(f[0].abs()).max(f[1].abs()));
     for g in 0..model.groups.len() {
         let members = model.groups.members_of(g);
         if members.len() == 4 {
@@ -104,7 +127,10 @@ fn patch_test_linear_field_gives_uniform_stress_and_no_interior_force() {
                 let f = state.force[en as usize];
                 [s[0] + f[0], s[1] + f[1]]
             });
-            assert!(sum[0].abs().max(sum[1].abs()) < 1e-10 * fmax, "interior point {g}: {sum:?}");
+            assert!(
+                sum[0].abs().max(sum[1].abs()) < 1e-10 * fmax,
+                "interior point {g}: {sum:?}"
+            );
         }
     }
 }
@@ -215,10 +241,17 @@ duration = {dur}
             .map(|((m, a), b)| 0.5 * m * (a[0] * b.v[0] + a[1] * b.v[1]))
             .sum();
         energies.push(kinetic + u_n);
-        previous = Some((state.motion.iter().map(|m| m.v).collect(), strain_energy(model, state)));
+        previous = Some((
+            state.motion.iter().map(|m| m.v).collect(),
+            strain_energy(model, state),
+        ));
     });
     let e0 = energies[0];
     let worst = energies.iter().map(|e| rel(*e, e0)).fold(0.0, f64::max);
-    assert!(worst < 0.01, "total energy drifted by {:.3}%", 100.0 * worst);
+    assert!(
+        worst < 0.01,
+        "total energy drifted by {:.3}%",
+        100.0 * worst
+    );
     assert!(energies.len() > 100);
 }

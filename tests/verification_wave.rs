@@ -45,14 +45,22 @@ duration = {dur}
     let gauge_depth = h - centroids[gauge][1];
     let mut history = Vec::new();
     run_all(&mut built, Par::Rayon, |model, state, _| {
-        let s = flem::core::element::mean_stress(&state.corners(model, gauge), &state.stress[gauge]);
+        let s =
+            flem::core::element::mean_stress(&state.corners(model, gauge), &state.stress[gauge]);
         history.push((state.time, s[1]));
     });
     let jump = RHO_SOIL * vp * v0;
     // Arrival: first time the gauge carries half the jump.
-    let arrival = history.iter().find(|(_, s)| -s >= 0.5 * jump).expect("front never arrived").0;
+    let arrival = history
+        .iter()
+        .find(|(_, s)| -s >= 0.5 * jump)
+        .expect("front never arrived")
+        .0;
     let expected = gauge_depth / vp;
-    assert!(rel(arrival, expected) < 0.02, "arrival {arrival} s vs L/Vp = {expected} s");
+    assert!(
+        rel(arrival, expected) < 0.02,
+        "arrival {arrival} s vs L/Vp = {expected} s"
+    );
     // Plateau behind the front (before the reflection from the base comes back).
     let plateau: Vec<f64> = history
         .iter()
@@ -61,5 +69,8 @@ duration = {dur}
         .collect();
     assert!(plateau.len() > 10);
     let mean = plateau.iter().sum::<f64>() / plateau.len() as f64;
-    assert!(rel(mean, jump) < 0.03, "stress jump {mean} Pa vs rho Vp v0 = {jump} Pa");
+    assert!(
+        rel(mean, jump) < 0.03,
+        "stress jump {mean} Pa vs rho Vp v0 = {jump} Pa"
+    );
 }

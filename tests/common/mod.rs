@@ -4,7 +4,9 @@
 
 use std::path::Path;
 
-use flem::core::stage::{run_stage, Control, ObserverResult, StageObserver, StageOutcome, StagePlan, StepInfo};
+use flem::core::stage::{
+    run_stage, Control, ObserverResult, StageObserver, StageOutcome, StagePlan, StepInfo,
+};
 use flem::core::{Model, Par, Solver, State};
 use flem::io::mesh::Mesh;
 use flem::io::model_build::{build_model, BuiltModel};
@@ -12,7 +14,8 @@ use flem::io::scenario::Scenario;
 
 /// Parses scenario text and builds its model (panics with the error text on failure).
 pub fn build(text: &str) -> (Scenario, Mesh, BuiltModel) {
-    let scenario = Scenario::from_str(text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let scenario =
+        Scenario::from_str(text, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}"));
     let mesh = scenario.build_mesh().unwrap_or_else(|e| panic!("{e}"));
     let built = build_model(&scenario, &mesh).unwrap_or_else(|e| panic!("{e}"));
     (scenario, mesh, built)
@@ -22,14 +25,32 @@ pub fn build(text: &str) -> (Scenario, Mesh, BuiltModel) {
 pub struct EachStep<F: FnMut(&Model, &State, &StepInfo)>(pub F);
 
 impl<F: FnMut(&Model, &State, &StepInfo)> StageObserver for EachStep<F> {
-    fn stage_started(&mut self, _: usize, _: &StagePlan, _: &Model, _: &State) -> ObserverResult<()> {
+    fn stage_started(
+        &mut self,
+        _: usize,
+        _: &StagePlan,
+        _: &Model,
+        _: &State,
+    ) -> ObserverResult<()> {
         Ok(())
     }
-    fn step_done(&mut self, model: &Model, state: &State, info: &StepInfo) -> ObserverResult<Control> {
+    fn step_done(
+        &mut self,
+        model: &Model,
+        state: &State,
+        info: &StepInfo,
+    ) -> ObserverResult<Control> {
         (self.0)(model, state, info);
         Ok(Control::Continue)
     }
-    fn stage_finished(&mut self, _: usize, _: &StagePlan, _: &Model, _: &State, _: &StageOutcome) -> ObserverResult<()> {
+    fn stage_finished(
+        &mut self,
+        _: usize,
+        _: &StagePlan,
+        _: &Model,
+        _: &State,
+        _: &StageOutcome,
+    ) -> ObserverResult<()> {
         Ok(())
     }
 }
@@ -81,7 +102,14 @@ pub fn rel(a: f64, b: f64) -> f64 {
 
 /// Column scenario text: `width` x `height` m, `nx` x `ny` elements, rollers on the
 /// sides, fixed base, with the given stage tables appended.
-pub fn column_text(width: f64, height: f64, nx: u32, ny: u32, gravity: bool, stages: &str) -> String {
+pub fn column_text(
+    width: f64,
+    height: f64,
+    nx: u32,
+    ny: u32,
+    gravity: bool,
+    stages: &str,
+) -> String {
     format!(
         r#"
 gravity = [0.0, {g}]

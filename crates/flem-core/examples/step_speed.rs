@@ -4,8 +4,14 @@ use flem_core::*;
 use std::time::Instant;
 
 fn main() {
-    let n: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(1000);
-    let steps: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(20);
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1000);
+    let steps: usize = std::env::args()
+        .nth(2)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
     let mut points = Vec::new();
     for j in 0..=n {
         for i in 0..=n {
@@ -19,12 +25,21 @@ fn main() {
             elements.push([id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)]);
         }
     }
-    let mat = Material::Elastic(ElasticParams { density: 2000.0, young: 1e8, poisson: 0.3 });
+    let mat = Material::Elastic(ElasticParams {
+        density: 2000.0,
+        young: 1e8,
+        poisson: 0.3,
+    });
     let mut model = Model::new(&points, &elements, vec![0; elements.len()], vec![mat]).unwrap();
     model.gravity = [0.0, -9.81];
     let conds: Vec<_> = (0..model.nodes.len())
         .filter(|&en| model.nodes.reference[en][1] == 0.0)
-        .map(|en| NodeCondition { node: en as u32, kind: [DofKind::Fixed; 2], velocity: [0.0; 2], curve: None })
+        .map(|en| NodeCondition {
+            node: en as u32,
+            kind: [DofKind::Fixed; 2],
+            velocity: [0.0; 2],
+            curve: None,
+        })
         .collect();
     model.set_stage_loads(conds, vec![], vec![]).unwrap();
     let mut state = State::at_rest(&model);
@@ -32,7 +47,12 @@ fn main() {
     for par in [Par::Seq, Par::Rayon] {
         let mut solver = Solver::new(&model, par);
         solver.prepare(&model, &mut state).unwrap();
-        let params = StepParams { dt: 0.5 * dtc, local_damping: 0.8, viscous_alpha: 0.0, track_unbalanced: false };
+        let params = StepParams {
+            dt: 0.5 * dtc,
+            local_damping: 0.8,
+            viscous_alpha: 0.0,
+            track_unbalanced: false,
+        };
         let mut times = Vec::new();
         for _ in 0..3 {
             let t = Instant::now();
@@ -43,6 +63,10 @@ fn main() {
         }
         times.sort_by(f64::total_cmp);
         let rate = (elements.len() * steps) as f64 / times[1];
-        println!("{par:?}: {} elements, {:.2} M element-steps/s (median of 3)", elements.len(), rate / 1e6);
+        println!(
+            "{par:?}: {} elements, {:.2} M element-steps/s (median of 3)",
+            elements.len(),
+            rate / 1e6
+        );
     }
 }

@@ -22,7 +22,10 @@ impl TimeCurve {
                 ));
             }
         }
-        if points.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+        if points
+            .iter()
+            .any(|p| !p[0].is_finite() || !p[1].is_finite())
+        {
             return Err("time curve points must be finite numbers".into());
         }
         Ok(Self {

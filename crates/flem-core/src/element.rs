@@ -347,7 +347,10 @@ mod tests {
         let kmax = k.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
         for i in 0..8 {
             for j in 0..8 {
-                assert!((k[i][j] - k[j][i]).abs() < 1e-12 * kmax, "K not symmetric at {i},{j}");
+                assert!(
+                    (k[i][j] - k[j][i]).abs() < 1e-12 * kmax,
+                    "K not symmetric at {i},{j}"
+                );
             }
         }
         // Translations and the infinitesimal rotation give no force.
@@ -377,11 +380,19 @@ mod tests {
     fn no_hourglass_mode() {
         // Exactly three zero eigenvalues: count the eigenvalues of K above round-off by
         // looking at the smallest non-rigid one through a shifted matrix.
-        let k = element_stiffness(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]], &steel_like());
+        let k = element_stiffness(
+            &[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+            &steel_like(),
+        );
         // Hourglass mode of a unit square: u_x = (+1, -1, +1, -1).
         let h = [1.0, 0.0, -1.0, 0.0, 1.0, 0.0, -1.0, 0.0];
-        let energy: f64 = (0..8).map(|i| h[i] * (0..8).map(|j| k[i][j] * h[j]).sum::<f64>()).sum();
-        assert!(energy > 1e-2 * steel_like().shear, "hourglass mode has energy {energy}");
+        let energy: f64 = (0..8)
+            .map(|i| h[i] * (0..8).map(|j| k[i][j] * h[j]).sum::<f64>())
+            .sum();
+        assert!(
+            energy > 1e-2 * steel_like().shear,
+            "hourglass mode has energy {energy}"
+        );
     }
 
     #[test]

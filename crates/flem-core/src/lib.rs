@@ -25,10 +25,16 @@ pub mod timestep;
 
 pub use curve::TimeCurve;
 pub use error::{CoreError, Result};
-pub use implicit::{solve_elastic_equilibrium, solve_elastic_equilibrium_with, ImplicitOptions, ImplicitReport, StressUpdate};
+pub use implicit::{
+    solve_elastic_equilibrium, solve_elastic_equilibrium_with, ImplicitOptions, ImplicitReport,
+    StressUpdate,
+};
 pub use material::{ElasticParams, Material};
 pub use model::{DofKind, EdgePressure, Model, Motion, NodalForce, NodeCondition, State};
 pub use par::Par;
-pub use stage::{run_stage, Control, EquilibriumMethod, StageKind, StageObserver, StageOutcome, StagePlan, StepInfo};
+pub use stage::{
+    run_stage, Control, EquilibriumMethod, StageKind, StageObserver, StageOutcome, StagePlan,
+    StepInfo,
+};
 pub use step::{Solver, StepParams, StepReport};
 pub use timestep::{choose_time_step, critical_time_step, TimeStepChoice};

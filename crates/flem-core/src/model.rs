@@ -217,12 +217,16 @@ impl Model {
         for (e, corners) in elements.iter().enumerate() {
             let mat = element_material[e] as usize;
             let material = materials.get(mat).ok_or_else(|| {
-                CoreError::InvalidModel(format!("element {e} uses material {mat}, which does not exist"))
+                CoreError::InvalidModel(format!(
+                    "element {e} uses material {mat}, which does not exist"
+                ))
             })?;
             let mut x = [[0.0; 2]; 4];
             for (k, &p) in corners.iter().enumerate() {
                 x[k] = *points.get(p as usize).ok_or_else(|| {
-                    CoreError::InvalidModel(format!("element {e} refers to mesh point {p}, which does not exist"))
+                    CoreError::InvalidModel(format!(
+                        "element {e} refers to mesh point {p}, which does not exist"
+                    ))
                 })?;
             }
             let g = triangle_geometry(&x);
@@ -268,7 +272,13 @@ impl Model {
     /// must be dense (`0..n_groups`, each used). Called at setup and after a separation,
     /// between steps only.
     pub fn rebuild_groups(&mut self) -> Result<()> {
-        let n_groups = self.nodes.group.iter().map(|&g| g as usize + 1).max().unwrap_or(0);
+        let n_groups = self
+            .nodes
+            .group
+            .iter()
+            .map(|&g| g as usize + 1)
+            .max()
+            .unwrap_or(0);
         let mut count = vec![0u32; n_groups + 1];
         for &g in &self.nodes.group {
             count[g as usize + 1] += 1;
@@ -409,10 +419,17 @@ impl State {
     /// Displacement of every element node from its reference position.
     pub fn element_node_displacements(&self, model: &Model, out: &mut Vec<[f64; 2]>) {
         out.clear();
-        out.extend(model.nodes.group.iter().zip(&model.nodes.reference).map(|(&g, r)| {
-            let x = self.motion[g as usize].x;
-            [x[0] - r[0], x[1] - r[1]]
-        }));
+        out.extend(
+            model
+                .nodes
+                .group
+                .iter()
+                .zip(&model.nodes.reference)
+                .map(|(&g, r)| {
+                    let x = self.motion[g as usize].x;
+                    [x[0] - r[0], x[1] - r[1]]
+                }),
+        );
     }
 
     /// Velocity of every element node.
@@ -425,7 +442,8 @@ impl State {
     pub fn element_stresses(&self, model: &Model, out: &mut Vec<[f64; 4]>) {
         out.clear();
         out.extend(
-            (0..model.n_elements()).map(|e| crate::element::mean_stress(&self.corners(model, e), &self.stress[e])),
+            (0..model.n_elements())
+                .map(|e| crate::element::mean_stress(&self.corners(model, e), &self.stress[e])),
         );
     }
 

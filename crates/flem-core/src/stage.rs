@@ -102,9 +102,20 @@ pub struct StageOutcome {
 /// Receives the progress of a run (output, progress bars, monitors).
 pub trait StageObserver {
     /// Before the first step of a stage (after resets and loads are in place).
-    fn stage_started(&mut self, stage: usize, plan: &StagePlan, model: &Model, state: &State) -> ObserverResult<()>;
+    fn stage_started(
+        &mut self,
+        stage: usize,
+        plan: &StagePlan,
+        model: &Model,
+        state: &State,
+    ) -> ObserverResult<()>;
     /// After every step.
-    fn step_done(&mut self, model: &Model, state: &State, info: &StepInfo) -> ObserverResult<Control>;
+    fn step_done(
+        &mut self,
+        model: &Model,
+        state: &State,
+        info: &StepInfo,
+    ) -> ObserverResult<Control>;
     /// After the last step of a stage.
     fn stage_finished(
         &mut self,
@@ -161,7 +172,11 @@ pub fn run_stage(
     observer: &mut dyn StageObserver,
     implicit: Option<ImplicitSolve>,
 ) -> std::result::Result<StageOutcome, RunError> {
-    model.set_stage_loads(plan.conditions.clone(), plan.nodal_forces.clone(), plan.pressures.clone())?;
+    model.set_stage_loads(
+        plan.conditions.clone(),
+        plan.nodal_forces.clone(),
+        plan.pressures.clone(),
+    )?;
     if plan.reset_displacement {
         state.reset_displacement(model);
     }
@@ -192,7 +207,9 @@ pub fn run_stage(
             ..
         } => {
             let solve = implicit.ok_or_else(|| {
-                CoreError::Implicit("this build has no implicit solver; use method = \"explicit\"".into())
+                CoreError::Implicit(
+                    "this build has no implicit solver; use method = \"explicit\"".into(),
+                )
             })?;
             solve(model, state)?;
             solver.prepare(model, state)?;
@@ -201,12 +218,14 @@ pub fn run_stage(
             outcome.converged = true;
         }
         StageKind::Equilibrium {
-            tolerance, max_steps, ..
+            tolerance,
+            max_steps,
+            ..
         } => {
             outcome.converged = false;
             let mut ratio = f64::INFINITY;
             while outcome.steps < max_steps {
-                let check = (outcome.steps + 1) % RATIO_CHECK_EVERY == 0;
+                let check = (outcome.steps + 1).is_multiple_of(RATIO_CHECK_EVERY);
                 let p = StepParams {
                     track_unbalanced: check,
                     ..params
@@ -223,7 +242,11 @@ pub fn run_stage(
                     ratio_checked: check,
                     stage_steps_planned: max_steps,
                 };
-                if observer.step_done(model, state, &info).map_err(RunError::Observer)? == Control::Stop {
+                if observer
+                    .step_done(model, state, &info)
+                    .map_err(RunError::Observer)?
+                    == Control::Stop
+                {
                     outcome.stopped = true;
                     break;
                 }
@@ -239,7 +262,11 @@ pub fn run_stage(
             let n_steps = dynamic_step_count(duration, plan.dt);
             for k in 1..=n_steps {
                 // The time is t0 + k dt (not a running sum), so the stage ends on its time.
-                let t_target = if k == n_steps { t0 + duration } else { t0 + k as f64 * plan.dt };
+                let t_target = if k == n_steps {
+                    t0 + duration
+                } else {
+                    t0 + k as f64 * plan.dt
+                };
                 let p = StepParams {
                     dt: t_target - state.time,
                     ..params
@@ -254,7 +281,11 @@ pub fn run_stage(
                     ratio_checked: false,
                     stage_steps_planned: n_steps,
                 };
-                if observer.step_done(model, state, &info).map_err(RunError::Observer)? == Control::Stop {
+                if observer
+                    .step_done(model, state, &info)
+                    .map_err(RunError::Observer)?
+                    == Control::Stop
+                {
                     outcome.stopped = true;
                     break;
                 }

@@ -97,7 +97,8 @@ impl Solver {
 
     /// Resizes the scratch buffers after the model changed (between steps only).
     pub fn resize(&mut self, model: &Model) {
-        self.group_partials = vec![GroupPartial::default(); model.groups.len().div_ceil(GROUP_CHUNK)];
+        self.group_partials =
+            vec![GroupPartial::default(); model.groups.len().div_ceil(GROUP_CHUNK)];
         self.element_faults = vec![None; model.n_elements().div_ceil(ELEMENT_CHUNK)];
         self.curve_velocity = vec![1.0; model.curves.len()];
         self.curve_load = vec![1.0; model.curves.len()];
@@ -126,7 +127,12 @@ impl Solver {
     }
 
     /// Advances the state by one step (see the module docs for the stages).
-    pub fn step(&mut self, model: &Model, state: &mut State, params: &StepParams) -> Result<StepReport> {
+    pub fn step(
+        &mut self,
+        model: &Model,
+        state: &mut State,
+        params: &StepParams,
+    ) -> Result<StepReport> {
         let dt = params.dt;
         let t_half = state.time + 0.5 * dt;
         let t_end = state.time + dt;
@@ -145,7 +151,12 @@ impl Solver {
 
     /// Stage 1: gather, damp, constrain, integrate (eqs. 1-3). Public for the benches;
     /// [`Solver::step`] is the entry point.
-    pub fn integrate_groups(&mut self, model: &Model, state: &mut State, params: &StepParams) -> Result<StepReport> {
+    pub fn integrate_groups(
+        &mut self,
+        model: &Model,
+        state: &mut State,
+        params: &StepParams,
+    ) -> Result<StepReport> {
         let groups = &model.groups;
         let force = &state.force;
         let gravity = model.gravity;
@@ -157,13 +168,17 @@ impl Solver {
         let alpha = params.local_damping;
         let track = params.track_unbalanced;
 
-        let body = |chunk_index: usize, motion: &mut [Motion], reaction: &mut [[f64; 2]], partial: &mut GroupPartial| {
+        let body = |chunk_index: usize,
+                    motion: &mut [Motion],
+                    reaction: &mut [[f64; 2]],
+                    partial: &mut GroupPartial| {
             let mut p = GroupPartial::default();
             let g0 = chunk_index * GROUP_CHUNK;
             for (i, (m, r)) in motion.iter_mut().zip(reaction.iter_mut()).enumerate() {
                 let g = g0 + i;
                 let mass = groups.mass[g];
-                let members = &groups.members[groups.start[g] as usize..groups.start[g + 1] as usize];
+                let members =
+                    &groups.members[groups.start[g] as usize..groups.start[g + 1] as usize];
                 let mut f = [mass * gravity[0], mass * gravity[1]];
                 let mut applied = mass * g_norm;
                 for &en in members {
@@ -185,7 +200,9 @@ impl Solver {
                             (damp_old * v_old + dt * fd / mass) * damp_new
                         }
                         DofKind::Fixed => 0.0,
-                        DofKind::Velocity => dof.velocity[d] * curve_factor_of(curve_velocity, dof.curve[d]),
+                        DofKind::Velocity => {
+                            dof.velocity[d] * curve_factor_of(curve_velocity, dof.curve[d])
+                        }
                     };
                     r[d] = match dof.kind[d] {
                         DofKind::Free => 0.0,
@@ -200,7 +217,12 @@ impl Solver {
                     p.n_free += 1;
                 }
                 p.kinetic += 0.5 * mass * (m.v[0] * m.v[0] + m.v[1] * m.v[1]);
-                if p.fault.is_none() && !(m.x[0].is_finite() && m.x[1].is_finite() && m.v[0].is_finite() && m.v[1].is_finite()) {
+                if p.fault.is_none()
+                    && !(m.x[0].is_finite()
+                        && m.x[1].is_finite()
+                        && m.v[0].is_finite()
+                        && m.v[1].is_finite())
+                {
                     p.fault = Some(g as u32);
                 }
             }

@@ -16,12 +16,22 @@ pub fn critical_time_step(model: &Model, state: &State) -> (f64, u32) {
         .map(|e| {
             let x = state.corners(model, e);
             let mat = model.element_material[e] as usize;
-            let dt = element_critical_dt(&x, &model.constants[mat], model.materials[mat].elastic().density);
+            let dt = element_critical_dt(
+                &x,
+                &model.constants[mat],
+                model.materials[mat].elastic().density,
+            );
             (dt, e as u32)
         })
         .reduce(
             || (f64::INFINITY, u32::MAX),
-            |a, b| if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) { b } else { a },
+            |a, b| {
+                if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) {
+                    b
+                } else {
+                    a
+                }
+            },
         )
 }
 
@@ -41,7 +51,11 @@ pub enum TimeStepChoice {
 pub fn choose_time_step(model: &Model, state: &State, choice: TimeStepChoice) -> Result<f64> {
     let (critical, element) = critical_time_step(model, state);
     match choice {
-        TimeStepChoice::Fixed(dt) if dt > critical => Err(CoreError::UnstableTimeStep { dt, critical, element }),
+        TimeStepChoice::Fixed(dt) if dt > critical => Err(CoreError::UnstableTimeStep {
+            dt,
+            critical,
+            element,
+        }),
         TimeStepChoice::Fixed(dt) => Ok(dt),
         TimeStepChoice::Auto { safety } => Ok(safety * critical),
     }

@@ -3,7 +3,10 @@
 
 use flem_core::model::{DofKind, EdgePressure, NodalForce, NodeCondition};
 use flem_core::stage::{EquilibriumMethod as CoreMethod, StageKind as CoreStageKind, StagePlan};
-use flem_core::{choose_time_step, critical_time_step, CoreError, ElasticParams, Material, Model, State, TimeCurve, TimeStepChoice};
+use flem_core::{
+    choose_time_step, critical_time_step, CoreError, ElasticParams, Material, Model, State,
+    TimeCurve, TimeStepChoice,
+};
 
 use crate::mesh::Mesh;
 use crate::scenario::{EquilibriumMethod, MaterialModel, Scenario, StageKind, TimeStep};
@@ -40,12 +43,20 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
             }),
         })
         .collect();
-    let mut model = Model::new(&mesh.points, &mesh.elements, mesh.element_material.clone(), materials)?;
+    let mut model = Model::new(
+        &mesh.points,
+        &mesh.elements,
+        mesh.element_material.clone(),
+        materials,
+    )?;
     model.gravity = scenario.gravity;
     model.curves = scenario
         .curves
         .iter()
-        .map(|c| TimeCurve::new(&c.points).map_err(|e| CoreError::InvalidModel(format!("curve `{}`: {e}", c.name))))
+        .map(|c| {
+            TimeCurve::new(&c.points)
+                .map_err(|e| CoreError::InvalidModel(format!("curve `{}`: {e}", c.name)))
+        })
         .collect::<Result<_, _>>()?;
 
     let nodes_at = JunctionIndex::new(&model);
@@ -209,6 +220,7 @@ impl JunctionIndex {
     }
 
     fn of(&self, junction: u32) -> &[u32] {
-        &self.nodes[self.start[junction as usize] as usize..self.start[junction as usize + 1] as usize]
+        &self.nodes
+            [self.start[junction as usize] as usize..self.start[junction as usize + 1] as usize]
     }
 }
