@@ -174,3 +174,66 @@ fn empty_node_set_is_reported() {
     assert!(err.contains("nowhere"), "{err}");
     assert!(err.contains("empty") || err.contains("no point"), "{err}");
 }
+
+#[test]
+fn inverted_element_stops_the_run_and_keeps_the_frames() {
+    // The top-right corner of a single element is driven down through the element: it
+    // turns inside out in the dynamic stage.
+    let dir = scratch("inverted");
+    let path = dir.join("crush.toml");
+    std::fs::write(
+        &path,
+        r#"
+[[mesh.region]]
+name = "block"
+kind = "rectangle"
+origin = [0.0, 0.0]
+size = [1.0, 1.0]
+divisions = [1, 1]
+material = "soil"
+
+[[material]]
+name = "soil"
+model = "elastic"
+density = 2000.0
+young = 1.0e8
+poisson = 0.3
+
+[[mesh.node_set]]
+name = "corner"
+point = [1.0, 1.0]
+
+[[boundary]]
+nodes = "bottom"
+fix = "xy"
+
+[[boundary]]
+nodes = "corner"
+velocity = [-30.0, -30.0]
+velocity_components = "xy"
+
+[[stage]]
+name = "crush"
+kind = "dynamic"
+duration = 0.2
+
+[output]
+every_steps = 1
+"#,
+    )
+    .unwrap();
+    let out = flem().arg("run").arg(&path).arg("--quiet").output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "the run should have stopped");
+    assert!(err.contains("element 0 inverted at step"), "{err}");
+    assert!(err.contains("t = "), "{err}");
+    // Every frame written before the fault reads back.
+    let reader = H5Reader::open(&dir.join("crush.h5")).unwrap();
+    let n = reader.frame_count();
+    assert!(n >= 2, "only {n} frames");
+    for i in 0..n {
+        let frame = reader.frame(i).unwrap();
+        assert!(frame.f64_field("position").unwrap().iter().all(|v| v.is_finite()));
+    }
+    assert!(err.contains(&format!("({n} frames)")), "{err}");
+}

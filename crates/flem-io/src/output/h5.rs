@@ -2005,6 +2005,10 @@ mod tests {
 
     /// Per-frame cost against the number of frames already written.
     /// `cargo test -p flem-io --lib perf_many_frames -- --ignored --nocapture`
+    ///
+    /// Environment: `FLEM_PERF_FRAMES` (default 200) frames per run,
+    /// `FLEM_PERF_ONLY_FAST` to run only the no-fsync, no-XDMF variant,
+    /// `FLEM_PERF_KEEP=path.h5` to keep the file (and its `.xdmf`).
     #[test]
     #[ignore = "timing; run by hand"]
     fn perf_many_frames() {
