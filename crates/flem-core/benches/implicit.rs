@@ -79,9 +79,10 @@ fn implicit(c: &mut Criterion) {
     let mut group = c.benchmark_group("implicit");
     group
         .sample_size(10)
-        .warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_secs(20));
+        .warm_up_time(Duration::from_millis(500));
     for n in sizes {
+        // Ten samples of one solve each fit: ~1.2 s at 100k, ~42 s at 1M (2 cores).
+        group.measurement_time(Duration::from_secs(if n >= 1000 { 450 } else { 20 }));
         let (model, at_rest) = block(n);
         group.bench_function(BenchmarkId::from_parameter(n * n), |b| {
             b.iter_custom(|iters| {
