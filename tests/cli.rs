@@ -222,7 +222,12 @@ every_steps = 1
 "#,
     )
     .unwrap();
-    let out = flem().arg("run").arg(&path).arg("--quiet").output().unwrap();
+    let out = flem()
+        .arg("run")
+        .arg(&path)
+        .arg("--quiet")
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "the run should have stopped");
     assert!(err.contains("element 0 inverted at step"), "{err}");
@@ -233,7 +238,11 @@ every_steps = 1
     assert!(n >= 2, "only {n} frames");
     for i in 0..n {
         let frame = reader.frame(i).unwrap();
-        assert!(frame.f64_field("position").unwrap().iter().all(|v| v.is_finite()));
+        assert!(frame
+            .f64_field("position")
+            .unwrap()
+            .iter()
+            .all(|v| v.is_finite()));
     }
     assert!(err.contains(&format!("({n} frames)")), "{err}");
 }

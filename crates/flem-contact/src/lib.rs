@@ -52,7 +52,10 @@ impl LocalPoint {
     /// Eq. (6): the node lies over the edge (`0 <= x' <= L`) and has crossed it
     /// (`0 <= y' <= depth_limit`).
     pub fn touches(&self, depth_limit: f64) -> bool {
-        self.along >= 0.0 && self.along <= self.length && self.normal >= 0.0 && self.normal <= depth_limit
+        self.along >= 0.0
+            && self.along <= self.length
+            && self.normal >= 0.0
+            && self.normal <= depth_limit
     }
 
     /// Weight of node `j` at the contact point, `x'_p / x'_j` (eqs. 7, 11-12); node `i`
