@@ -108,3 +108,50 @@ duration = {}
         2.0 * static_settlement
     );
 }
+
+/// Mass-proportional viscous damping `alpha_m` makes every mode decay as
+/// `exp(-alpha_m t / 2)` (damping ratio `alpha_m / 2 omega` in each mode), so the swing
+/// of the column about its static settlement shrinks by `exp(-alpha_m T / 2)` per period.
+#[test]
+fn viscous_damping_decays_the_swing_at_the_closed_form_rate() {
+    let h = 10.0;
+    let vp = (M_SOIL / RHO_SOIL).sqrt();
+    let period = 4.0 * h / vp;
+    let alpha = 2.0;
+    let stages = format!(
+        r#"
+[[stage]]
+name = "drop"
+kind = "dynamic"
+duration = {}
+viscous_alpha = {alpha}
+"#,
+        4.0 * period
+    );
+    let text = column_text(0.5, h, 2, 40, true, &stages);
+    let (_, _, mut built) = build(&text);
+    let top_node = (0..built.model.nodes.len())
+        .find(|&en| built.model.nodes.reference[en] == [0.0, h])
+        .unwrap();
+    let mut history = Vec::new();
+    run_all(&mut built, Par::Rayon, |model, state, _| {
+        let g = model.nodes.group[top_node] as usize;
+        history.push((state.time, state.motion[g].x[1] - h));
+    });
+    let u_static = -RHO_SOIL * G * h * h / (2.0 * M_SOIL);
+    // Largest swing below the static position within each period.
+    let swing = |k: usize| {
+        history
+            .iter()
+            .filter(|(t, _)| *t >= k as f64 * period && *t < (k + 1) as f64 * period)
+            .map(|(_, u)| u_static - u)
+            .fold(f64::MIN, f64::max)
+    };
+    let (a0, a2) = (swing(0), swing(2));
+    let measured = a2 / a0;
+    let expected = (-alpha * 2.0 * period / 2.0).exp();
+    assert!(
+        rel(measured, expected) < 0.03,
+        "decay over two periods {measured} vs {expected}"
+    );
+}
