@@ -33,7 +33,7 @@ impl Progress {
                     bar.set_length(n);
                     bar.set_style(
                         ProgressStyle::with_template(
-                            "{prefix} [{bar:30}] {pos}/{len} steps  {msg}  {per_sec}  ETA {eta}",
+                            "{prefix} [{bar:30}] {pos}/{len} steps  {msg}  ETA {eta}",
                         )
                         .unwrap_or_else(|_| ProgressStyle::default_bar())
                         .progress_chars("=> "),
@@ -42,10 +42,8 @@ impl Progress {
                 None => {
                     bar.unset_length();
                     bar.set_style(
-                        ProgressStyle::with_template(
-                            "{prefix} {spinner} step {pos}  {msg}  {per_sec}",
-                        )
-                        .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+                        ProgressStyle::with_template("{prefix} {spinner} step {pos}  {msg}")
+                            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
                     );
                 }
             }
@@ -62,9 +60,12 @@ impl Progress {
         }
         self.last_draw = now;
         bar.set_position(stage_step);
+        let rate = stage_step as f64 / self.stage_seconds().max(1e-9);
         match ratio {
-            Some(r) => bar.set_message(format!("t = {time:.4e} s  ratio = {r:.2e}")),
-            None => bar.set_message(format!("t = {time:.4e} s")),
+            Some(r) => bar.set_message(format!(
+                "t = {time:.4e} s  ratio = {r:.2e}  {rate:.0} steps/s"
+            )),
+            None => bar.set_message(format!("t = {time:.4e} s  {rate:.0} steps/s")),
         }
     }
 

@@ -39,6 +39,8 @@ pub struct StageSummary {
     pub seconds: f64,
     /// Simulated time at its end [s].
     pub end_time: f64,
+    /// Whether it was an equilibrium stage (its ratio is meaningful).
+    pub equilibrium: bool,
 }
 
 /// What a run did.
@@ -77,10 +79,15 @@ impl std::fmt::Display for RunSummary {
                     s.outcome.unbalanced_ratio
                 )
             };
+            let ratio = if s.equilibrium {
+                format!(", unbalanced ratio {:.3e}", s.outcome.unbalanced_ratio)
+            } else {
+                String::new()
+            };
             writeln!(
                 f,
-                "stage `{}`: {} steps, t = {:.6e} s, unbalanced ratio {:.3e}, {:.2} s wall ({:.3e} element-steps/s): {}",
-                s.name, s.outcome.steps, s.end_time, s.outcome.unbalanced_ratio, s.seconds, rate, state
+                "stage `{}`: {} steps, t = {:.6e} s{ratio}, {:.2} s wall ({:.3e} element-steps/s): {}",
+                s.name, s.outcome.steps, s.end_time, s.seconds, rate, state
             )?;
         }
         write!(
@@ -228,6 +235,7 @@ pub fn run_scenario(options: &RunOptions) -> Result<RunSummary, FlemError> {
                     outcome,
                     seconds: started.elapsed().as_secs_f64(),
                     end_time: state.time,
+                    equilibrium: matches!(plan.kind, StageKind::Equilibrium { .. }),
                 });
                 if outcome.stopped {
                     break;

@@ -18,6 +18,7 @@ pub mod error;
 pub mod implicit;
 pub mod material;
 pub mod model;
+pub mod mohr_coulomb;
 pub mod par;
 pub mod stage;
 pub mod step;
