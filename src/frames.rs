@@ -16,6 +16,8 @@ pub struct FrameWriter {
     velocity: Vec<[f64; 2]>,
     stress: Vec<[f64; 4]>,
     group: Vec<u32>,
+    plastic_state: Vec<u8>,
+    plastic_strain: Vec<f64>,
 }
 
 impl FrameWriter {
@@ -31,6 +33,8 @@ impl FrameWriter {
             velocity: Vec::new(),
             stress: Vec::new(),
             group: Vec::new(),
+            plastic_state: Vec::new(),
+            plastic_strain: Vec::new(),
         }
     }
 
@@ -61,6 +65,16 @@ impl FrameWriter {
         state.element_stresses(model, &mut self.stress);
         self.group.clear();
         self.group.extend_from_slice(&model.nodes.group);
+        self.plastic_state.clear();
+        self.plastic_state
+            .extend(state.plastic.iter().map(|p| worst_plastic_state(*p)));
+        self.plastic_strain.clear();
+        self.plastic_strain.extend(
+            state
+                .points
+                .iter()
+                .map(|p| p.iter().map(|q| q.plastic_shear_strain).sum::<f64>() / 4.0),
+        );
         let fields = [
             Field::node("position", 2, FieldValues::F64(flat2(&self.position))),
             Field::node(
@@ -71,6 +85,8 @@ impl FrameWriter {
             Field::node("velocity", 2, FieldValues::F64(flat2(&self.velocity))),
             Field::cell("stress", 4, FieldValues::F64(flat4(&self.stress))),
             Field::node("group", 1, FieldValues::U32(&self.group)),
+            Field::cell("plastic_state", 1, FieldValues::U8(&self.plastic_state)),
+            Field::cell("plastic_strain", 1, FieldValues::F64(&self.plastic_strain)),
         ];
         let frame = FrameData {
             time: state.time,
@@ -112,4 +128,17 @@ fn flat2(v: &[[f64; 2]]) -> &[f64] {
 
 fn flat4(v: &[[f64; 4]]) -> &[f64] {
     v.as_flattened()
+}
+
+/// The most severe plastic state of an element's sub-triangles: yielding now (tension
+/// before shear) over yielded in the past over never yielded. Codes as
+/// `flem_core::mohr_coulomb::PlasticState`: 0 elastic, 1 shear, 2 tension, 3 past.
+fn worst_plastic_state(states: [u8; 4]) -> u8 {
+    let rank = |s: u8| match s {
+        2 => 3,
+        1 => 2,
+        3 => 1,
+        _ => 0,
+    };
+    states.into_iter().max_by_key(|&s| rank(s)).unwrap_or(0)
 }

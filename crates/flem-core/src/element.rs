@@ -20,7 +20,8 @@
 //! Sign conventions: tension positive; the nodal force returned is the force the element
 //! exerts on its nodes (minus the "displacement resistance" F of eq. 3 of METHOD.md).
 
-use crate::material::MaterialConstants;
+use crate::material::{MaterialConstants, MaterialKernel};
+use crate::mohr_coulomb::PointState;
 
 /// Corner indices of the four sub-triangles; triangles `2o` and `2o+1` form overlay `o`.
 pub const TRIANGLES: [[usize; 3]; 4] = [[0, 1, 2], [0, 2, 3], [1, 2, 3], [1, 3, 0]];
@@ -157,7 +158,9 @@ pub fn update_element(
     v: &[[f64; 2]; 4],
     dt: f64,
     stress: &mut [Stress; 4],
-    material: &MaterialConstants,
+    points: &mut [PointState; 4],
+    plastic: &mut [u8; 4],
+    material: &MaterialKernel,
 ) -> Result<[[f64; 2]; 4], Inverted> {
     let mut du = [[0.0; 2]; 4];
     let mut xm = [[0.0; 2]; 4];
@@ -169,10 +172,7 @@ pub fn update_element(
     let (de, dw) = strain_increments(&gm, &du);
     for t in 0..4 {
         rotate_stress(&mut stress[t], dw[t]);
-        let ds = material.elastic_increment(de[t]);
-        for (s, d) in stress[t].iter_mut().zip(ds) {
-            *s += d;
-        }
+        plastic[t] = material.update(&mut stress[t], de[t], &mut points[t]) as u8;
     }
     let g = triangle_geometry(x);
     check_areas(&g)?;
@@ -424,7 +424,9 @@ mod tests {
             v[n] = [(x1[n][0] - x0[n][0]) / dt, (x1[n][1] - x0[n][1]) / dt];
         }
         let mut stress = [[1e5, 0.0, 0.0, 0.0]; 4];
-        update_element(&x1, &v, dt, &mut stress, &steel_like()).unwrap();
+        let kernel = MaterialKernel::Elastic(steel_like());
+        let mut points = [PointState::default(); 4];
+        update_element(&x1, &v, dt, &mut stress, &mut points, &mut [0; 4], &kernel).unwrap();
         for st in &stress {
             assert!((st[0] - 1e5 * c * c).abs() < 1e-6, "{st:?}");
             assert!((st[1] - 1e5 * s * s).abs() < 1e-6, "{st:?}");

@@ -779,9 +779,18 @@ fn apply_increment(
             }
             let c = &model.constants[model.element_material[e] as usize];
             match update {
-                StressUpdate::Kernel => update_element(&x1, &d, 1.0, stress, c)
-                    .map(|_| ())
-                    .map_err(|inv| (e, inv.triangle, inv.area)),
+                // Linear elastic only (checked on entry): no point state to carry.
+                StressUpdate::Kernel => update_element(
+                    &x1,
+                    &d,
+                    1.0,
+                    stress,
+                    &mut [crate::mohr_coulomb::PointState::default(); 4],
+                    &mut [0; 4],
+                    &crate::material::MaterialKernel::Elastic(*c),
+                )
+                .map(|_| ())
+                .map_err(|inv| (e, inv.triangle, inv.area)),
                 StressUpdate::SmallStrain => {
                     let (de, _) = strain_increments(&triangle_geometry(&x0), &d);
                     for t in 0..4 {

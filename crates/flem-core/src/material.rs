@@ -5,6 +5,8 @@
 //! Models are an enum (not trait objects) so the element kernel dispatches with a match
 //! on plain data; Mohr-Coulomb plugs in as a further variant.
 
+use crate::mohr_coulomb::{MohrCoulombConstants, MohrCoulombParams, PlasticState, PointState};
+
 /// Linear elastic, isotropic parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ElasticParams {
@@ -65,6 +67,8 @@ impl ElasticParams {
 pub enum Material {
     /// Linear elastic.
     Elastic(ElasticParams),
+    /// Elasto-plastic Mohr-Coulomb with tension cut-off (see [`crate::mohr_coulomb`]).
+    MohrCoulomb(MohrCoulombParams),
 }
 
 impl Material {
@@ -72,6 +76,7 @@ impl Material {
     pub fn elastic(&self) -> &ElasticParams {
         match self {
             Material::Elastic(e) => e,
+            Material::MohrCoulomb(m) => &m.elastic,
         }
     }
 
@@ -80,12 +85,63 @@ impl Material {
         matches!(self, Material::Elastic(_))
     }
 
-    /// Precomputes what the kernel needs.
+    /// Checks the parameters; the message names the bad value.
+    pub fn validate(&self) -> Result<(), String> {
+        match self {
+            Material::Elastic(e) => e.validate(),
+            Material::MohrCoulomb(m) => m.validate(),
+        }
+    }
+
+    /// The elastic constants (stiffness, time step, energy).
     pub fn kernel_constants(&self) -> MaterialConstants {
         let e = self.elastic();
         MaterialConstants {
             lambda: e.lame_lambda(),
             shear: e.shear_modulus(),
+        }
+    }
+
+    /// What the stress update of the element kernel reads.
+    pub fn kernel(&self) -> MaterialKernel {
+        match self {
+            Material::Elastic(_) => MaterialKernel::Elastic(self.kernel_constants()),
+            Material::MohrCoulomb(m) => MaterialKernel::MohrCoulomb(m.constants()),
+        }
+    }
+}
+
+/// The stress update of one material, dispatched by a match in the element kernel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MaterialKernel {
+    /// Linear elastic.
+    Elastic(MaterialConstants),
+    /// Mohr-Coulomb.
+    MohrCoulomb(MohrCoulombConstants),
+}
+
+impl MaterialKernel {
+    /// Adds the stress increment of the strain increment `de` to `stress` (already
+    /// rotated), with the plastic correction where the model has one. The point state is
+    /// touched only by plastic models, so elastic elements do not move it through memory.
+    #[inline(always)]
+    pub fn update(
+        &self,
+        stress: &mut [f64; 4],
+        de: [f64; 3],
+        point: &mut PointState,
+    ) -> PlasticState {
+        match self {
+            MaterialKernel::Elastic(c) => {
+                let ds = c.elastic_increment(de);
+                for (s, d) in stress.iter_mut().zip(ds) {
+                    *s += d;
+                }
+                PlasticState::Elastic
+            }
+            MaterialKernel::MohrCoulomb(m) => {
+                crate::mohr_coulomb::update_stress(m, stress, de, point)
+            }
         }
     }
 }

@@ -12,7 +12,8 @@ use bytemuck::{Pod, Zeroable};
 use crate::curve::TimeCurve;
 use crate::element::{lumped_masses, triangle_geometry, Stress};
 use crate::error::{CoreError, Result};
-use crate::material::{Material, MaterialConstants};
+use crate::material::{Material, MaterialConstants, MaterialKernel};
+use crate::mohr_coulomb::PointState;
 
 /// One row per element node (`4 * n_elements` rows).
 #[derive(Debug, Clone, Default)]
@@ -149,8 +150,10 @@ pub struct Model {
     pub element_material: Vec<u32>,
     /// Materials.
     pub materials: Vec<Material>,
-    /// Per material, what the kernel reads.
+    /// Per material, its elastic constants (stiffness, time step, energy).
     pub constants: Vec<MaterialConstants>,
+    /// Per material, the stress update the element kernel runs.
+    pub kernels: Vec<MaterialKernel>,
     /// Element nodes.
     pub nodes: ElementNodeSet,
     /// Node groups.
@@ -176,6 +179,10 @@ pub struct State {
     pub motion: Vec<Motion>,
     /// Sub-triangle stresses, one row per element.
     pub stress: Vec<[Stress; 4]>,
+    /// Sub-triangle internal variables of plastic models (untouched for elastic ones).
+    pub points: Vec<[PointState; 4]>,
+    /// Sub-triangle plastic state of the last step (`PlasticState as u8`).
+    pub plastic: Vec<[u8; 4]>,
     /// Force on each element node at the current time (element + external loads) [N/m].
     pub force: Vec<[f64; 2]>,
     /// Reaction of the conditions on each group at the last step [N/m].
@@ -203,8 +210,7 @@ impl Model {
             )));
         }
         for (i, m) in materials.iter().enumerate() {
-            m.elastic()
-                .validate()
+            m.validate()
                 .map_err(|e| CoreError::InvalidModel(format!("material {i}: {e}")))?;
         }
         let n_en = 4 * elements.len();
@@ -246,10 +252,12 @@ impl Model {
         }
         nodes.group = nodes.junction.clone();
         let constants = materials.iter().map(|m| m.kernel_constants()).collect();
+        let kernels = materials.iter().map(|m| m.kernel()).collect();
         let mut model = Model {
             element_material,
             materials,
             constants,
+            kernels,
             nodes,
             groups: GroupSet::default(),
             n_junctions: points.len(),
@@ -391,6 +399,8 @@ impl State {
         State {
             motion,
             stress: vec![[[0.0; 4]; 4]; model.n_elements()],
+            points: vec![[PointState::default(); 4]; model.n_elements()],
+            plastic: vec![[0; 4]; model.n_elements()],
             force: vec![[0.0; 2]; model.nodes.len()],
             reaction: vec![[0.0; 2]; n_groups],
             time: 0.0,

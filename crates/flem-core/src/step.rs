@@ -293,15 +293,22 @@ impl Solver {
         let motion = &state.motion;
         let groups = &model.nodes.group;
         let material = &model.element_material;
-        let constants = &model.constants;
+        let kernels = &model.kernels;
 
+        #[allow(clippy::type_complexity)]
         let body = |chunk_index: usize,
                     stress: &mut [[crate::element::Stress; 4]],
                     force: &mut [[f64; 2]],
+                    points: &mut [[crate::mohr_coulomb::PointState; 4]],
+                    plastic: &mut [[u8; 4]],
                     fault: &mut Option<(u32, crate::element::Inverted)>| {
             *fault = None;
             let e0 = chunk_index * ELEMENT_CHUNK;
-            for (i, (s, f)) in stress.iter_mut().zip(force.chunks_exact_mut(4)).enumerate() {
+            let rows = stress
+                .iter_mut()
+                .zip(force.chunks_exact_mut(4))
+                .zip(points.iter_mut().zip(plastic.iter_mut()));
+            for (i, ((s, f), (pt, pl))) in rows.enumerate() {
                 let e = e0 + i;
                 let g = &groups[4 * e..4 * e + 4];
                 let mut x = [[0.0; 2]; 4];
@@ -311,8 +318,8 @@ impl Solver {
                     x[k] = m.x;
                     v[k] = m.v;
                 }
-                let c = &constants[material[e] as usize];
-                match update_element(&x, &v, dt, s, c) {
+                let kernel = &kernels[material[e] as usize];
+                match update_element(&x, &v, dt, s, pt, pl, kernel) {
                     Ok(fe) => f.copy_from_slice(&fe),
                     Err(inv) => {
                         if fault.is_none() {
@@ -326,14 +333,16 @@ impl Solver {
 
         match self.par {
             Par::Seq => {
-                for (ci, ((s, f), fa)) in state
+                for (ci, ((((s, f), pt), pl), fa)) in state
                     .stress
                     .chunks_mut(ELEMENT_CHUNK)
                     .zip(state.force.chunks_mut(4 * ELEMENT_CHUNK))
+                    .zip(state.points.chunks_mut(ELEMENT_CHUNK))
+                    .zip(state.plastic.chunks_mut(ELEMENT_CHUNK))
                     .zip(self.element_faults.iter_mut())
                     .enumerate()
                 {
-                    body(ci, s, f, fa);
+                    body(ci, s, f, pt, pl, fa);
                 }
             }
             Par::Rayon => {
@@ -341,9 +350,11 @@ impl Solver {
                     .stress
                     .par_chunks_mut(ELEMENT_CHUNK)
                     .zip(state.force.par_chunks_mut(4 * ELEMENT_CHUNK))
+                    .zip(state.points.par_chunks_mut(ELEMENT_CHUNK))
+                    .zip(state.plastic.par_chunks_mut(ELEMENT_CHUNK))
                     .zip(self.element_faults.par_iter_mut())
                     .enumerate()
-                    .for_each(|(ci, ((s, f), fa))| body(ci, s, f, fa));
+                    .for_each(|(ci, ((((s, f), pt), pl), fa))| body(ci, s, f, pt, pl, fa));
             }
         }
         if let Some((e, inv)) = self.element_faults.iter().flatten().next() {

@@ -2,6 +2,7 @@
 //! [`Model`], initial [`State`] and list of [`StagePlan`]s.
 
 use flem_core::model::{DofKind, EdgePressure, NodalForce, NodeCondition};
+use flem_core::mohr_coulomb::{MohrCoulombParams, Softening};
 use flem_core::stage::{EquilibriumMethod as CoreMethod, StageKind as CoreStageKind, StagePlan};
 use flem_core::{
     choose_time_step, critical_time_step, CoreError, ElasticParams, Material, Model, State,
@@ -40,6 +41,37 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
                 density: m.density,
                 young,
                 poisson,
+            }),
+            MaterialModel::MohrCoulomb {
+                young,
+                poisson,
+                cohesion,
+                friction,
+                dilation,
+                tension,
+                softening,
+            } => Material::MohrCoulomb(MohrCoulombParams {
+                elastic: ElasticParams {
+                    density: m.density,
+                    young,
+                    poisson,
+                },
+                cohesion,
+                friction_angle: friction,
+                dilation_angle: dilation,
+                tension_cutoff: tension,
+                softening: softening.map(|s| Softening {
+                    cohesion_residual: s.cohesion,
+                    friction_angle_residual: s.friction,
+                    // A given cut-off softens to the given residual, or else to the
+                    // residual apex c_r / tan(phi_r), so both ends are defined alike.
+                    tension_cutoff_residual: match (tension, s.tension) {
+                        (_, Some(t)) => Some(t),
+                        (Some(_), None) if s.friction > 0.0 => Some(s.cohesion / s.friction.tan()),
+                        _ => None,
+                    },
+                    plastic_strain_residual: s.plastic_strain,
+                }),
             }),
         })
         .collect();

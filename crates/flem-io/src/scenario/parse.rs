@@ -5,7 +5,7 @@ use toml::de::{DeTable, DeValue, Deserializer, ValueDeserializer};
 use toml::Spanned;
 
 use super::error::{ScenarioError, Src};
-use super::schema::{ElasticTable, File, MaterialTable, MATERIAL_MODELS};
+use super::schema::{ElasticTable, File, MaterialTable, MohrCoulombTable, MATERIAL_MODELS};
 use super::suggest::{did_you_mean, list};
 
 /// Top-level keys (for the "key written after a table header" hint).
@@ -59,7 +59,11 @@ fn parse_materials(
         };
         let material = match name {
             "elastic" => ElasticTable::deserialize(ValueDeserializer::from(item.clone()))
-                .map(MaterialTable::Elastic),
+                .map(MaterialTable::Elastic)
+                .map_err(|e| plastic_key_hint(toml_error(src, e))),
+            "mohr-coulomb" => MohrCoulombTable::deserialize(ValueDeserializer::from(item.clone()))
+                .map(|t| MaterialTable::MohrCoulomb(Box::new(t)))
+                .map_err(|e| toml_error(src, e)),
             other => {
                 let err = src.error(
                     model.span(),
@@ -73,11 +77,29 @@ fn parse_materials(
                     None => err,
                 });
             }
-        }
-        .map_err(|e| toml_error(src, e))?;
+        }?;
         out.push(Spanned::new(span, material));
     }
     Ok(out)
+}
+
+/// Keys of `model = "mohr-coulomb"` that `"elastic"` does not have.
+const PLASTIC_KEYS: &[&str] = &["cohesion", "friction", "dilation", "tension", "softening"];
+
+/// For an unknown plasticity key in an elastic material: say which model has it.
+fn plastic_key_hint(err: ScenarioError) -> ScenarioError {
+    let key = err
+        .message
+        .strip_prefix("unknown key `")
+        .and_then(|rest| rest.split_once('`'))
+        .map(|(key, _)| key.to_string());
+    match key {
+        Some(key) if PLASTIC_KEYS.contains(&key.as_str()) => err.with_help(format!(
+            "`{key}` is a key of model = \"mohr-coulomb\"; an \"elastic\" material has only \
+             name, model, density, young and poisson"
+        )),
+        _ => err,
+    }
 }
 
 /// Turns a TOML / serde error into a located, readable one.

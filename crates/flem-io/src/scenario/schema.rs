@@ -3,7 +3,7 @@
 //! These are the raw tables as read from the file, with the position of every value
 //! kept (`Spanned`) so that later checks can point at the offending key. Every table
 //! rejects unknown keys. SI units throughout; stress and pressure in Pa, tension
-//! positive; angles (in later material models) in degrees in the file.
+//! positive; angles in degrees in the file (radians in the resolved form).
 //! [`Scenario`](super::Scenario) is the checked, resolved form.
 //!
 //! Note on TOML: a plain `key = value` belongs to the table whose header precedes it,
@@ -36,6 +36,37 @@
 //! name = "gravity"
 //! kind = "equilibrium"
 //! ```
+//!
+//! # Material models
+//!
+//! Every `[[material]]` has `name`, `model` and `density` \[kg/m³\]; the other keys
+//! depend on `model`:
+//!
+//! - `"elastic"` ([`ElasticTable`]): isotropic linear elasticity, `young`, `poisson`.
+//! - `"mohr-coulomb"` ([`MohrCoulombTable`]): elasto-plastic Mohr-Coulomb with a tension
+//!   cut-off and optional linear softening. Angles in degrees. Not allowed with
+//!   `method = "implicit"` (which needs linear elastic materials).
+//!
+//! ```toml
+//! [[material]]
+//! name = "sand"
+//! model = "mohr-coulomb"
+//! density = 2650.0        # kg/m^3
+//! young = 9.80665e6       # Pa
+//! poisson = 0.3
+//! cohesion = 9806.65      # Pa, >= 0 (> 0 when friction = 0)
+//! friction = 30.0         # deg, 0 <= friction < 90
+//! dilation = 0.0          # deg, optional (default 0), 0 <= dilation <= friction
+//! tension = 1.0e4         # Pa, optional (default c / tan(friction); none when friction = 0)
+//!
+//! [material.softening]    # optional: linear softening with the plastic shear strain
+//! cohesion = 0.0          # residual cohesion [Pa]
+//! friction = 25.0         # residual friction [deg]
+//! tension = 0.0           # optional residual tension cut-off [Pa]
+//! plastic_strain = 0.01   # plastic shear strain at which the residual values hold, > 0
+//! ```
+//!
+//! A `[material.softening]` header belongs to the `[[material]]` written just above it.
 
 use std::marker::PhantomData;
 
@@ -227,10 +258,30 @@ pub struct ElementSetTable {
 pub enum MaterialTable {
     /// `model = "elastic"`.
     Elastic(ElasticTable),
+    /// `model = "mohr-coulomb"` (boxed: much larger than the elastic table).
+    MohrCoulomb(Box<MohrCoulombTable>),
+}
+
+impl MaterialTable {
+    /// The `name` key.
+    pub fn name(&self) -> &S<String> {
+        match self {
+            MaterialTable::Elastic(t) => &t.name,
+            MaterialTable::MohrCoulomb(t) => &t.name,
+        }
+    }
+
+    /// The `model` key.
+    pub fn model(&self) -> &S<String> {
+        match self {
+            MaterialTable::Elastic(t) => &t.model,
+            MaterialTable::MohrCoulomb(t) => &t.model,
+        }
+    }
 }
 
 /// Names accepted for `model`, in the order of [`MaterialTable`].
-pub const MATERIAL_MODELS: &[&str] = &["elastic"];
+pub const MATERIAL_MODELS: &[&str] = &["elastic", "mohr-coulomb"];
 
 /// `[[material]]` with `model = "elastic"`: isotropic linear elasticity.
 #[derive(Debug, Deserialize)]
@@ -246,6 +297,53 @@ pub struct ElasticTable {
     pub young: S<f64>,
     /// Poisson's ratio \[-\], -1 < poisson < 0.5.
     pub poisson: S<f64>,
+}
+
+/// `[[material]]` with `model = "mohr-coulomb"`: linear elasticity, Mohr-Coulomb shear
+/// failure with a tension cut-off, perfectly plastic or with linear softening.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MohrCoulombTable {
+    /// Material name (unique).
+    pub name: S<String>,
+    /// `"mohr-coulomb"`.
+    pub model: S<String>,
+    /// Mass density \[kg/m³\], positive.
+    pub density: S<f64>,
+    /// Young's modulus \[Pa\], positive.
+    pub young: S<f64>,
+    /// Poisson's ratio \[-\], -1 < poisson < 0.5.
+    pub poisson: S<f64>,
+    /// Cohesion c \[Pa\], >= 0 (> 0 when `friction = 0`).
+    pub cohesion: S<f64>,
+    /// Friction angle \[deg\], 0 <= friction < 90.
+    pub friction: S<f64>,
+    /// Dilation angle \[deg\], 0 <= dilation <= friction. Optional, default 0.
+    pub dilation: Option<S<f64>>,
+    /// Tension cut-off \[Pa\], 0 <= tension <= c / tan(friction). Optional, default
+    /// c / tan(friction) (the apex of the Mohr-Coulomb cone); with `friction = 0` the
+    /// default is no cut-off.
+    pub tension: Option<S<f64>>,
+    /// `[material.softening]`: optional linear softening; without it the material is
+    /// perfectly plastic.
+    pub softening: Option<S<SofteningTable>>,
+}
+
+/// `[material.softening]`: the strength goes linearly from the material's values at zero
+/// plastic shear strain to these residual values at `plastic_strain`, then stays there.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SofteningTable {
+    /// Residual cohesion \[Pa\], >= 0 (> 0 when the residual friction is 0).
+    pub cohesion: S<f64>,
+    /// Residual friction angle \[deg\], 0 <= friction < 90.
+    pub friction: S<f64>,
+    /// Residual tension cut-off \[Pa\], 0 <= tension <= residual c / tan(residual
+    /// friction). Optional, default residual c / tan(residual friction). With a friction
+    /// angle of 0 (initial or residual) both cut-offs must be given or both absent.
+    pub tension: Option<S<f64>>,
+    /// Plastic shear strain \[-\] at which the residual values are reached, positive.
+    pub plastic_strain: S<f64>,
 }
 
 /// `[time]`.

@@ -134,6 +134,37 @@ pub enum MaterialModel {
         /// Poisson's ratio, in (-1, 0.5).
         poisson: f64,
     },
+    /// Linear elasticity with Mohr-Coulomb shear failure and a tension cut-off.
+    MohrCoulomb {
+        /// Young's modulus \[Pa\], positive.
+        young: f64,
+        /// Poisson's ratio, in (-1, 0.5).
+        poisson: f64,
+        /// Cohesion c \[Pa\], >= 0 (> 0 when `friction` is 0).
+        cohesion: f64,
+        /// Friction angle phi \[rad\], in [0, pi/2).
+        friction: f64,
+        /// Dilation angle psi \[rad\], in [0, phi].
+        dilation: f64,
+        /// Tension cut-off \[Pa\], in [0, c / tan(phi)]; `None`: c / tan(phi) (no
+        /// cut-off when phi = 0).
+        tension: Option<f64>,
+        /// Linear softening; `None`: perfectly plastic.
+        softening: Option<SofteningSpec>,
+    },
+}
+
+/// Linear softening of a Mohr-Coulomb material with the plastic shear strain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SofteningSpec {
+    /// Residual cohesion \[Pa\], >= 0.
+    pub cohesion: f64,
+    /// Residual friction angle \[rad\], in [0, pi/2).
+    pub friction: f64,
+    /// Residual tension cut-off \[Pa\]; `None`: residual c / tan(residual phi).
+    pub tension: Option<f64>,
+    /// Plastic shear strain at which the residual values are reached, positive.
+    pub plastic_strain: f64,
 }
 
 impl MaterialModel {
@@ -141,6 +172,15 @@ impl MaterialModel {
     pub fn is_linear_elastic(&self) -> bool {
         match self {
             MaterialModel::Elastic { .. } => true,
+            MaterialModel::MohrCoulomb { .. } => false,
+        }
+    }
+
+    /// The `model` name used in scenario files.
+    pub fn file_name(&self) -> &'static str {
+        match self {
+            MaterialModel::Elastic { .. } => "elastic",
+            MaterialModel::MohrCoulomb { .. } => "mohr-coulomb",
         }
     }
 }

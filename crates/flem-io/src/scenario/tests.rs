@@ -618,6 +618,349 @@ fn unreadable_file() {
     );
 }
 
+/// The column scenario with its material made Mohr-Coulomb: `keys` (one per line) are
+/// written after `poisson`, then `softening` (the body of [material.softening], if any).
+fn mohr_coulomb(keys: &str, softening: Option<&str>) -> String {
+    let mut extra = format!("poisson = 0.3\n{keys}");
+    if let Some(body) = softening {
+        extra.push_str(&format!("\n\n[material.softening]\n{body}"));
+    }
+    mutate("model = \"elastic\"", "model = \"mohr-coulomb\"").replacen("poisson = 0.3", &extra, 1)
+}
+
+const SAND: &str = "cohesion = 9806.65\nfriction = 30.0";
+
+/// Asserts the error is at the value after `needle` (`key = `), with key path `key`.
+fn assert_at(e: &ScenarioError, text: &str, needle: &str, key: &str) {
+    let at = text
+        .find(needle)
+        .unwrap_or_else(|| panic!("`{needle}` not found"));
+    let value = at + needle.find('=').unwrap() + 2;
+    let (line, column) = super::error::line_column(text, value);
+    assert_eq!((e.line, e.column), (line, column), "{e}");
+    assert_eq!(e.key, key, "{e}");
+    assert!(
+        e.to_string()
+            .starts_with(&format!("column.toml:{line}:{column}: ")),
+        "{e}"
+    );
+}
+
+#[test]
+fn mohr_coulomb_parses_with_defaults() {
+    let s = parse(&mohr_coulomb(SAND, None)).unwrap();
+    let m = &s.materials[0];
+    assert_eq!(m.density, 2000.0);
+    let MaterialModel::MohrCoulomb {
+        young,
+        poisson,
+        cohesion,
+        friction,
+        dilation,
+        tension,
+        softening,
+    } = m.model
+    else {
+        panic!("{:?}", m.model)
+    };
+    assert_eq!((young, poisson, cohesion), (1.0e8, 0.3, 9806.65));
+    assert!(
+        (friction - std::f64::consts::FRAC_PI_6).abs() < 1e-15,
+        "{friction}"
+    );
+    assert_eq!(dilation, 0.0);
+    assert_eq!(tension, None);
+    assert_eq!(softening, None);
+    assert!(!m.model.is_linear_elastic());
+
+    // Explicit dilation and tension (at the apex, as rounded in the file).
+    let s = parse(&mohr_coulomb(
+        "cohesion = 9806.65\nfriction = 30.0\ndilation = 30.0\ntension = 16985.6",
+        None,
+    ))
+    .unwrap();
+    let MaterialModel::MohrCoulomb {
+        dilation, tension, ..
+    } = s.materials[0].model
+    else {
+        panic!()
+    };
+    assert!((dilation - std::f64::consts::FRAC_PI_6).abs() < 1e-15);
+    assert_eq!(tension, Some(16985.6));
+
+    // Tresca: friction 0, no cut-off.
+    let s = parse(&mohr_coulomb("cohesion = 1.0e4\nfriction = 0.0", None)).unwrap();
+    assert!(matches!(
+        s.materials[0].model,
+        MaterialModel::MohrCoulomb {
+            friction: 0.0,
+            tension: None,
+            ..
+        }
+    ));
+}
+
+#[test]
+fn mohr_coulomb_softening_parses() {
+    let text = mohr_coulomb(
+        SAND,
+        Some("cohesion = 0.0\nfriction = 25.0\ntension = 0.0\nplastic_strain = 0.01"),
+    );
+    let s = parse(&text).unwrap();
+    let MaterialModel::MohrCoulomb {
+        softening: Some(soft),
+        ..
+    } = s.materials[0].model
+    else {
+        panic!("{:?}", s.materials[0].model)
+    };
+    assert_eq!(soft.cohesion, 0.0);
+    assert!((soft.friction - 25.0_f64.to_radians()).abs() < 1e-15);
+    assert_eq!(soft.tension, Some(0.0));
+    assert_eq!(soft.plastic_strain, 0.01);
+
+    // Residual tension is optional.
+    let text = mohr_coulomb(
+        SAND,
+        Some("cohesion = 0.0\nfriction = 25.0\nplastic_strain = 0.01"),
+    );
+    let s = parse(&text).unwrap();
+    assert!(matches!(
+        s.materials[0].model,
+        MaterialModel::MohrCoulomb {
+            softening: Some(SofteningSpec { tension: None, .. }),
+            ..
+        }
+    ));
+}
+
+#[test]
+fn mohr_coulomb_softening_unknown_key() {
+    let text = mohr_coulomb(
+        SAND,
+        Some("cohesion = 0.0\nfriction = 25.0\nplastic_strian = 0.01"),
+    );
+    let e = err(&text);
+    let line = line_of(&text, "plastic_strian");
+    assert_eq!(
+        e.to_string().lines().next().unwrap(),
+        format!(
+            "column.toml:{line}:1: unknown key `plastic_strian` in [material.softening] \
+             (expected one of: cohesion, friction, tension, plastic_strain)"
+        )
+    );
+    assert_eq!(e.key, "material[0].softening.plastic_strian");
+    assert_eq!(e.help.as_deref(), Some("did you mean `plastic_strain`?"));
+
+    // A missing required key of the softening table.
+    let text = mohr_coulomb(SAND, Some("cohesion = 0.0\nfriction = 25.0"));
+    assert_has(
+        &err(&text),
+        &["missing key `plastic_strain` in [material.softening]"],
+    );
+}
+
+#[test]
+fn mohr_coulomb_bad_values() {
+    // Dilation above friction.
+    let text = mohr_coulomb(&format!("{SAND}\ndilation = 40.0"), None);
+    let e = err(&text);
+    assert_at(&e, &text, "dilation = 40.0", "material[0].dilation");
+    assert_has(
+        &e,
+        &[
+            "invalid `dilation` in [[material]] \"soil\"",
+            "dilation (40 deg) must not exceed friction (30 deg)",
+        ],
+    );
+
+    // Negative dilation.
+    let text = mohr_coulomb(&format!("{SAND}\ndilation = -1.0"), None);
+    let e = err(&text);
+    assert_at(&e, &text, "dilation = -1.0", "material[0].dilation");
+    assert_has(&e, &["must be >= 0 deg, got -1 deg"]);
+
+    // Tension above the apex c / tan(phi).
+    let text = mohr_coulomb(&format!("{SAND}\ntension = 2.0e4"), None);
+    let e = err(&text);
+    assert_at(&e, &text, "tension = 2.0e4", "material[0].tension");
+    assert_has(
+        &e,
+        &[
+            "invalid `tension` in [[material]] \"soil\"",
+            "tension (20000 Pa) must not exceed cohesion / tan(friction) = 16985.6 Pa",
+            "(cohesion 9806.65 Pa, friction 30 deg)",
+        ],
+    );
+
+    // Negative tension.
+    let text = mohr_coulomb(&format!("{SAND}\ntension = -5.0"), None);
+    let e = err(&text);
+    assert_at(&e, &text, "tension = -5.0", "material[0].tension");
+    assert_has(&e, &["must be >= 0 Pa, got -5"]);
+
+    // Negative cohesion.
+    let text = mohr_coulomb("cohesion = -1.0\nfriction = 30.0", None);
+    let e = err(&text);
+    assert_at(&e, &text, "cohesion = -1.0", "material[0].cohesion");
+    assert_has(
+        &e,
+        &["invalid `cohesion` in [[material]] \"soil\": must be >= 0 Pa, got -1"],
+    );
+
+    // Friction at or above 90 deg, and negative.
+    for bad in ["90.0", "120.0", "-5.0"] {
+        let text = mohr_coulomb(&format!("cohesion = 1.0\nfriction = {bad}"), None);
+        let e = err(&text);
+        assert_at(
+            &e,
+            &text,
+            &format!("friction = {bad}"),
+            "material[0].friction",
+        );
+        let shown = bad.trim_end_matches(".0");
+        assert_has(
+            &e,
+            &[&format!(
+                "invalid `friction` in [[material]] \"soil\": must be at least 0 deg and less \
+                 than 90 deg, got {shown} deg"
+            )],
+        );
+    }
+
+    // No strength at all.
+    let text = mohr_coulomb("cohesion = 0.0\nfriction = 0.0", None);
+    let e = err(&text);
+    assert_at(&e, &text, "cohesion = 0.0", "material[0].cohesion");
+    assert_has(&e, &["must be positive when friction is 0"]);
+
+    // A missing required key.
+    let text = mohr_coulomb("cohesion = 1.0", None);
+    assert_has(
+        &err(&text),
+        &["missing key `friction` in [[material]] \"soil\""],
+    );
+}
+
+#[test]
+fn mohr_coulomb_bad_softening_values() {
+    let soft = |body: &str| mohr_coulomb(SAND, Some(body));
+
+    let text = soft("cohesion = -2.0\nfriction = 25.0\nplastic_strain = 0.01");
+    let e = err(&text);
+    assert_at(
+        &e,
+        &text,
+        "cohesion = -2.0",
+        "material[0].softening.cohesion",
+    );
+    assert_has(
+        &e,
+        &["invalid `cohesion` in [material.softening]: must be >= 0 Pa"],
+    );
+
+    let text = soft("cohesion = 0.0\nfriction = 95.0\nplastic_strain = 0.01");
+    let e = err(&text);
+    assert_at(
+        &e,
+        &text,
+        "friction = 95.0",
+        "material[0].softening.friction",
+    );
+    assert_has(&e, &["less than 90 deg, got 95 deg"]);
+
+    let text = soft("cohesion = 100.0\nfriction = 25.0\ntension = 1.0e6\nplastic_strain = 0.01");
+    let e = err(&text);
+    assert_at(
+        &e,
+        &text,
+        "tension = 1.0e6",
+        "material[0].softening.tension",
+    );
+    assert_has(
+        &e,
+        &["tension (1000000 Pa) must not exceed cohesion / tan(friction) = 214.451 Pa"],
+    );
+
+    let text = soft("cohesion = 0.0\nfriction = 25.0\nplastic_strain = 0.0");
+    let e = err(&text);
+    assert_at(
+        &e,
+        &text,
+        "plastic_strain = 0.0",
+        "material[0].softening.plastic_strain",
+    );
+    assert_has(
+        &e,
+        &["invalid `plastic_strain` in [material.softening]: must be positive"],
+    );
+
+    // Tresca softening to frictional: one state without a cut-off.
+    let text = mohr_coulomb(
+        "cohesion = 1.0e4\nfriction = 0.0",
+        Some("cohesion = 0.0\nfriction = 25.0\nplastic_strain = 0.01"),
+    );
+    let e = err(&text);
+    assert_at(
+        &e,
+        &text,
+        "friction = 25.0",
+        "material[0].softening.friction",
+    );
+    assert_has(&e, &["one state has a tension cut-off and the other none"]);
+}
+
+#[test]
+fn implicit_stage_refuses_mohr_coulomb() {
+    let text =
+        mohr_coulomb(SAND, None).replacen("method = \"explicit\"", "method = \"implicit\"", 1);
+    let e = err(&text);
+    assert_at(&e, &text, "method = \"implicit\"", "stage[0].method");
+    let model_line = line_of(&text, "model = \"mohr-coulomb\"");
+    assert_has(
+        &e,
+        &[
+            "invalid `method` in [[stage]] \"gravity\": the implicit method needs linear elastic \
+             materials",
+            &format!("material `soil` is not (model = \"mohr-coulomb\" on line {model_line})"),
+            "method = \"explicit\"",
+        ],
+    );
+    // The same stage is fine with the elastic column.
+    parse(&mutate("method = \"explicit\"", "method = \"implicit\"")).unwrap();
+}
+
+#[test]
+fn mohr_coulomb_model_name_and_keys() {
+    let text = mutate("model = \"elastic\"", "model = \"mohr-colomb\"");
+    let e = err(&text);
+    assert_has(
+        &e,
+        &[
+            "unknown material model `mohr-colomb` for `model` in [[material]] \"soil\" \
+             (expected one of: elastic, mohr-coulomb)",
+            "did you mean `mohr-coulomb`?",
+        ],
+    );
+
+    // A plasticity key in an elastic material says which model has it.
+    let text = mutate("poisson = 0.3", "poisson = 0.3\nfriction = 30.0");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "friction = 30.0"));
+    assert_has(
+        &e,
+        &[
+            "unknown key `friction` in [[material]] \"soil\"",
+            "`friction` is a key of model = \"mohr-coulomb\"",
+        ],
+    );
+
+    // Keys of the elastic part are checked as for elastic materials.
+    let text = mohr_coulomb(SAND, None).replacen("poisson = 0.3", "poisson = 0.5", 1);
+    let e = err(&text);
+    assert_at(&e, &text, "poisson = 0.5", "material[0].poisson");
+}
+
 mod fuzz {
     use proptest::prelude::*;
 

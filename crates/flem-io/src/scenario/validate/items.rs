@@ -1,8 +1,27 @@
 //! Checks of `[[material]]`, `[[curve]]` and `[[boundary]]`.
 
 use super::{components, set_ref, Checker, Refs, Result};
-use crate::scenario::schema::{BoundaryTable, CurveTable, MaterialTable, S};
-use crate::scenario::spec::{BoundarySpec, CurveSpec, MaterialModel, MaterialSpec, VelocitySpec};
+use crate::scenario::schema::{BoundaryTable, CurveTable, MaterialTable, MohrCoulombTable, S};
+use crate::scenario::spec::{
+    BoundarySpec, CurveSpec, MaterialModel, MaterialSpec, SofteningSpec, VelocitySpec,
+};
+
+/// The largest tension cut-off, `c / tan(phi)` \[Pa\] (`phi` in degrees; infinite for
+/// `phi = 0`).
+fn max_tension(c: f64, phi_deg: f64) -> f64 {
+    if phi_deg > 0.0 {
+        c / phi_deg.to_radians().tan()
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// A number rounded to 6 significant digits, for messages.
+fn short(x: f64) -> String {
+    format!("{x:.5e}")
+        .parse::<f64>()
+        .map_or_else(|_| x.to_string(), |r| r.to_string())
+}
 
 impl Checker<'_> {
     pub(super) fn materials(&self, tables: &[S<MaterialTable>]) -> Result<Vec<MaterialSpec>> {
@@ -11,28 +30,181 @@ impl Checker<'_> {
             .map(|m| match m.get_ref() {
                 MaterialTable::Elastic(e) => {
                     let density = self.positive(&e.density, " (kg/m^3)")?;
-                    let young = self.positive(&e.young, " (Pa)")?;
-                    let poisson = self.finite(&e.poisson)?;
-                    if !(poisson > -1.0 && poisson < 0.5) {
-                        return Err(self
-                            .src
-                            .invalid(
-                                e.poisson.span(),
-                                format!("must be greater than -1 and less than 0.5, got {poisson}"),
-                            )
-                            .with_help(
-                                "0.5 is the incompressible limit (infinite bulk modulus); use \
-                                 e.g. 0.49 for a nearly incompressible material",
-                            ));
-                    }
+                    let (young, poisson) = self.elasticity(&e.young, &e.poisson)?;
                     Ok(MaterialSpec {
                         name: e.name.get_ref().clone(),
                         density,
                         model: MaterialModel::Elastic { young, poisson },
                     })
                 }
+                MaterialTable::MohrCoulomb(t) => self.mohr_coulomb(t),
             })
             .collect()
+    }
+
+    /// Young's modulus and Poisson's ratio.
+    fn elasticity(&self, young: &S<f64>, poisson: &S<f64>) -> Result<(f64, f64)> {
+        let young = self.positive(young, " (Pa)")?;
+        let nu = self.finite(poisson)?;
+        if !(nu > -1.0 && nu < 0.5) {
+            return Err(self
+                .src
+                .invalid(
+                    poisson.span(),
+                    format!("must be greater than -1 and less than 0.5, got {nu}"),
+                )
+                .with_help(
+                    "0.5 is the incompressible limit (infinite bulk modulus); use e.g. 0.49 \
+                     for a nearly incompressible material",
+                ));
+        }
+        Ok((young, nu))
+    }
+
+    fn mohr_coulomb(&self, t: &MohrCoulombTable) -> Result<MaterialSpec> {
+        let density = self.positive(&t.density, " (kg/m^3)")?;
+        let (young, poisson) = self.elasticity(&t.young, &t.poisson)?;
+        let (cohesion, friction, tension) = self.strength(&t.cohesion, &t.friction, &t.tension)?;
+        let dilation = match &t.dilation {
+            None => 0.0,
+            Some(d) => {
+                let psi = self.finite(d)?;
+                if psi < 0.0 {
+                    return Err(self
+                        .src
+                        .invalid(d.span(), format!("must be >= 0 deg, got {psi} deg")));
+                }
+                if psi > friction {
+                    return Err(self
+                        .src
+                        .invalid(
+                            d.span(),
+                            format!(
+                                "dilation ({psi} deg) must not exceed friction ({friction} deg)"
+                            ),
+                        )
+                        .with_help(
+                            "dilation = friction is associated flow; sands and clays usually \
+                             have a much smaller dilation (0 for no volume change)",
+                        ));
+                }
+                psi
+            }
+        };
+        let softening = match &t.softening {
+            None => None,
+            Some(s) => {
+                let s = s.get_ref();
+                let (rc, rphi, rt) = self.strength(&s.cohesion, &s.friction, &s.tension)?;
+                let plastic_strain = self.positive(&s.plastic_strain, "")?;
+                // The cut-off is interpolated between the two states: both must be
+                // finite or both absent.
+                let t0 = tension.unwrap_or(max_tension(cohesion, friction));
+                let t1 = rt.unwrap_or(max_tension(rc, rphi));
+                if t0.is_finite() != t1.is_finite() {
+                    let at = s.tension.as_ref().unwrap_or(&s.friction);
+                    return Err(self
+                        .src
+                        .invalid(
+                            at.span(),
+                            format!(
+                                "with friction {friction} deg and residual friction {rphi} \
+                                 deg, one state has a tension cut-off and the other none"
+                            ),
+                        )
+                        .with_help(
+                            "a friction angle of 0 has no default tension cut-off: give \
+                             `tension` both in the material and in [material.softening], or \
+                             in neither",
+                        ));
+                }
+                Some(SofteningSpec {
+                    cohesion: rc,
+                    friction: rphi.to_radians(),
+                    tension: rt,
+                    plastic_strain,
+                })
+            }
+        };
+        Ok(MaterialSpec {
+            name: t.name.get_ref().clone(),
+            density,
+            model: MaterialModel::MohrCoulomb {
+                young,
+                poisson,
+                cohesion,
+                friction: friction.to_radians(),
+                dilation: dilation.to_radians(),
+                tension,
+                softening,
+            },
+        })
+    }
+
+    /// Cohesion \[Pa\], friction \[deg\] and optional tension cut-off \[Pa\] of one state
+    /// (initial or residual).
+    fn strength(
+        &self,
+        cohesion: &S<f64>,
+        friction: &S<f64>,
+        tension: &Option<S<f64>>,
+    ) -> Result<(f64, f64, Option<f64>)> {
+        let c = self.finite(cohesion)?;
+        if c < 0.0 {
+            return Err(self
+                .src
+                .invalid(cohesion.span(), format!("must be >= 0 Pa, got {c}")));
+        }
+        let phi = self.finite(friction)?;
+        if !(0.0..90.0).contains(&phi) {
+            return Err(self
+                .src
+                .invalid(
+                    friction.span(),
+                    format!("must be at least 0 deg and less than 90 deg, got {phi} deg"),
+                )
+                .with_help("the friction angle is in degrees"));
+        }
+        if phi == 0.0 && c == 0.0 {
+            return Err(self
+                .src
+                .invalid(
+                    cohesion.span(),
+                    "must be positive when friction is 0 (the material would have no strength)",
+                )
+                .with_help("give a cohesion > 0 or a friction angle > 0"));
+        }
+        let t = match tension {
+            None => None,
+            Some(v) => {
+                let t = self.finite(v)?;
+                if t < 0.0 {
+                    return Err(self
+                        .src
+                        .invalid(v.span(), format!("must be >= 0 Pa, got {t}")));
+                }
+                let max = max_tension(c, phi);
+                // Relative tolerance: c / tan(phi) written out in the file is rounded.
+                if t > max * (1.0 + 1e-12) {
+                    return Err(self
+                        .src
+                        .invalid(
+                            v.span(),
+                            format!(
+                                "tension ({t} Pa) must not exceed cohesion / tan(friction) = \
+                                 {} Pa (cohesion {c} Pa, friction {phi} deg)",
+                                short(max)
+                            ),
+                        )
+                        .with_help(
+                            "the tension cut-off cannot lie beyond the apex of the \
+                             Mohr-Coulomb cone; omit `tension` to use the apex",
+                        ));
+                }
+                Some(t)
+            }
+        };
+        Ok((c, phi, t))
     }
 
     pub(super) fn curve(&self, c: &CurveTable) -> Result<CurveSpec> {

@@ -11,7 +11,7 @@ mod stage;
 use std::collections::HashMap;
 
 use super::error::{line_column, ScenarioError, Src};
-use super::schema::{ComponentsValue, File, Fixed, MaterialTable, MethodValue, S};
+use super::schema::{ComponentsValue, File, Fixed, MethodValue, S};
 use super::spec::{
     Components, InitialStressSpec, InitialVelocitySpec, NodalForceSpec, PressureSpec, Scenario,
     SetRef,
@@ -48,10 +48,7 @@ impl Names {
 pub(crate) fn resolve(src: &Src<'_>, file: File) -> Result<Scenario> {
     let v = Checker { src: *src };
     let materials = v.materials(&file.material)?;
-    let material_names = v.names(
-        file.material.iter().map(|m| material_name(m.get_ref())),
-        "material",
-    )?;
+    let material_names = v.names(file.material.iter().map(|m| m.get_ref().name()), "material")?;
     let curve_names = v.names(file.curve.iter().map(|c| &c.get_ref().name), "curve")?;
     let curves = file
         .curve
@@ -79,15 +76,28 @@ pub(crate) fn resolve(src: &Src<'_>, file: File) -> Result<Scenario> {
             .filter(|m| *m.get_ref() == MethodValue::Implicit)
     });
     if let Some(method) = implicit {
-        if let Some(m) = materials.iter().find(|m| !m.model.is_linear_elastic()) {
-            return Err(v.src.invalid(
-                method.span(),
-                format!(
-                    "the implicit method needs linear elastic materials, but material `{}` \
-                     is not",
-                    m.name
-                ),
-            ));
+        let not_linear = materials
+            .iter()
+            .zip(&file.material)
+            .find(|(m, _)| !m.model.is_linear_elastic());
+        if let Some((m, table)) = not_linear {
+            let model = table.get_ref().model();
+            let (line, _) = line_column(v.src.text, model.span().start);
+            return Err(v
+                .src
+                .invalid(
+                    method.span(),
+                    format!(
+                        "the implicit method needs linear elastic materials, but material \
+                         `{}` is not (model = \"{}\" on line {line})",
+                        m.name,
+                        m.model.file_name()
+                    ),
+                )
+                .with_help(
+                    "use method = \"explicit\" (damped relaxation), which handles every \
+                     material model",
+                ));
         }
     }
     let mesh = v.mesh(&file.mesh, &material_names)?;
@@ -173,12 +183,6 @@ pub(crate) fn resolve(src: &Src<'_>, file: File) -> Result<Scenario> {
         source_text: src.text.to_owned(),
         path: src.path.to_path_buf(),
     })
-}
-
-fn material_name(m: &MaterialTable) -> &S<String> {
-    match m {
-        MaterialTable::Elastic(e) => &e.name,
-    }
 }
 
 fn set_ref(name: &S<String>) -> SetRef {
