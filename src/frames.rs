@@ -1,6 +1,6 @@
 //! Writing frames of a running model to the HDF5 output (the observer side of a run).
 
-use flem_core::{Model, State};
+use flem_core::{Model, SeparationEvent, State};
 use flem_io::output::{Field, FieldValues, FrameData, H5Writer, OutputError};
 use flem_io::scenario::OutputInterval;
 
@@ -16,6 +16,8 @@ pub struct FrameWriter {
     velocity: Vec<[f64; 2]>,
     stress: Vec<[f64; 4]>,
     group: Vec<u32>,
+    separated: Vec<u8>,
+    junction_size: Vec<u32>,
     plastic_state: Vec<u8>,
     plastic_strain: Vec<f64>,
 }
@@ -33,6 +35,8 @@ impl FrameWriter {
             velocity: Vec::new(),
             stress: Vec::new(),
             group: Vec::new(),
+            separated: Vec::new(),
+            junction_size: Vec::new(),
             plastic_state: Vec::new(),
             plastic_strain: Vec::new(),
         }
@@ -65,6 +69,25 @@ impl FrameWriter {
         state.element_stresses(model, &mut self.stress);
         self.group.clear();
         self.group.extend_from_slice(&model.nodes.group);
+        if self.junction_size.len() != model.n_junctions {
+            self.junction_size = vec![0; model.n_junctions];
+            for &j in &model.nodes.junction {
+                self.junction_size[j as usize] += 1;
+            }
+        }
+        self.separated.clear();
+        self.separated
+            .extend(
+                model
+                    .nodes
+                    .group
+                    .iter()
+                    .zip(&model.nodes.junction)
+                    .map(|(&g, &j)| {
+                        let members = model.groups.members_of(g as usize).len() as u32;
+                        u8::from(members < self.junction_size[j as usize])
+                    }),
+            );
         self.plastic_state.clear();
         self.plastic_state
             .extend(state.plastic.iter().map(|p| worst_plastic_state(*p)));
@@ -85,6 +108,7 @@ impl FrameWriter {
             Field::node("velocity", 2, FieldValues::F64(flat2(&self.velocity))),
             Field::cell("stress", 4, FieldValues::F64(flat4(&self.stress))),
             Field::node("group", 1, FieldValues::U32(&self.group)),
+            Field::node("separated", 1, FieldValues::U8(&self.separated)),
             Field::cell("plastic_state", 1, FieldValues::U8(&self.plastic_state)),
             Field::cell("plastic_strain", 1, FieldValues::F64(&self.plastic_strain)),
         ];
@@ -104,6 +128,20 @@ impl FrameWriter {
             }
         }
         Ok(index)
+    }
+
+    /// Appends separation events to the `/separation` table (`time` [s], `junction`
+    /// (initial mesh point), `cause`: 1 shear, 2 tension), committed with the next frame.
+    pub fn separations(&mut self, events: &[SeparationEvent]) -> Result<(), OutputError> {
+        let time: Vec<f64> = events.iter().map(|e| e.time).collect();
+        let junction: Vec<u32> = events.iter().map(|e| e.junction).collect();
+        let cause: Vec<u8> = events.iter().map(|e| e.cause as u8).collect();
+        self.writer
+            .append_series("/separation/time", FieldValues::F64(&time))?;
+        self.writer
+            .append_series("/separation/junction", FieldValues::U32(&junction))?;
+        self.writer
+            .append_series("/separation/cause", FieldValues::U8(&cause))
     }
 
     /// Frames committed so far.

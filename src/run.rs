@@ -337,6 +337,22 @@ impl StageObserver for RunObserver {
         Ok(Control::Continue)
     }
 
+    fn separated(
+        &mut self,
+        _model: &Model,
+        _state: &State,
+        events: &[flem_core::SeparationEvent],
+    ) -> flem_core::stage::ObserverResult<()> {
+        match self.frames.separations(events) {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                let msg = e.to_string();
+                self.error = Some(e);
+                Err(msg.into())
+            }
+        }
+    }
+
     fn stage_finished(
         &mut self,
         stage: usize,

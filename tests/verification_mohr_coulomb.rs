@@ -37,6 +37,10 @@ poisson = 0.3
 cohesion = 1.0e4
 friction = 30.0
 
+# The element strength is what this test measures: no node separation.
+[material.separation]
+enabled = false
+
 [[mesh.node_set]]
 name = "pin"
 point = [0.0, 0.0]

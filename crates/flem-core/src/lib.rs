@@ -20,6 +20,7 @@ pub mod material;
 pub mod model;
 pub mod mohr_coulomb;
 pub mod par;
+pub mod separation;
 pub mod stage;
 pub mod step;
 pub mod timestep;
@@ -33,6 +34,9 @@ pub use implicit::{
 pub use material::{ElasticParams, Material};
 pub use model::{DofKind, EdgePressure, Model, Motion, NodalForce, NodeCondition, State};
 pub use par::Par;
+pub use separation::{
+    apply_separation, check_separation, Cause, SeparationEvent, SeparationMode, SeparationParams,
+};
 pub use stage::{
     run_stage, Control, EquilibriumMethod, StageKind, StageObserver, StageOutcome, StagePlan,
     StepInfo,

@@ -14,6 +14,7 @@ use crate::element::{lumped_masses, triangle_geometry, Stress};
 use crate::error::{CoreError, Result};
 use crate::material::{Material, MaterialConstants, MaterialKernel};
 use crate::mohr_coulomb::PointState;
+use crate::separation::SeparationParams;
 
 /// One row per element node (`4 * n_elements` rows).
 #[derive(Debug, Clone, Default)]
@@ -154,6 +155,9 @@ pub struct Model {
     pub constants: Vec<MaterialConstants>,
     /// Per material, the stress update the element kernel runs.
     pub kernels: Vec<MaterialKernel>,
+    /// Per material, its separation criterion (`None`: never separates). Defaults to
+    /// the element's own strength for Mohr-Coulomb materials, `None` for elastic ones.
+    pub separation: Vec<Option<SeparationParams>>,
     /// Element nodes.
     pub nodes: ElementNodeSet,
     /// Node groups.
@@ -253,11 +257,19 @@ impl Model {
         nodes.group = nodes.junction.clone();
         let constants = materials.iter().map(|m| m.kernel_constants()).collect();
         let kernels = materials.iter().map(|m| m.kernel()).collect();
+        let separation = materials
+            .iter()
+            .map(|m| match m {
+                Material::MohrCoulomb(_) => Some(SeparationParams::default()),
+                Material::Elastic(_) => None,
+            })
+            .collect();
         let mut model = Model {
             element_material,
             materials,
             constants,
             kernels,
+            separation,
             nodes,
             groups: GroupSet::default(),
             n_junctions: points.len(),

@@ -3,6 +3,7 @@
 
 use crate::error::{CoreError, Result};
 use crate::model::{EdgePressure, Model, NodalForce, NodeCondition, State};
+use crate::separation::{apply_separation, check_separation_with, SeparationEvent};
 use crate::step::{Solver, StepParams, StepReport};
 
 /// How an equilibrium stage reaches equilibrium.
@@ -116,6 +117,16 @@ pub trait StageObserver {
         state: &State,
         info: &StepInfo,
     ) -> ObserverResult<Control>;
+    /// After a step in which node groups separated (called before `step_done` of that
+    /// step, with the model already regrouped). The default ignores them.
+    fn separated(
+        &mut self,
+        _model: &Model,
+        _state: &State,
+        _events: &[SeparationEvent],
+    ) -> ObserverResult<()> {
+        Ok(())
+    }
     /// After the last step of a stage.
     fn stage_finished(
         &mut self,
@@ -195,6 +206,7 @@ pub fn run_stage(
         viscous_alpha: plan.viscous_alpha,
         track_unbalanced: false,
     };
+    let mut scratch = SeparationScratch::default();
     let mut outcome = StageOutcome {
         steps: 0,
         unbalanced_ratio: 0.0,
@@ -232,6 +244,7 @@ pub fn run_stage(
                 };
                 let report = solver.step(model, state, &p)?;
                 outcome.steps += 1;
+                separate(model, state, solver, observer, &mut scratch)?;
                 if check {
                     ratio = report.unbalanced_ratio;
                 }
@@ -274,6 +287,7 @@ pub fn run_stage(
                 let report = solver.step(model, state, &p)?;
                 state.time = t_target;
                 outcome.steps += 1;
+                separate(model, state, solver, observer, &mut scratch)?;
                 let info = StepInfo {
                     stage,
                     stage_step: k,
@@ -296,6 +310,33 @@ pub fn run_stage(
         .stage_finished(stage, plan, model, state, &outcome)
         .map_err(RunError::Observer)?;
     Ok(outcome)
+}
+
+/// Buffers of the separation check, kept for a stage.
+#[derive(Debug, Default)]
+struct SeparationScratch {
+    candidates: Vec<u32>,
+    events: Vec<SeparationEvent>,
+}
+
+/// The separation check between steps (METHOD.md section 3): splits the groups that
+/// reached their criterion, resizes the solver and tells the observer.
+fn separate(
+    model: &mut Model,
+    state: &mut State,
+    solver: &mut Solver,
+    observer: &mut dyn StageObserver,
+    scratch: &mut SeparationScratch,
+) -> std::result::Result<(), RunError> {
+    check_separation_with(model, state, &mut scratch.candidates, &mut scratch.events);
+    if scratch.events.is_empty() {
+        return Ok(());
+    }
+    apply_separation(model, state, &scratch.events)?;
+    solver.resize(model);
+    observer
+        .separated(model, state, &scratch.events)
+        .map_err(RunError::Observer)
 }
 
 /// Number of steps of a dynamic stage: `duration / dt` rounded up, unless it is an

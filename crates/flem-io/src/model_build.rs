@@ -3,6 +3,7 @@
 
 use flem_core::model::{DofKind, EdgePressure, NodalForce, NodeCondition};
 use flem_core::mohr_coulomb::{MohrCoulombParams, Softening};
+use flem_core::separation::{SeparationMode, SeparationParams};
 use flem_core::stage::{EquilibriumMethod as CoreMethod, StageKind as CoreStageKind, StagePlan};
 use flem_core::{
     choose_time_step, critical_time_step, CoreError, ElasticParams, Material, Model, State,
@@ -10,7 +11,9 @@ use flem_core::{
 };
 
 use crate::mesh::Mesh;
-use crate::scenario::{EquilibriumMethod, MaterialModel, Scenario, StageKind, TimeStep};
+use crate::scenario::{
+    EquilibriumMethod, MaterialModel, Scenario, SeparationModeSpec, StageKind, TimeStep,
+};
 
 /// What a run needs, built from a scenario.
 #[derive(Debug, Clone)]
@@ -81,6 +84,29 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
         mesh.element_material.clone(),
         materials,
     )?;
+    model.separation = scenario
+        .materials
+        .iter()
+        .map(|m| {
+            m.separation.map(|s| SeparationParams {
+                cohesion: s.cohesion,
+                friction: s.friction,
+                tension: s.tension,
+                tolerance: s.tolerance,
+                mode: match s.mode {
+                    SeparationModeSpec::Full => SeparationMode::Full,
+                    SeparationModeSpec::Plane => SeparationMode::Plane,
+                },
+            })
+        })
+        .collect();
+    for (i, p) in model.separation.iter().enumerate() {
+        if let Some(p) = p {
+            p.validate().map_err(|e| {
+                CoreError::InvalidModel(format!("material `{}`: {e}", scenario.materials[i].name))
+            })?;
+        }
+    }
     model.gravity = scenario.gravity;
     model.curves = scenario
         .curves

@@ -84,7 +84,14 @@ fn parse_materials(
 }
 
 /// Keys of `model = "mohr-coulomb"` that `"elastic"` does not have.
-const PLASTIC_KEYS: &[&str] = &["cohesion", "friction", "dilation", "tension", "softening"];
+const PLASTIC_KEYS: &[&str] = &[
+    "cohesion",
+    "friction",
+    "dilation",
+    "tension",
+    "softening",
+    "separation",
+];
 
 /// For an unknown plasticity key in an elastic material: say which model has it.
 fn plastic_key_hint(err: ScenarioError) -> ScenarioError {

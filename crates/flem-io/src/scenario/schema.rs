@@ -64,9 +64,18 @@
 //! friction = 25.0         # residual friction [deg]
 //! tension = 0.0           # optional residual tension cut-off [Pa]
 //! plastic_strain = 0.01   # plastic shear strain at which the residual values hold, > 0
+//!
+//! [material.separation]   # optional: when its mesh points separate (METHOD.md 3)
+//! enabled = true          # default true; false: the points never separate
+//! cohesion = 5.0e3        # Pa, optional (default: the material's own, softened)
+//! friction = 30.0         # deg, optional (default: the material's own)
+//! tension = 2.0e3         # Pa, optional (default: the material's own cut-off)
+//! tolerance = 1.0e-3      # relative trigger tolerance, optional (default 1e-3)
+//! mode = "full"           # "full" (default) or "plane"
 //! ```
 //!
-//! A `[material.softening]` header belongs to the `[[material]]` written just above it.
+//! A `[material.softening]` or `[material.separation]` header belongs to the
+//! `[[material]]` written just above it.
 
 use std::marker::PhantomData;
 
@@ -327,6 +336,30 @@ pub struct MohrCoulombTable {
     /// `[material.softening]`: optional linear softening; without it the material is
     /// perfectly plastic.
     pub softening: Option<S<SofteningTable>>,
+    /// `[material.separation]`: optional separation criterion of the points of this
+    /// material; without it they separate at the material's own strength, fully.
+    pub separation: Option<S<SeparationTable>>,
+}
+
+/// `[material.separation]`: when and how the mesh points of a Mohr-Coulomb material
+/// separate (METHOD.md section 3). The strength values default to the material's own
+/// (softened) values.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeparationTable {
+    /// Whether points separate at all (default true).
+    pub enabled: Option<S<bool>>,
+    /// Cohesion of the bond \[Pa\], >= 0.
+    pub cohesion: Option<S<f64>>,
+    /// Friction angle of the bond \[deg\], 0 <= friction < 90.
+    pub friction: Option<S<f64>>,
+    /// Tension cut-off of the bond \[Pa\], >= 0.
+    pub tension: Option<S<f64>>,
+    /// Relative tolerance of the trigger, 0 <= tolerance < 1 (default 1e-3).
+    pub tolerance: Option<S<f64>>,
+    /// `"full"` (default: every element node becomes independent) or `"plane"` (two
+    /// groups, split along the failure plane).
+    pub mode: Option<S<String>>,
 }
 
 /// `[material.softening]`: the strength goes linearly from the material's values at zero

@@ -122,6 +122,33 @@ pub struct MaterialSpec {
     pub density: f64,
     /// Constitutive model and its parameters (angles in radians).
     pub model: MaterialModel,
+    /// Separation criterion (`None`: never separates; elastic materials).
+    pub separation: Option<SeparationSpec>,
+}
+
+/// How the split of a failed point is made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SeparationModeSpec {
+    /// Every element node becomes independent.
+    #[default]
+    Full,
+    /// Two groups, along the failure plane.
+    Plane,
+}
+
+/// `[material.separation]`, resolved (angles in radians).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeparationSpec {
+    /// Cohesion \[Pa\]; `None`: the material's own.
+    pub cohesion: Option<f64>,
+    /// Friction angle \[rad\]; `None`: the material's own.
+    pub friction: Option<f64>,
+    /// Tension cut-off \[Pa\]; `None`: the material's own.
+    pub tension: Option<f64>,
+    /// Relative trigger tolerance.
+    pub tolerance: f64,
+    /// Mode.
+    pub mode: SeparationModeSpec,
 }
 
 /// Constitutive models (the `model` key of `[[material]]`).

@@ -1,9 +1,12 @@
 //! Checks of `[[material]]`, `[[curve]]` and `[[boundary]]`.
 
 use super::{components, set_ref, Checker, Refs, Result};
-use crate::scenario::schema::{BoundaryTable, CurveTable, MaterialTable, MohrCoulombTable, S};
+use crate::scenario::schema::{
+    BoundaryTable, CurveTable, MaterialTable, MohrCoulombTable, SeparationTable, S,
+};
 use crate::scenario::spec::{
-    BoundarySpec, CurveSpec, MaterialModel, MaterialSpec, SofteningSpec, VelocitySpec,
+    BoundarySpec, CurveSpec, MaterialModel, MaterialSpec, SeparationModeSpec, SeparationSpec,
+    SofteningSpec, VelocitySpec,
 };
 
 /// The largest tension cut-off, `c / tan(phi)` \[Pa\] (`phi` in degrees; infinite for
@@ -35,6 +38,7 @@ impl Checker<'_> {
                         name: e.name.get_ref().clone(),
                         density,
                         model: MaterialModel::Elastic { young, poisson },
+                        separation: None,
                     })
                 }
                 MaterialTable::MohrCoulomb(t) => self.mohr_coulomb(t),
@@ -126,9 +130,20 @@ impl Checker<'_> {
                 })
             }
         };
+        let separation = match &t.separation {
+            None => Some(SeparationSpec {
+                cohesion: None,
+                friction: None,
+                tension: None,
+                tolerance: 1e-3,
+                mode: SeparationModeSpec::Full,
+            }),
+            Some(s) => self.separation(s.get_ref())?,
+        };
         Ok(MaterialSpec {
             name: t.name.get_ref().clone(),
             density,
+            separation,
             model: MaterialModel::MohrCoulomb {
                 young,
                 poisson,
@@ -139,6 +154,95 @@ impl Checker<'_> {
                 softening,
             },
         })
+    }
+
+    /// `[material.separation]`; `None` when `enabled = false`.
+    fn separation(&self, t: &SeparationTable) -> Result<Option<SeparationSpec>> {
+        if t.enabled.as_ref().is_some_and(|e| !*e.get_ref()) {
+            return Ok(None);
+        }
+        let cohesion = match &t.cohesion {
+            None => None,
+            Some(v) => {
+                let c = self.finite(v)?;
+                if c < 0.0 {
+                    return Err(self
+                        .src
+                        .invalid(v.span(), format!("must be >= 0 Pa, got {c}")));
+                }
+                Some(c)
+            }
+        };
+        let friction = match &t.friction {
+            None => None,
+            Some(v) => {
+                let phi = self.finite(v)?;
+                if !(0.0..90.0).contains(&phi) {
+                    return Err(self
+                        .src
+                        .invalid(
+                            v.span(),
+                            format!("must be at least 0 deg and less than 90 deg, got {phi} deg"),
+                        )
+                        .with_help("the friction angle is in degrees"));
+                }
+                Some(phi.to_radians())
+            }
+        };
+        let tension = match &t.tension {
+            None => None,
+            Some(v) => {
+                let x = self.finite(v)?;
+                if x < 0.0 {
+                    return Err(self
+                        .src
+                        .invalid(v.span(), format!("must be >= 0 Pa, got {x}")));
+                }
+                Some(x)
+            }
+        };
+        let tolerance = match &t.tolerance {
+            None => 1e-3,
+            Some(v) => {
+                let x = self.finite(v)?;
+                if !(0.0..1.0).contains(&x) {
+                    return Err(self
+                        .src
+                        .invalid(v.span(), format!("must be >= 0 and < 1, got {x}"))
+                        .with_help(
+                            "the tolerance is relative to the strength; 1e-3 (the default) \
+                             lets an averaged nodal stress on the yield surface separate",
+                        ));
+                }
+                x
+            }
+        };
+        let mode = match &t.mode {
+            None => SeparationModeSpec::Full,
+            Some(m) => match m.get_ref().as_str() {
+                "full" => SeparationModeSpec::Full,
+                "plane" => SeparationModeSpec::Plane,
+                other => {
+                    return Err(self
+                        .src
+                        .invalid(
+                            m.span(),
+                            format!("unknown separation mode `{other}` (expected \"full\" or \"plane\")"),
+                        )
+                        .with_help(
+                            "\"full\" frees every element node of a failed point; \"plane\" \
+                             splits it in two along the failure plane",
+                        ));
+                }
+            },
+        };
+        Ok(Some(SeparationSpec {
+            cohesion,
+            friction,
+            tension,
+            tolerance,
+            mode,
+        }))
     }
 
     /// Cohesion \[Pa\], friction \[deg\] and optional tension cut-off \[Pa\] of one state

@@ -1,0 +1,684 @@
+//! Node separation (METHOD.md section 3): where the averaged nodal stress of a node group
+//! reaches the separation criterion, the group splits, between steps.
+//!
+//! # Nodal stress
+//!
+//! The stress of element `e` at its corner `k` is the area-weighted mean of the stresses
+//! of the three sub-triangles of `e` that contain corner `k` (each corner lies in three of
+//! the four triangles of [`crate::element::TRIANGLES`]; the current areas weigh). The
+//! stress of a node group is the plain mean of that corner stress over the group's
+//! element nodes (eq. 4: every element meeting at the point counts once).
+//!
+//! # Criterion
+//!
+//! Per material a [`SeparationParams`]: cohesion `c`, friction angle `phi` and tension
+//! cut-off `sigma_t`, each by default the element's own Mohr-Coulomb value at the mean
+//! plastic shear strain of the three sub-triangles at the corner (so a softened element
+//! separates at its softened strength); given values override them (a weaker bond). With
+//! `c` or `phi` given but no `tension`, the cut-off is the element's, capped at
+//! `c / tan(phi)` of the given values. For a group the criterion values are the plain
+//! mean over its element nodes (like the stress); the tolerance and the mode are those of
+//! the material of the group's first element node. A group separates only when every one
+//! of its element nodes belongs to a Mohr-Coulomb element with separation enabled
+//! (elastic elements never separate) and it has at least two element nodes.
+//!
+//! With the ordered principal stresses `s1 <= s2 <= s3` (`szz` included, tension
+//! positive) of the group stress, `tau = (s3 - s1)/2`, `s_m = (s1 + s3)/2` and the shear
+//! strength `tau_f = c cos(phi) - s_m sin(phi)` (so `f_s = tau - tau_f`), the trigger
+//! with the relative tolerance `tol` (default `1e-3`) is
+//!
+//! ```text
+//! tension   s3 > 0  and  s3 >= (1 - tol) sigma_t          (checked first)
+//! shear     tau > 0 and  tau >= (1 - tol) tau_f            (f_s >= -tol tau_f)
+//! ```
+//!
+//! The elements' plasticity keeps every sub-triangle on or inside the yield surface, so
+//! an average over them reaches the surface only to within round-off: the tolerance is
+//! relative to the strength at that very mean stress. Beyond the apex (`tau_f <= 0`)
+//! any shear separates. With `sigma_t = 0` any tensile nodal stress separates.
+//!
+//! # Modes
+//!
+//! [`SeparationMode::Full`] (the paper): every element node of the group becomes its own
+//! group. [`SeparationMode::Plane`]: the group splits in two along a plane through the
+//! point, each element node going to the side where its element's centroid lies
+//! (`n . (centroid - x) >= 0` is the first side). The plane is normal to the largest
+//! in-plane principal stress for tension; for shear it is one of the two Mohr-Coulomb
+//! planes at `45 - phi/2` degrees from the most compressive in-plane principal
+//! direction, the one whose direction is best aligned with the element edges meeting at
+//! the point (largest `|cos|` to any edge; the first of `+-` on a tie). If the plane
+//! leaves every element on one side, the group separates fully.
+//!
+//! # Cost and order
+//!
+//! Only groups with an element node in an element that has a sub-triangle that yielded
+//! (plastic state not elastic), or in a material with given separation values, are
+//! evaluated. Groups are evaluated and split in id order; the part holding a group's
+//! first element node keeps the group id, the other parts get new ids after the existing
+//! ones, in event order, so ids stay dense and deterministic.
+
+use crate::element::{triangle_geometry, Stress};
+use crate::error::Result;
+use crate::material::MaterialKernel;
+use crate::model::{Model, State};
+use crate::mohr_coulomb::principal_stresses;
+
+/// Default relative tolerance of the trigger.
+pub const DEFAULT_TOLERANCE: f64 = 1e-3;
+
+/// The sub-triangles (of [`crate::element::TRIANGLES`]) that contain each corner.
+pub const CORNER_TRIANGLES: [[usize; 3]; 4] = [[0, 1, 3], [0, 2, 3], [0, 1, 2], [1, 2, 3]];
+
+/// How a failed point splits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SeparationMode {
+    /// Every element node becomes independent (the paper).
+    #[default]
+    Full,
+    /// Two groups, split along the failure plane.
+    Plane,
+}
+
+/// The separation criterion of a material (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeparationParams {
+    /// Cohesion [Pa]; `None`: the element's own (softened) cohesion.
+    pub cohesion: Option<f64>,
+    /// Friction angle [rad]; `None`: the element's own.
+    pub friction: Option<f64>,
+    /// Tension cut-off [Pa]; `None`: the element's own (capped at `c / tan(phi)` when
+    /// `c` or `phi` is given).
+    pub tension: Option<f64>,
+    /// Relative tolerance of the trigger, in `[0, 1)`.
+    pub tolerance: f64,
+    /// Full or plane split.
+    pub mode: SeparationMode,
+}
+
+impl Default for SeparationParams {
+    fn default() -> Self {
+        SeparationParams {
+            cohesion: None,
+            friction: None,
+            tension: None,
+            tolerance: DEFAULT_TOLERANCE,
+            mode: SeparationMode::Full,
+        }
+    }
+}
+
+impl SeparationParams {
+    /// Checks the values; the message names the bad one.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if let Some(c) = self.cohesion {
+            if !(c >= 0.0 && c.is_finite()) {
+                return Err(format!("separation cohesion must be >= 0 Pa (got {c})"));
+            }
+        }
+        if let Some(phi) = self.friction {
+            if !(0.0..std::f64::consts::FRAC_PI_2).contains(&phi) {
+                return Err(format!(
+                    "separation friction must lie in [0, 90) deg (got {} deg)",
+                    phi.to_degrees()
+                ));
+            }
+        }
+        if let Some(t) = self.tension {
+            if !(t >= 0.0 && t.is_finite()) {
+                return Err(format!("separation tension must be >= 0 Pa (got {t})"));
+            }
+        }
+        if !(0.0..1.0).contains(&self.tolerance) {
+            return Err(format!(
+                "separation tolerance must lie in [0, 1) (got {})",
+                self.tolerance
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether any strength value is given (then the criterion may be weaker than the
+    /// element's and is evaluated even where the elements never yielded).
+    pub fn is_explicit(&self) -> bool {
+        self.cohesion.is_some() || self.friction.is_some() || self.tension.is_some()
+    }
+}
+
+/// Why a point separated (`as u8`: 1 shear, 2 tension, as in the output).
+#[repr(u8)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Cause {
+    /// The shear criterion was reached.
+    Shear = 1,
+    /// The tension cut-off was reached.
+    Tension = 2,
+}
+
+/// One separation of one node group.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeparationEvent {
+    /// Initial mesh point (junction) of the group's first element node.
+    pub junction: u32,
+    /// The group that separated (its id before the split).
+    pub group: u32,
+    /// Time [s].
+    pub time: f64,
+    /// Step count at the separation.
+    pub step: u64,
+    /// Cause.
+    pub cause: Cause,
+    /// Unit normal of the split plane (mode plane); `None`: full separation.
+    pub normal: Option<[f64; 2]>,
+}
+
+/// The criterion values of one group.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Criterion {
+    cohesion: f64,
+    sin_phi: f64,
+    cos_phi: f64,
+    tension: f64,
+    tolerance: f64,
+    mode: SeparationMode,
+}
+
+/// Stress of element `e` at its corner `k` (area-weighted mean of the three
+/// sub-triangles that contain the corner), on the current configuration.
+pub fn corner_stress(model: &Model, state: &State, e: usize, k: usize) -> Stress {
+    let g = triangle_geometry(&state.corners(model, e));
+    let tris = CORNER_TRIANGLES[k];
+    let total: f64 = tris.iter().map(|&t| g.area2[t]).sum();
+    let mut s = [0.0; 4];
+    for &t in &tris {
+        let w = g.area2[t] / total;
+        for (acc, v) in s.iter_mut().zip(state.stress[e][t]) {
+            *acc += w * v;
+        }
+    }
+    s
+}
+
+/// Stress of node group `g`: the mean of its element nodes' corner stresses (eq. 4).
+pub fn group_stress(model: &Model, state: &State, g: usize) -> Stress {
+    let members = model.groups.members_of(g);
+    let mut s = [0.0; 4];
+    for &en in members {
+        let en = en as usize;
+        let c = corner_stress(model, state, en / 4, en % 4);
+        for (acc, v) in s.iter_mut().zip(c) {
+            *acc += v;
+        }
+    }
+    let n = members.len() as f64;
+    s.map(|v| v / n)
+}
+
+/// The criterion of one element node, or `None` when it cannot separate.
+fn node_criterion(model: &Model, state: &State, en: usize) -> Option<Criterion> {
+    let (e, k) = (en / 4, en % 4);
+    let m = model.element_material[e] as usize;
+    let params = model.separation.get(m).copied().flatten()?;
+    let MaterialKernel::MohrCoulomb(mc) = &model.kernels[m] else {
+        return None;
+    };
+    let kappa = CORNER_TRIANGLES[k]
+        .iter()
+        .map(|&t| state.points[e][t].plastic_shear_strain)
+        .sum::<f64>()
+        / 3.0;
+    let st = mc.strength(kappa);
+    let cohesion = params.cohesion.unwrap_or(st.cohesion);
+    let (sin_phi, cos_phi) = params
+        .friction
+        .map_or((st.sin_phi, st.cos_phi), |phi| phi.sin_cos());
+    let tension = match params.tension {
+        Some(t) => t,
+        None if params.cohesion.is_some() || params.friction.is_some() => {
+            if sin_phi > 0.0 {
+                st.tension_cutoff.min(cohesion * cos_phi / sin_phi)
+            } else {
+                st.tension_cutoff
+            }
+        }
+        None => st.tension_cutoff,
+    };
+    Some(Criterion {
+        cohesion,
+        sin_phi,
+        cos_phi,
+        tension,
+        tolerance: params.tolerance,
+        mode: params.mode,
+    })
+}
+
+/// The criterion of group `g` (mean over its element nodes), or `None` when it cannot
+/// separate.
+fn group_criterion(model: &Model, state: &State, g: usize) -> Option<Criterion> {
+    let members = model.groups.members_of(g);
+    if members.len() < 2 {
+        return None;
+    }
+    let mut acc: Option<Criterion> = None;
+    for &en in members {
+        let c = node_criterion(model, state, en as usize)?;
+        match &mut acc {
+            None => acc = Some(c),
+            Some(a) => {
+                a.cohesion += c.cohesion;
+                a.sin_phi += c.sin_phi;
+                a.cos_phi += c.cos_phi;
+                a.tension += c.tension;
+            }
+        }
+    }
+    let mut a = acc?;
+    let n = members.len() as f64;
+    a.cohesion /= n;
+    a.sin_phi /= n;
+    a.cos_phi /= n;
+    a.tension /= n;
+    Some(a)
+}
+
+/// The trigger of the module docs on a stress.
+fn trigger(cr: &Criterion, s: &Stress) -> Option<Cause> {
+    let p = principal_stresses(s);
+    let (s1, s3) = (p[0], p[2]);
+    let tol = cr.tolerance;
+    if cr.tension.is_finite() && s3 > 0.0 && s3 >= (1.0 - tol) * cr.tension {
+        return Some(Cause::Tension);
+    }
+    let tau = 0.5 * (s3 - s1);
+    let tau_f = cr.cohesion * cr.cos_phi - 0.5 * (s1 + s3) * cr.sin_phi;
+    if tau > 0.0 && tau >= (1.0 - tol) * tau_f {
+        return Some(Cause::Shear);
+    }
+    None
+}
+
+/// Whether group `g` reaches its criterion now; the cause if so.
+pub fn group_trigger(model: &Model, state: &State, g: usize) -> Option<Cause> {
+    let cr = group_criterion(model, state, g)?;
+    trigger(&cr, &group_stress(model, state, g))
+}
+
+fn unit(a: f64) -> [f64; 2] {
+    let (s, c) = a.sin_cos();
+    [c, s]
+}
+
+/// Unit normal of the split plane of group `g` for `cause` at the group stress `s`.
+fn plane_normal(
+    model: &Model,
+    state: &State,
+    g: usize,
+    cause: Cause,
+    s: &Stress,
+    sin_phi: f64,
+) -> [f64; 2] {
+    // Direction of the largest in-plane principal stress.
+    let theta = 0.5 * (2.0 * s[2]).atan2(s[0] - s[1]);
+    match cause {
+        Cause::Tension => unit(theta),
+        Cause::Shear => {
+            let d1 = theta + std::f64::consts::FRAC_PI_2;
+            let a = std::f64::consts::FRAC_PI_4 - 0.5 * sin_phi.clamp(-1.0, 1.0).asin();
+            let candidates = [unit(d1 + a), unit(d1 - a)];
+            let mut score = [0.0f64; 2];
+            for &en in model.groups.members_of(g) {
+                let (e, k) = (en as usize / 4, en as usize % 4);
+                let x = state.corners(model, e);
+                for other in [(k + 1) % 4, (k + 3) % 4] {
+                    let d = [x[other][0] - x[k][0], x[other][1] - x[k][1]];
+                    let len = (d[0] * d[0] + d[1] * d[1]).sqrt();
+                    if len > 0.0 {
+                        for (sc, c) in score.iter_mut().zip(&candidates) {
+                            *sc = sc.max((c[0] * d[0] + c[1] * d[1]).abs() / len);
+                        }
+                    }
+                }
+            }
+            let d = if score[1] > score[0] {
+                candidates[1]
+            } else {
+                candidates[0]
+            };
+            [-d[1], d[0]]
+        }
+    }
+}
+
+/// Side of each element node of group `g` relative to the plane through the group's
+/// position with unit normal `n`: `true` for `n . (centroid - x) >= 0`.
+fn plane_sides<'a>(
+    model: &'a Model,
+    state: &'a State,
+    g: usize,
+    n: [f64; 2],
+) -> impl Iterator<Item = bool> + 'a {
+    let x0 = state.motion[g].x;
+    model.groups.members_of(g).iter().map(move |&en| {
+        let x = state.corners(model, en as usize / 4);
+        let c = [
+            0.25 * (x[0][0] + x[1][0] + x[2][0] + x[3][0]),
+            0.25 * (x[0][1] + x[1][1] + x[2][1] + x[3][1]),
+        ];
+        n[0] * (c[0] - x0[0]) + n[1] * (c[1] - x0[1]) >= 0.0
+    })
+}
+
+/// Whether material `m` can separate, and whether it must be checked where its elements
+/// never yielded.
+fn material_flags(model: &Model, m: usize) -> (bool, bool) {
+    match (
+        model.separation.get(m).copied().flatten(),
+        &model.kernels[m],
+    ) {
+        (Some(p), MaterialKernel::MohrCoulomb(_)) => (true, p.is_explicit()),
+        _ => (false, false),
+    }
+}
+
+/// Finds the groups that separate now, in id order (see the module docs). `out` is
+/// cleared first.
+pub fn check_separation(model: &Model, state: &State, out: &mut Vec<SeparationEvent>) {
+    let mut scratch = Vec::new();
+    check_separation_with(model, state, &mut scratch, out);
+}
+
+/// [`check_separation`] with a reusable scratch buffer for the candidate groups.
+pub fn check_separation_with(
+    model: &Model,
+    state: &State,
+    candidates: &mut Vec<u32>,
+    out: &mut Vec<SeparationEvent>,
+) {
+    out.clear();
+    candidates.clear();
+    let n_mat = model.materials.len();
+    let mut flags = [(false, false); 16];
+    let mut any = false;
+    let small = n_mat <= flags.len();
+    if small {
+        for (m, f) in flags.iter_mut().enumerate().take(n_mat) {
+            *f = material_flags(model, m);
+            any |= f.0;
+        }
+        if !any {
+            return;
+        }
+    }
+    for e in 0..model.n_elements() {
+        let m = model.element_material[e] as usize;
+        let (enabled, always) = if small {
+            flags[m]
+        } else {
+            material_flags(model, m)
+        };
+        if enabled && (always || state.plastic[e] != [0; 4]) {
+            candidates.extend_from_slice(&model.nodes.group[4 * e..4 * e + 4]);
+        }
+    }
+    if candidates.is_empty() {
+        return;
+    }
+    candidates.sort_unstable();
+    candidates.dedup();
+    for &g in candidates.iter() {
+        let g = g as usize;
+        let Some(cr) = group_criterion(model, state, g) else {
+            continue;
+        };
+        let s = group_stress(model, state, g);
+        let Some(cause) = trigger(&cr, &s) else {
+            continue;
+        };
+        let normal = match cr.mode {
+            SeparationMode::Full => None,
+            SeparationMode::Plane => {
+                let n = plane_normal(model, state, g, cause, &s, cr.sin_phi);
+                let (mut a, mut b) = (false, false);
+                for side in plane_sides(model, state, g, n) {
+                    a |= side;
+                    b |= !side;
+                }
+                // A plane that leaves every element on one side cannot split: full.
+                (a && b).then_some(n)
+            }
+        };
+        out.push(SeparationEvent {
+            junction: model.nodes.junction[model.groups.members_of(g)[0] as usize],
+            group: g as u32,
+            time: state.time,
+            step: state.step,
+            cause,
+            normal,
+        });
+    }
+}
+
+/// Splits the groups of `events` (from [`check_separation`] on this very model and
+/// state), rebuilds the groups (masses from the members, conditions re-applied per
+/// element node) and extends the motion: every new group starts with the position and
+/// velocity of the group it came from. Call [`crate::Solver::resize`] afterwards.
+pub fn apply_separation(
+    model: &mut Model,
+    state: &mut State,
+    events: &[SeparationEvent],
+) -> Result<()> {
+    if events.is_empty() {
+        return Ok(());
+    }
+    // New groups are pushed onto the motion as they are made, so that positions read
+    // while later events are split stay valid (`model.groups` is the old grouping until
+    // the rebuild; the members of an unsplit old group are unchanged).
+    let mut next = model.groups.len() as u32;
+    for ev in events {
+        let g = ev.group as usize;
+        let members = model.groups.members_of(g).to_vec();
+        let mut new_group = |state: &mut State| {
+            state.motion.push(state.motion[g]);
+            state.reaction.push([0.0; 2]);
+            next += 1;
+            next - 1
+        };
+        match ev.normal {
+            None => {
+                for &en in &members[1..] {
+                    let id = new_group(state);
+                    model.nodes.group[en as usize] = id;
+                }
+            }
+            Some(n) => {
+                let sides: Vec<bool> = plane_sides(model, state, g, n).collect();
+                let mut other = None;
+                for (&en, &side) in members.iter().zip(&sides) {
+                    if side != sides[0] {
+                        let id = match other {
+                            Some(id) => id,
+                            None => {
+                                let id = new_group(state);
+                                other = Some(id);
+                                id
+                            }
+                        };
+                        model.nodes.group[en as usize] = id;
+                    }
+                }
+            }
+        }
+    }
+    model.rebuild_groups()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::{ElasticParams, Material};
+    use crate::mohr_coulomb::MohrCoulombParams;
+
+    /// 2 x 2 unit elements around the centre point 4 (mesh points 3 x 3).
+    fn block(mode: SeparationMode, phi_deg: f64) -> (Model, State) {
+        let mut points = Vec::new();
+        for j in 0..3 {
+            for i in 0..3 {
+                points.push([i as f64, j as f64]);
+            }
+        }
+        let mut elements = Vec::new();
+        for j in 0..2u32 {
+            for i in 0..2u32 {
+                let p = j * 3 + i;
+                elements.push([p, p + 1, p + 4, p + 3]);
+            }
+        }
+        let mc = Material::MohrCoulomb(MohrCoulombParams {
+            elastic: ElasticParams {
+                density: 2000.0,
+                young: 1e8,
+                poisson: 0.3,
+            },
+            cohesion: 1e4,
+            friction_angle: phi_deg.to_radians(),
+            dilation_angle: 0.0,
+            tension_cutoff: Some(5e3),
+            softening: None,
+        });
+        let mut model = Model::new(&points, &elements, vec![0; 4], vec![mc]).unwrap();
+        model.separation[0].as_mut().unwrap().mode = mode;
+        let mut state = State::at_rest(&model);
+        for p in &mut state.plastic {
+            *p = [1; 4];
+        }
+        (model, state)
+    }
+
+    fn centre_groups(model: &Model) -> Vec<Vec<u32>> {
+        // Element nodes at mesh point 4, grouped.
+        let at: Vec<u32> = (0..model.nodes.len() as u32)
+            .filter(|&en| model.nodes.junction[en as usize] == 4)
+            .collect();
+        let mut groups: Vec<u32> = at
+            .iter()
+            .map(|&en| model.nodes.group[en as usize])
+            .collect();
+        groups.sort_unstable();
+        groups.dedup();
+        groups
+            .iter()
+            .map(|&g| {
+                at.iter()
+                    .copied()
+                    .filter(|&en| model.nodes.group[en as usize] == g)
+                    .map(|en| en / 4)
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn separate(model: &mut Model, state: &mut State, stress: Stress) -> Vec<SeparationEvent> {
+        for s in &mut state.stress {
+            *s = [stress; 4];
+        }
+        let mut events = Vec::new();
+        check_separation(model, state, &mut events);
+        let before = model.groups.len();
+        apply_separation(model, state, &events).unwrap();
+        assert_eq!(state.motion.len(), model.groups.len());
+        assert!(model.groups.len() >= before);
+        events
+    }
+
+    #[test]
+    fn below_the_criterion_nothing_separates() {
+        let (mut model, mut state) = block(SeparationMode::Full, 30.0);
+        let ev = separate(&mut model, &mut state, [4.9e3, 0.0, 0.0, 1.47e3]);
+        assert!(ev.is_empty(), "{ev:?}");
+        assert_eq!(model.groups.len(), 9);
+    }
+
+    #[test]
+    fn full_mode_frees_every_element_node_in_tension() {
+        let (mut model, mut state) = block(SeparationMode::Full, 30.0);
+        let ev = separate(&mut model, &mut state, [5e3, 0.0, 0.0, 1.5e3]);
+        // Every point with >= 2 element nodes: 4 edge midpoints and the centre.
+        assert_eq!(ev.len(), 5, "{ev:?}");
+        assert!(ev.iter().all(|e| e.cause == Cause::Tension));
+        assert_eq!(centre_groups(&model).len(), 4);
+        // 16 element nodes, every one its own group now.
+        assert_eq!(model.groups.len(), 16);
+        assert!((0..16).all(|g| model.groups.members_of(g).len() == 1));
+    }
+
+    #[test]
+    fn plane_mode_tension_splits_normal_to_the_largest_stress() {
+        // Tension along x: the plane is vertical, elements 0, 2 (left) against 1, 3.
+        let (mut model, mut state) = block(SeparationMode::Plane, 30.0);
+        let ev = separate(&mut model, &mut state, [5e3, 0.0, 0.0, 1.5e3]);
+        let centre = ev.iter().find(|e| e.junction == 4).unwrap();
+        let n = centre.normal.unwrap();
+        assert!(
+            (n[0].abs() - 1.0).abs() < 1e-12 && n[1].abs() < 1e-12,
+            "{n:?}"
+        );
+        let mut groups = centre_groups(&model);
+        groups.sort();
+        assert_eq!(groups, vec![vec![0, 2], vec![1, 3]]);
+        // The bottom midpoint (elements 0 and 1) splits too; the left one (0, 2) does
+        // not lie across the plane: it separates fully.
+        assert_eq!(ev.len(), 5);
+    }
+
+    #[test]
+    fn plane_mode_shear_takes_the_plane_along_the_mesh() {
+        // phi = 30: the planes lie at 30 deg from the most compressive direction. With
+        // that direction at 30 deg from x, one plane is horizontal (along the mesh) and
+        // the other at 60 deg: the horizontal one splits bottom (0, 1) from top (2, 3).
+        let (c, phi) = (1e4, 30f64.to_radians());
+        let (s_m, r) = (-1e4, 0.0);
+        // Radius at the criterion for this mean stress: tau_f = c cos - s_m sin.
+        let tau = c * phi.cos() - s_m * phi.sin() + r;
+        let a = 30f64.to_radians() + std::f64::consts::FRAC_PI_2; // major (tensile) direction
+        let stress = [
+            s_m + tau * (2.0 * a).cos(),
+            s_m - tau * (2.0 * a).cos(),
+            tau * (2.0 * a).sin(),
+            s_m,
+        ];
+        let (mut model, mut state) = block(SeparationMode::Plane, 30.0);
+        let ev = separate(&mut model, &mut state, stress);
+        let centre = ev.iter().find(|e| e.junction == 4).unwrap();
+        assert_eq!(centre.cause, Cause::Shear);
+        let n = centre.normal.unwrap();
+        assert!(
+            n[0].abs() < 1e-12 && (n[1].abs() - 1.0).abs() < 1e-12,
+            "{n:?}"
+        );
+        let mut groups = centre_groups(&model);
+        groups.sort();
+        assert_eq!(groups, vec![vec![0, 1], vec![2, 3]]);
+        // Just below the criterion: nothing.
+        let (mut model, mut state) = block(SeparationMode::Plane, 30.0);
+        let mut below = stress;
+        let shrink = 0.99;
+        below[0] = s_m + shrink * (stress[0] - s_m);
+        below[1] = s_m + shrink * (stress[1] - s_m);
+        below[2] *= shrink;
+        assert!(separate(&mut model, &mut state, below).is_empty());
+    }
+
+    #[test]
+    fn elastic_and_unyielded_elements_never_separate() {
+        let (mut model, mut state) = block(SeparationMode::Full, 30.0);
+        for p in &mut state.plastic {
+            *p = [0; 4];
+        }
+        assert!(separate(&mut model, &mut state, [5e3, 0.0, 0.0, 1.5e3]).is_empty());
+        model.separation[0] = None;
+        for p in &mut state.plastic {
+            *p = [2; 4];
+        }
+        assert!(separate(&mut model, &mut state, [5e3, 0.0, 0.0, 1.5e3]).is_empty());
+    }
+}

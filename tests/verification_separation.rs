@@ -1,0 +1,295 @@
+//! Node separation (issue: plasticity and separation, tests 4 and 7; test 6 is the unit
+//! tests of `flem_core::separation`).
+
+mod common;
+use common::*;
+use flem::core::stage::{
+    run_stage, Control, ObserverResult, StageObserver, StageOutcome, StagePlan, StepInfo,
+};
+use flem::core::{Cause, Model, Par, SeparationEvent, Solver, State};
+
+/// Records the separation events and the mean `sxx` of the elements after every step.
+#[derive(Default)]
+struct Recorder {
+    events: Vec<SeparationEvent>,
+    /// `(time, mean sxx, number of groups)` after every step.
+    history: Vec<(f64, f64, usize)>,
+}
+
+impl StageObserver for Recorder {
+    fn stage_started(
+        &mut self,
+        _: usize,
+        _: &StagePlan,
+        _: &Model,
+        _: &State,
+    ) -> ObserverResult<()> {
+        Ok(())
+    }
+    fn step_done(&mut self, model: &Model, state: &State, _: &StepInfo) -> ObserverResult<Control> {
+        let mut s = Vec::new();
+        state.element_stresses(model, &mut s);
+        let mean = s.iter().map(|v| v[0]).sum::<f64>() / s.len() as f64;
+        self.history.push((state.time, mean, model.groups.len()));
+        Ok(Control::Continue)
+    }
+    fn separated(
+        &mut self,
+        _: &Model,
+        _: &State,
+        events: &[SeparationEvent],
+    ) -> ObserverResult<()> {
+        self.events.extend_from_slice(events);
+        Ok(())
+    }
+    fn stage_finished(
+        &mut self,
+        _: usize,
+        _: &StagePlan,
+        _: &Model,
+        _: &State,
+        _: &StageOutcome,
+    ) -> ObserverResult<()> {
+        Ok(())
+    }
+}
+
+fn run_recorded(built: &mut flem::io::model_build::BuiltModel, par: Par) -> Recorder {
+    let mut solver = Solver::new(&built.model, par);
+    let mut rec = Recorder::default();
+    for (i, plan) in built.stages.clone().iter().enumerate() {
+        run_stage(
+            i,
+            plan,
+            &mut built.model,
+            &mut built.state,
+            &mut solver,
+            &mut rec,
+            None,
+        )
+        .unwrap_or_else(|e| panic!("stage {i} failed: {e}"));
+    }
+    rec
+}
+
+const SIGMA_T: f64 = 1.0e4;
+
+/// A 10 x 1 m bar of 10 x 1 elements, the middle two of a material whose points
+/// separate at 1% below the cut-off of the others, pulled at both ends at a slowly
+/// ramped velocity.
+fn tension_bar(duration: f64) -> String {
+    let material = |name: &str, separation: &str| {
+        format!(
+            r#"
+[[material]]
+name = "{name}"
+model = "mohr-coulomb"
+density = 2000.0
+young = 1.0e8
+poisson = 0.3
+cohesion = 1.0e5
+friction = 30.0
+tension = {SIGMA_T}
+{separation}
+"#
+        )
+    };
+    let region = |name: &str, x0: f64, w: f64, n: u32, mat: &str| {
+        format!(
+            "[[mesh.region]]\nname = \"{name}\"\nkind = \"rectangle\"\norigin = [{x0}, 0.0]\n\
+             size = [{w}, 1.0]\ndivisions = [{n}, 1]\nmaterial = \"{mat}\"\n\n"
+        )
+    };
+    format!(
+        r#"
+{a}{weak}{b}
+{strong}
+{weak_mat}
+
+[[curve]]
+name = "ramp"
+points = [[0.0, 0.0], [0.5, 1.0], [100.0, 1.0]]
+
+[[boundary]]
+nodes = "a.left"
+velocity = [-2.0e-4, 0.0]
+velocity_components = "x"
+curve = "ramp"
+
+[[boundary]]
+nodes = "b.right"
+velocity = [2.0e-4, 0.0]
+velocity_components = "x"
+curve = "ramp"
+
+[[stage]]
+name = "pull"
+kind = "dynamic"
+duration = {duration}
+local_damping = 0.8
+"#,
+        a = region("a", 0.0, 4.0, 4, "strong"),
+        weak = region("weak", 4.0, 2.0, 2, "weak"),
+        b = region("b", 6.0, 4.0, 4, "strong"),
+        strong = material("strong", ""),
+        weak_mat = material(
+            "weak",
+            &format!("[material.separation]\ntension = {}", 0.99 * SIGMA_T)
+        ),
+    )
+}
+
+#[test]
+fn tension_bar_separates_at_the_weak_junction() {
+    let (_, _, mut built) = build(&tension_bar(5.0));
+    let rec = run_recorded(&mut built, Par::Rayon);
+    let model = &built.model;
+    let state = &built.state;
+
+    // Separation at the two mesh points at x = 5 only, in tension.
+    let mut x_of = vec![[0.0; 2]; model.n_junctions];
+    for (en, &j) in model.nodes.junction.iter().enumerate() {
+        x_of[j as usize] = model.nodes.reference[en];
+    }
+    assert_eq!(rec.events.len(), 2, "{:?}", rec.events);
+    for ev in &rec.events {
+        let x = x_of[ev.junction as usize];
+        assert!((x[0] - 5.0).abs() < 1e-9, "separated at {x:?}: {ev:?}");
+        assert_eq!(ev.cause, Cause::Tension);
+    }
+    let t_sep = rec.events[0].time;
+
+    // The bar stress when it separated: the step before the split.
+    let i = rec
+        .history
+        .iter()
+        .position(|h| h.0 >= t_sep)
+        .expect("no step at the separation");
+    let before = rec.history[i - 1].1;
+    let at = rec.history[i].1;
+    println!("separation at t = {t_sep} s, bar stress {before} Pa before, {at} Pa at the step");
+    assert!(
+        rel(before, SIGMA_T) < 0.02,
+        "bar stress {before} Pa at separation vs sigma_t {SIGMA_T} Pa"
+    );
+
+    // Afterwards each half carries less than 1% of sigma_t (the axial stress: the
+    // release leaves a lateral vibration, syy of a few hundred Pa, which local damping
+    // barely damps while the halves translate; it carries no load along the bar).
+    let mut s = Vec::new();
+    state.element_stresses(model, &mut s);
+    let worst = s.iter().map(|v| v[0].abs()).fold(0.0, f64::max);
+    let lateral = s.iter().map(|v| v[1].abs()).fold(0.0, f64::max);
+    println!("largest |sxx| at the end: {worst} Pa (|syy| {lateral} Pa)");
+    assert!(worst < 0.01 * SIGMA_T, "residual axial stress {worst} Pa");
+
+    // The halves move apart: the gap at x = 5 grows to about 2 v (t_end - t_sep).
+    let mut pos = Vec::new();
+    state.element_node_positions(model, &mut pos);
+    let gap_at = |y: f64| {
+        let (mut left, mut right) = (f64::NAN, f64::NAN);
+        for (en, r) in model.nodes.reference.iter().enumerate() {
+            if (r[0] - 5.0).abs() < 1e-9 && (r[1] - y).abs() < 1e-9 {
+                if en / 4 == 4 {
+                    left = pos[en][0];
+                } else {
+                    right = pos[en][0];
+                }
+            }
+        }
+        right - left
+    };
+    // The gap: the ends moved 2 v (t_end - t_sep) since the split, and the halves
+    // recovered their elastic elongation (bar stress / plane-strain modulus x 10 m).
+    let e_plane = 1.0e8 / (1.0 - 0.3 * 0.3);
+    let expected = 2.0 * 2.0e-4 * (5.0 - t_sep) + before / e_plane * 10.0;
+    for y in [0.0, 1.0] {
+        let gap = gap_at(y);
+        println!("gap at y = {y}: {gap} m (expected {expected} m)");
+        assert!(rel(gap, expected) < 0.05, "gap {gap} m at y = {y}");
+    }
+    // No other point separated: every other group is intact.
+    let n_sep: usize = (0..model.groups.len())
+        .filter(|&g| model.groups.members_of(g).len() == 1)
+        .count();
+    // 4 corner points of the bar have one element node anyway, plus 4 at x = 5.
+    assert_eq!(n_sep, 8);
+}
+
+fn bits(state: &State, model: &Model) -> Vec<u64> {
+    let mut out: Vec<u64> = model.nodes.group.iter().map(|&g| g as u64).collect();
+    for m in &state.motion {
+        out.extend(m.x.iter().chain(&m.v).map(|v| v.to_bits()));
+    }
+    for s in &state.stress {
+        out.extend(s.iter().flatten().map(|v| v.to_bits()));
+    }
+    for p in &state.points {
+        out.extend(p.iter().map(|q| q.plastic_shear_strain.to_bits()));
+    }
+    out.extend(state.force.iter().flatten().map(|v| v.to_bits()));
+    out
+}
+
+/// Plasticity and separation: 1 and 2 threads give the same bits (test 7). A plate of
+/// many element chunks, pulled apart fast enough to yield and separate in many places.
+#[test]
+fn separation_is_deterministic_across_threads() {
+    let text = r#"
+[[mesh.region]]
+name = "plate"
+kind = "rectangle"
+origin = [0.0, 0.0]
+size = [40.0, 10.0]
+divisions = [80, 20]
+material = "rock"
+
+[[material]]
+name = "rock"
+model = "mohr-coulomb"
+density = 2000.0
+young = 1.0e8
+poisson = 0.3
+cohesion = 2.0e4
+friction = 30.0
+tension = 5.0e3
+
+[[boundary]]
+nodes = "left"
+velocity = [-0.05, 0.0]
+velocity_components = "x"
+
+[[boundary]]
+nodes = "right"
+velocity = [0.05, 0.02]
+velocity_components = "xy"
+
+[[stage]]
+name = "pull"
+kind = "dynamic"
+duration = 0.3
+"#;
+    let run = |par: Par, threads: usize| {
+        let (_, _, mut built) = build(text);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let rec = pool.install(|| run_recorded(&mut built, par));
+        (bits(&built.state, &built.model), rec.events.len())
+    };
+    let (seq, n_seq) = run(Par::Seq, 1);
+    let (two, n_two) = run(Par::Rayon, 2);
+    println!("{n_seq} separations");
+    assert!(
+        n_seq > 10,
+        "only {n_seq} separations: the test does not exercise them"
+    );
+    assert_eq!(n_seq, n_two);
+    assert_eq!(seq.len(), two.len());
+    let first = seq.iter().zip(&two).position(|(a, b)| a != b);
+    assert!(
+        first.is_none(),
+        "1 and 2 threads differ first at value {first:?}"
+    );
+}
