@@ -293,3 +293,45 @@ duration = 0.3
         "1 and 2 threads differ first at value {first:?}"
     );
 }
+
+/// The program records the separations in the output file: `/separation/{time,
+/// junction, cause}` hold the same events the engine reports, and the last frame marks
+/// the separated element nodes.
+#[test]
+fn separations_are_written_to_the_output_file() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("separation_output");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bar.toml");
+    std::fs::write(&path, tension_bar(3.0)).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_flem"))
+        .arg("run")
+        .arg(&path)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let (_, _, mut built) = build(&tension_bar(3.0));
+    let rec = run_recorded(&mut built, Par::Rayon);
+    assert_eq!(rec.events.len(), 2);
+
+    let reader = flem::io::output::H5Reader::open(&dir.join("bar.h5")).unwrap();
+    let times = reader.series_f64("separation/time").unwrap();
+    let junctions = reader.series_f64("separation/junction").unwrap();
+    let causes = reader.series_f64("separation/cause").unwrap();
+    assert_eq!(times.len(), rec.events.len());
+    for (i, ev) in rec.events.iter().enumerate() {
+        assert_eq!(times[i], ev.time);
+        assert_eq!(junctions[i], ev.junction as f64);
+        assert_eq!(causes[i], 2.0, "cause code of tension");
+    }
+    let last = reader.frame(reader.frame_count() - 1).unwrap();
+    let separated = last.field("separated").unwrap().data.to_f64_vec();
+    // Two points at x = 5 with two element nodes each were split.
+    assert_eq!(separated.iter().filter(|&&s| s == 1.0).count(), 4);
+}
