@@ -1052,3 +1052,48 @@ mod fuzz {
         }
     }
 }
+
+/// `mohr_coulomb` with a `[material.separation]` table of `body` (placed after the
+/// material's own keys, before the next table).
+fn with_separation(body: &str) -> String {
+    mohr_coulomb(&format!("{SAND}\n\n[material.separation]\n{body}"), None)
+}
+
+#[test]
+fn separation_table_parses_with_defaults_and_degrees() {
+    let s = parse(&mohr_coulomb(SAND, None)).unwrap();
+    let sep = s.materials[0]
+        .separation
+        .expect("separation is on by default");
+    assert_eq!(sep.mode, SeparationModeSpec::Full);
+    assert!(sep.cohesion.is_none() && sep.friction.is_none() && sep.tension.is_none());
+
+    let text =
+        with_separation("mode = \"plane\"\nfriction = 20.0\ntension = 500.0\ntolerance = 0.01");
+    let sep = parse(&text).unwrap().materials[0].separation.unwrap();
+    assert_eq!(sep.mode, SeparationModeSpec::Plane);
+    assert!((sep.friction.unwrap() - 20f64.to_radians()).abs() < 1e-15);
+    assert_eq!(sep.tension, Some(500.0));
+    assert_eq!(sep.tolerance, 0.01);
+
+    let off = parse(&with_separation("enabled = false")).unwrap();
+    assert!(off.materials[0].separation.is_none());
+}
+
+#[test]
+fn bad_separation_values_are_located() {
+    let text = with_separation("mode = \"halfway\"");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "halfway"), "{e}");
+    assert_has(&e, &["mode"]);
+
+    let text = with_separation("tolerance = -0.5");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "tolerance = -0.5"), "{e}");
+    assert_has(&e, &["tolerance"]);
+
+    let text = with_separation("strenght = 1.0");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "strenght"), "{e}");
+    assert_has(&e, &["strenght"]);
+}
