@@ -9,7 +9,7 @@
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use flem::core::model::{DofKind, NodeCondition};
 use flem::core::mohr_coulomb::MohrCoulombParams;
-use flem::core::separation::check_separation_with;
+use flem::core::separation::{check_separation_with, CheckScratch};
 use flem::core::{
     critical_time_step, ElasticParams, Material, Model, Par, Solver, State, StepParams,
 };
@@ -141,17 +141,17 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
         // The checks run on the state at rest (no element yielding, stresses zero), so
         // they measure the cost of the check itself, not of separations.
         let mut state = fresh.clone();
-        let mut candidates = Vec::new();
+        let mut scratch = CheckScratch::default();
         let mut events = Vec::new();
         group.bench_function("separation_check_elastic", |b| {
-            b.iter(|| check_separation_with(&model, &state, &mut candidates, &mut events))
+            b.iter(|| check_separation_with(&model, &state, &mut scratch, &mut events))
         });
         for p in &mut state.plastic {
             *p = [1; 4];
         }
         group.bench_function("separation_check_all_yielding", |b| {
             b.iter(|| {
-                check_separation_with(&model, &state, &mut candidates, &mut events);
+                check_separation_with(&model, &state, &mut scratch, &mut events);
                 assert!(events.is_empty());
             })
         });

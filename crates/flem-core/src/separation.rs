@@ -57,6 +57,8 @@
 //! first element node keeps the group id, the other parts get new ids after the existing
 //! ones, in event order, so ids stay dense and deterministic.
 
+use rayon::prelude::*;
+
 use crate::element::{triangle_geometry, Stress};
 use crate::error::Result;
 use crate::material::MaterialKernel;
@@ -383,17 +385,35 @@ fn material_flags(model: &Model, m: usize) -> (bool, bool) {
 /// Finds the groups that separate now, in id order (see the module docs). `out` is
 /// cleared first.
 pub fn check_separation(model: &Model, state: &State, out: &mut Vec<SeparationEvent>) {
-    let mut scratch = Vec::new();
-    check_separation_with(model, state, &mut scratch, out);
+    check_separation_with(model, state, &mut CheckScratch::default(), out);
 }
 
-/// [`check_separation`] with a reusable scratch buffer for the candidate groups.
+/// Reusable buffers of [`check_separation_with`] (kept for a stage, so the check does not
+/// allocate once they have grown).
+#[derive(Debug, Default, Clone)]
+pub struct CheckScratch {
+    /// Candidate groups, sorted.
+    candidates: Vec<u32>,
+    /// Per candidate: 0 none, else the `Cause` code.
+    causes: Vec<u8>,
+    /// Per group: whether it is a candidate (marks instead of a sort of the corners).
+    marked: Vec<bool>,
+}
+
+/// [`check_separation`] with reusable buffers. The criterion of every candidate is
+/// evaluated in parallel (each writes only its own slot); the events are then collected
+/// in candidate order, so the result does not depend on the thread count.
 pub fn check_separation_with(
     model: &Model,
     state: &State,
-    candidates: &mut Vec<u32>,
+    scratch: &mut CheckScratch,
     out: &mut Vec<SeparationEvent>,
 ) {
+    let CheckScratch {
+        candidates,
+        causes,
+        marked,
+    } = scratch;
     out.clear();
     candidates.clear();
     let n_mat = model.materials.len();
@@ -409,6 +429,7 @@ pub fn check_separation_with(
             return;
         }
     }
+    let mut any_candidate = false;
     for e in 0..model.n_elements() {
         let m = model.element_material[e] as usize;
         let (enabled, always) = if small {
@@ -417,22 +438,49 @@ pub fn check_separation_with(
             material_flags(model, m)
         };
         if enabled && (always || state.plastic[e] != [0; 4]) {
-            candidates.extend_from_slice(&model.nodes.group[4 * e..4 * e + 4]);
+            if marked.len() != model.groups.len() {
+                marked.clear();
+                marked.resize(model.groups.len(), false);
+            }
+            for &g in &model.nodes.group[4 * e..4 * e + 4] {
+                marked[g as usize] = true;
+            }
+            any_candidate = true;
         }
     }
-    if candidates.is_empty() {
+    if !any_candidate {
         return;
     }
-    candidates.sort_unstable();
-    candidates.dedup();
-    for &g in candidates.iter() {
+    // Candidates in id order; the marks are cleared for the next call as they are read.
+    for (g, m) in marked.iter_mut().enumerate() {
+        if *m {
+            candidates.push(g as u32);
+            *m = false;
+        }
+    }
+    candidates
+        .par_iter()
+        .map(|&g| {
+            let g = g as usize;
+            group_criterion(model, state, g)
+                .and_then(|cr| trigger(&cr, &group_stress(model, state, g)))
+                .map_or(0, |c| c as u8)
+        })
+        .collect_into_vec(causes);
+    for (&g, &code) in candidates.iter().zip(causes.iter()) {
+        if code == 0 {
+            continue;
+        }
         let g = g as usize;
+        // Only the (rare) groups that separate are evaluated again, for the plane.
         let Some(cr) = group_criterion(model, state, g) else {
             continue;
         };
         let s = group_stress(model, state, g);
-        let Some(cause) = trigger(&cr, &s) else {
-            continue;
+        let cause = if code == Cause::Tension as u8 {
+            Cause::Tension
+        } else {
+            Cause::Shear
         };
         let normal = match cr.mode {
             SeparationMode::Full => None,

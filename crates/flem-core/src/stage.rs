@@ -3,7 +3,7 @@
 
 use crate::error::{CoreError, Result};
 use crate::model::{EdgePressure, Model, NodalForce, NodeCondition, State};
-use crate::separation::{apply_separation, check_separation_with, SeparationEvent};
+use crate::separation::{apply_separation, check_separation_with, CheckScratch, SeparationEvent};
 use crate::step::{Solver, StepParams, StepReport};
 
 /// How an equilibrium stage reaches equilibrium.
@@ -315,7 +315,7 @@ pub fn run_stage(
 /// Buffers of the separation check, kept for a stage.
 #[derive(Debug, Default)]
 struct SeparationScratch {
-    candidates: Vec<u32>,
+    check: CheckScratch,
     events: Vec<SeparationEvent>,
 }
 
@@ -328,7 +328,7 @@ fn separate(
     observer: &mut dyn StageObserver,
     scratch: &mut SeparationScratch,
 ) -> std::result::Result<(), RunError> {
-    check_separation_with(model, state, &mut scratch.candidates, &mut scratch.events);
+    check_separation_with(model, state, &mut scratch.check, &mut scratch.events);
     if scratch.events.is_empty() {
         return Ok(());
     }
