@@ -3,9 +3,7 @@
 
 mod common;
 use common::*;
-use flem::core::stage::{
-    run_stage, Control, ObserverResult, StageObserver, StageOutcome, StagePlan, StepInfo,
-};
+use flem::core::stage::{run_stage, Control, ObserverResult, StageObserver, StepInfo};
 use flem::core::{Cause, Model, Par, SeparationEvent, Solver, State};
 
 /// Records the separation events and the mean `sxx` of the elements after every step.
@@ -17,15 +15,6 @@ struct Recorder {
 }
 
 impl StageObserver for Recorder {
-    fn stage_started(
-        &mut self,
-        _: usize,
-        _: &StagePlan,
-        _: &Model,
-        _: &State,
-    ) -> ObserverResult<()> {
-        Ok(())
-    }
     fn step_done(&mut self, model: &Model, state: &State, _: &StepInfo) -> ObserverResult<Control> {
         let mut s = Vec::new();
         state.element_stresses(model, &mut s);
@@ -40,16 +29,6 @@ impl StageObserver for Recorder {
         events: &[SeparationEvent],
     ) -> ObserverResult<()> {
         self.events.extend_from_slice(events);
-        Ok(())
-    }
-    fn stage_finished(
-        &mut self,
-        _: usize,
-        _: &StagePlan,
-        _: &Model,
-        _: &State,
-        _: &StageOutcome,
-    ) -> ObserverResult<()> {
         Ok(())
     }
 }

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use flem::core::stage::{
-    run_stage, Control, ObserverResult, StageObserver, StageOutcome, StagePlan, StepInfo,
+    run_stage, Control, ObserverResult, StageObserver, StageOutcome, StepInfo,
 };
 use flem::core::{Model, Par, Solver, State};
 use flem::io::mesh::Mesh;
@@ -25,15 +25,6 @@ pub fn build(text: &str) -> (Scenario, Mesh, BuiltModel) {
 pub struct EachStep<F: FnMut(&Model, &State, &StepInfo)>(pub F);
 
 impl<F: FnMut(&Model, &State, &StepInfo)> StageObserver for EachStep<F> {
-    fn stage_started(
-        &mut self,
-        _: usize,
-        _: &StagePlan,
-        _: &Model,
-        _: &State,
-    ) -> ObserverResult<()> {
-        Ok(())
-    }
     fn step_done(
         &mut self,
         model: &Model,
@@ -42,16 +33,6 @@ impl<F: FnMut(&Model, &State, &StepInfo)> StageObserver for EachStep<F> {
     ) -> ObserverResult<Control> {
         (self.0)(model, state, info);
         Ok(Control::Continue)
-    }
-    fn stage_finished(
-        &mut self,
-        _: usize,
-        _: &StagePlan,
-        _: &Model,
-        _: &State,
-        _: &StageOutcome,
-    ) -> ObserverResult<()> {
-        Ok(())
     }
 }
 

@@ -21,11 +21,10 @@
 use std::time::Instant;
 
 use flem_core::implicit::{solve_elastic_equilibrium_with, ImplicitOptions, ImplicitReport};
-use flem_core::stage::{run_stage, ObserverResult};
+use flem_core::stage::{run_stage, NullObserver};
 use flem_core::{
-    critical_time_step, Control, DofKind, ElasticParams, EquilibriumMethod, Material, Model,
-    NodeCondition, Par, Solver, StageKind, StageObserver, StageOutcome, StagePlan, State, StepInfo,
-    StepParams,
+    critical_time_step, DofKind, ElasticParams, EquilibriumMethod, Material, Model, NodeCondition,
+    Par, Solver, StageKind, StagePlan, State, StepParams,
 };
 
 fn block(n: usize, young: f64) -> (Model, State) {
@@ -76,33 +75,6 @@ fn block(n: usize, young: f64) -> (Model, State) {
         .expect("consistent conditions");
     let state = State::at_rest(&model);
     (model, state)
-}
-
-struct Quiet;
-
-impl StageObserver for Quiet {
-    fn stage_started(
-        &mut self,
-        _: usize,
-        _: &StagePlan,
-        _: &Model,
-        _: &State,
-    ) -> ObserverResult<()> {
-        Ok(())
-    }
-    fn step_done(&mut self, _: &Model, _: &State, _: &StepInfo) -> ObserverResult<Control> {
-        Ok(Control::Continue)
-    }
-    fn stage_finished(
-        &mut self,
-        _: usize,
-        _: &StagePlan,
-        _: &Model,
-        _: &State,
-        _: &StageOutcome,
-    ) -> ObserverResult<()> {
-        Ok(())
-    }
 }
 
 fn plan(model: &Model, state: &State, tolerance: f64) -> StagePlan {
@@ -235,8 +207,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let p = plan(&model, &state, tolerance);
                 let mut solver = Solver::new(&model, Par::Rayon);
                 let t = Instant::now();
-                let outcome =
-                    run_stage(0, &p, &mut model, &mut state, &mut solver, &mut Quiet, None)?;
+                let outcome = run_stage(
+                    0,
+                    &p,
+                    &mut model,
+                    &mut state,
+                    &mut solver,
+                    &mut NullObserver,
+                    None,
+                )?;
                 times.push(t.elapsed().as_secs_f64());
                 steps = outcome.steps;
                 if !outcome.converged {

@@ -102,14 +102,17 @@ pub struct StageOutcome {
 
 /// Receives the progress of a run (output, progress bars, monitors).
 pub trait StageObserver {
-    /// Before the first step of a stage (after resets and loads are in place).
+    /// Before the first step of a stage (after resets and loads are in place). The
+    /// default does nothing.
     fn stage_started(
         &mut self,
-        stage: usize,
-        plan: &StagePlan,
-        model: &Model,
-        state: &State,
-    ) -> ObserverResult<()>;
+        _stage: usize,
+        _plan: &StagePlan,
+        _model: &Model,
+        _state: &State,
+    ) -> ObserverResult<()> {
+        Ok(())
+    }
     /// After every step.
     fn step_done(
         &mut self,
@@ -127,15 +130,27 @@ pub trait StageObserver {
     ) -> ObserverResult<()> {
         Ok(())
     }
-    /// After the last step of a stage.
+    /// After the last step of a stage. The default does nothing.
     fn stage_finished(
         &mut self,
-        stage: usize,
-        plan: &StagePlan,
-        model: &Model,
-        state: &State,
-        outcome: &StageOutcome,
-    ) -> ObserverResult<()>;
+        _stage: usize,
+        _plan: &StagePlan,
+        _model: &Model,
+        _state: &State,
+        _outcome: &StageOutcome,
+    ) -> ObserverResult<()> {
+        Ok(())
+    }
+}
+
+/// An observer that watches nothing (for tests, benches and batch use of `run_stage`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NullObserver;
+
+impl StageObserver for NullObserver {
+    fn step_done(&mut self, _: &Model, _: &State, _: &StepInfo) -> ObserverResult<Control> {
+        Ok(Control::Continue)
+    }
 }
 
 /// Error type observers return (I/O failures and the like).

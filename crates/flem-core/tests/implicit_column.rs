@@ -3,11 +3,11 @@
 //! its errors.
 
 use flem_core::implicit::{solve_elastic_equilibrium_with, ImplicitOptions, StressUpdate};
-use flem_core::stage::{run_stage, ObserverResult};
+use flem_core::stage::{run_stage, NullObserver};
 use flem_core::{
-    critical_time_step, solve_elastic_equilibrium, Control, CoreError, DofKind, ElasticParams,
-    EquilibriumMethod, Material, Model, NodeCondition, Par, Solver, StageKind, StageObserver,
-    StageOutcome, StagePlan, State, StepInfo,
+    critical_time_step, solve_elastic_equilibrium, CoreError, DofKind, ElasticParams,
+    EquilibriumMethod, Material, Model, NodeCondition, Par, Solver, StageKind, StageOutcome,
+    StagePlan, State,
 };
 
 const W: f64 = 1.0;
@@ -106,33 +106,6 @@ fn stresses(model: &Model, state: &State) -> Vec<[f64; 4]> {
     s
 }
 
-struct Quiet;
-
-impl StageObserver for Quiet {
-    fn stage_started(
-        &mut self,
-        _: usize,
-        _: &StagePlan,
-        _: &Model,
-        _: &State,
-    ) -> ObserverResult<()> {
-        Ok(())
-    }
-    fn step_done(&mut self, _: &Model, _: &State, _: &StepInfo) -> ObserverResult<Control> {
-        Ok(Control::Continue)
-    }
-    fn stage_finished(
-        &mut self,
-        _: usize,
-        _: &StagePlan,
-        _: &Model,
-        _: &State,
-        _: &StageOutcome,
-    ) -> ObserverResult<()> {
-        Ok(())
-    }
-}
-
 fn equilibrium_plan(
     model: &Model,
     state: &State,
@@ -167,7 +140,7 @@ fn explicit_equilibrium(young: f64, tolerance: f64) -> (Model, State, StageOutco
         &mut model,
         &mut state,
         &mut solver,
-        &mut Quiet,
+        &mut NullObserver,
         None,
     )
     .unwrap();
@@ -322,7 +295,7 @@ fn implicit_equilibrium_stage() {
         &mut model,
         &mut state,
         &mut solver,
-        &mut Quiet,
+        &mut NullObserver,
         Some(solve_elastic_equilibrium),
     )
     .unwrap();
