@@ -314,3 +314,185 @@ fn separations_are_written_to_the_output_file() {
     // Two points at x = 5 with two element nodes each were split.
     assert_eq!(separated.iter().filter(|&&s| s == 1.0).count(), 4);
 }
+
+/// Shear (test 5): a 2 x 4 m block of four rows of 1 m elements in homogeneous simple
+/// shear under a normal stress. The middle two rows are of a material whose points
+/// separate at `c_w = 10 kPa`, the outer rows at 30 kPa (same `phi`), so the row of
+/// junctions at y = 2, where only weak elements meet, is the weakest (the rows at
+/// y = 1, 3 take the mean of both materials). The elements' own strength is ten times
+/// higher: they stay elastic.
+///
+/// Every point is driven with `(v y / H, 0)`, the homogeneous simple-shear field (with y
+/// free the block would just rotate: the free vertical faces carry no shear), the normal
+/// stress `sigma_n` is the initial `syy` (the top pressure that would hold it goes to
+/// the reactions); the initial stress has `sxx` chosen so that
+/// the horizontal plane is the Mohr-Coulomb critical plane at failure
+/// (`sxx = sigma_n + 2 tau_f tan(phi)`, compression positive, the horizontal and
+/// vertical planes being opposite points of the Mohr circle whose tangent point is
+/// `(sigma_n, tau_f)`). The row must separate, in shear, when `sxy` reaches
+/// `tau_f = c_w + sigma_n tan(phi)`.
+const SHEAR_C_WEAK: f64 = 1.0e4;
+const SHEAR_SIGMA_N: f64 = 5.0e4;
+
+fn shear_block() -> String {
+    let phi = 30f64.to_radians();
+    let tau_f = SHEAR_C_WEAK + SHEAR_SIGMA_N * phi.tan();
+    let sxx = SHEAR_SIGMA_N + 2.0 * tau_f * phi.tan();
+    let szz = 0.5 * (SHEAR_SIGMA_N + sxx);
+    let material = |name: &str, c_sep: f64| {
+        format!(
+            r#"
+[[material]]
+name = "{name}"
+model = "mohr-coulomb"
+density = 2000.0
+young = 1.0e8
+poisson = 0.3
+cohesion = 1.0e5
+friction = 30.0
+[material.separation]
+cohesion = {c_sep}
+friction = 30.0
+"#
+        )
+    };
+    let mut text = String::new();
+    for (row, mat) in ["strong", "weak", "weak", "strong"].iter().enumerate() {
+        text += &format!(
+            "[[mesh.region]]\nname = \"r{row}\"\nkind = \"rectangle\"\norigin = [0.0, {row}.0]\n\
+             size = [2.0, 1.0]\ndivisions = [2, 1]\nmaterial = \"{mat}\"\n\n"
+        );
+    }
+    for level in 1..=4 {
+        text += &format!(
+            "[[mesh.node_set]]\nname = \"level{level}\"\nbox = [-0.5, {lo}, 2.5, {hi}]\n\n",
+            lo = level as f64 - 0.1,
+            hi = level as f64 + 0.1
+        );
+    }
+    text += "[[mesh.edge_set]]\nname = \"top_edge\"\nbox = [-0.5, 3.9, 2.5, 4.1]\n";
+    text += &material("strong", 3.0 * SHEAR_C_WEAK);
+    text += &material("weak", SHEAR_C_WEAK);
+    text += r#"
+[[curve]]
+name = "ramp"
+points = [[0.0, 0.0], [0.05, 1.0], [100.0, 1.0]]
+
+[[boundary]]
+nodes = "r0.bottom"
+fix = "xy"
+"#;
+    // Top speed 8 mm/s on H = 4 m: shear strain rate 2e-3 /s, tau_f reached near 0.5 s.
+    for level in 1..=4 {
+        text += &format!(
+            "\n[[boundary]]\nnodes = \"level{level}\"\nvelocity = [{v}, 0.0]\n\
+             velocity_components = \"xy\"\ncurve = \"ramp\"\n",
+            v = 8.0e-3 * level as f64 / 4.0
+        );
+    }
+    text += &format!(
+        r#"
+[[pressure]]
+edges = "top_edge"
+value = {SHEAR_SIGMA_N}
+
+[[initial_stress]]
+elements = "all"
+value = [{sxx}, {syy}, 0.0, {szz}]
+
+[[stage]]
+name = "shear"
+kind = "dynamic"
+# tau_f of the weak row is reached near 0.53 s, the stronger rows' near 0.66 s.
+duration = 0.6
+local_damping = 0.8
+"#,
+        sxx = -sxx,
+        syy = -SHEAR_SIGMA_N,
+        szz = -szz
+    );
+    text
+}
+
+#[test]
+fn shear_row_separates_at_the_coulomb_strength() {
+    let (_, _, mut built) = build(&shear_block());
+    // Record the mean stress of the weak elements (rows 2 and 3: elements 2..6) per step.
+    #[derive(Default)]
+    struct ShearRecorder {
+        events: Vec<SeparationEvent>,
+        /// `(time, mean sxy, mean syy)` of the weak elements after every step.
+        history: Vec<(f64, f64, f64)>,
+    }
+    impl StageObserver for ShearRecorder {
+        fn step_done(
+            &mut self,
+            model: &Model,
+            state: &State,
+            _: &StepInfo,
+        ) -> ObserverResult<Control> {
+            let mut s = Vec::new();
+            state.element_stresses(model, &mut s);
+            let weak = &s[2..6];
+            let n = weak.len() as f64;
+            let sxy = weak.iter().map(|v| v[2]).sum::<f64>() / n;
+            let syy = weak.iter().map(|v| v[1]).sum::<f64>() / n;
+            self.history.push((state.time, sxy, syy));
+            Ok(Control::Continue)
+        }
+        fn separated(
+            &mut self,
+            _: &Model,
+            _: &State,
+            events: &[SeparationEvent],
+        ) -> ObserverResult<()> {
+            self.events.extend_from_slice(events);
+            Ok(())
+        }
+    }
+    let mut solver = Solver::new(&built.model, Par::Rayon);
+    let mut rec = ShearRecorder::default();
+    for (i, plan) in built.stages.clone().iter().enumerate() {
+        run_stage(
+            i,
+            plan,
+            &mut built.model,
+            &mut built.state,
+            &mut solver,
+            &mut rec,
+            None,
+        )
+        .unwrap_or_else(|e| panic!("stage {i} failed: {e}"));
+    }
+    let model = &built.model;
+    let mut y_of = vec![f64::NAN; model.n_junctions];
+    for (en, &j) in model.nodes.junction.iter().enumerate() {
+        y_of[j as usize] = model.nodes.reference[en][1];
+    }
+    // The three points of the row y = 2 separate, in shear, and no others.
+    assert_eq!(rec.events.len(), 3, "{:?}", rec.events);
+    for ev in &rec.events {
+        assert!(
+            (y_of[ev.junction as usize] - 2.0).abs() < 1e-9,
+            "separated off the weak row: {ev:?} at y = {}",
+            y_of[ev.junction as usize]
+        );
+        assert_eq!(ev.cause, Cause::Shear, "{ev:?}");
+    }
+    // The shear stress on the row the step before it separated.
+    let t_sep = rec.events[0].time;
+    let i = rec.history.iter().position(|h| h.0 >= t_sep).unwrap();
+    let (_, tau, syy) = rec.history[i - 1];
+    let sigma_n = -syy;
+    let tau_f = SHEAR_C_WEAK + sigma_n * 30f64.to_radians().tan();
+    println!(
+        "separation at t = {t_sep} s: tau = {tau} Pa, sigma_n = {sigma_n} Pa, \
+         c + sigma_n tan(phi) = {tau_f} Pa (ratio {})",
+        tau / tau_f
+    );
+    assert!(rel(sigma_n, SHEAR_SIGMA_N) < 0.01, "sigma_n {sigma_n} Pa");
+    assert!(
+        rel(tau, tau_f) < 0.05,
+        "tau {tau} Pa at separation vs {tau_f} Pa"
+    );
+}
