@@ -187,13 +187,18 @@ struct Criterion {
 /// Stress of element `e` at its corner `k` (area-weighted mean of the three
 /// sub-triangles that contain the corner), on the current configuration.
 pub fn corner_stress(model: &Model, state: &State, e: usize, k: usize) -> Stress {
-    let g = triangle_geometry(&state.corners(model, e));
+    let area2 = triangle_geometry(&state.corners(model, e)).area2;
+    corner_stress_with(&area2, &state.stress[e], k)
+}
+
+/// [`corner_stress`] from the element's (doubled) sub-triangle areas.
+fn corner_stress_with(area2: &[f64; 4], stress: &[Stress; 4], k: usize) -> Stress {
     let tris = CORNER_TRIANGLES[k];
-    let total: f64 = tris.iter().map(|&t| g.area2[t]).sum();
+    let total: f64 = tris.iter().map(|&t| area2[t]).sum();
     let mut s = [0.0; 4];
     for &t in &tris {
-        let w = g.area2[t] / total;
-        for (acc, v) in s.iter_mut().zip(state.stress[e][t]) {
+        let w = area2[t] / total;
+        for (acc, v) in s.iter_mut().zip(stress[t]) {
             *acc += w * v;
         }
     }
@@ -202,11 +207,20 @@ pub fn corner_stress(model: &Model, state: &State, e: usize, k: usize) -> Stress
 
 /// Stress of node group `g`: the mean of its element nodes' corner stresses (eq. 4).
 pub fn group_stress(model: &Model, state: &State, g: usize) -> Stress {
+    group_stress_with(model, state, g, None)
+}
+
+/// [`group_stress`], with the sub-triangle areas of every element precomputed (`area2`)
+/// or computed here (`None`).
+fn group_stress_with(model: &Model, state: &State, g: usize, area2: Option<&[[f64; 4]]>) -> Stress {
     let members = model.groups.members_of(g);
     let mut s = [0.0; 4];
     for &en in members {
-        let en = en as usize;
-        let c = corner_stress(model, state, en / 4, en % 4);
+        let (e, k) = (en as usize / 4, en as usize % 4);
+        let c = match area2 {
+            Some(a) => corner_stress_with(&a[e], &state.stress[e], k),
+            None => corner_stress(model, state, e, k),
+        };
         for (acc, v) in s.iter_mut().zip(c) {
             *acc += v;
         }
@@ -398,7 +412,15 @@ pub struct CheckScratch {
     causes: Vec<u8>,
     /// Per group: whether it is a candidate (marks instead of a sort of the corners).
     marked: Vec<bool>,
+    /// Per element: doubled sub-triangle areas, when most elements are candidates.
+    area2: Vec<[f64; 4]>,
 }
+
+/// Above this fraction of flagged elements the sub-triangle areas of every element are
+/// computed once, in parallel, before the groups are evaluated: each element's geometry
+/// is then gathered once instead of once per corner (4 times). Below it the few
+/// candidates compute their own (a pass over every element would cost more than they).
+const DENSE_FRACTION: f64 = 0.125;
 
 /// [`check_separation`] with reusable buffers. The criterion of every candidate is
 /// evaluated in parallel (each writes only its own slot); the events are then collected
@@ -413,6 +435,7 @@ pub fn check_separation_with(
         candidates,
         causes,
         marked,
+        area2,
     } = scratch;
     out.clear();
     candidates.clear();
@@ -429,7 +452,7 @@ pub fn check_separation_with(
             return;
         }
     }
-    let mut any_candidate = false;
+    let mut flagged = 0usize;
     for e in 0..model.n_elements() {
         let m = model.element_material[e] as usize;
         let (enabled, always) = if small {
@@ -445,12 +468,20 @@ pub fn check_separation_with(
             for &g in &model.nodes.group[4 * e..4 * e + 4] {
                 marked[g as usize] = true;
             }
-            any_candidate = true;
+            flagged += 1;
         }
     }
-    if !any_candidate {
+    if flagged == 0 {
         return;
     }
+    let dense = flagged as f64 > DENSE_FRACTION * model.n_elements() as f64;
+    if dense {
+        (0..model.n_elements())
+            .into_par_iter()
+            .map(|e| triangle_geometry(&state.corners(model, e)).area2)
+            .collect_into_vec(area2);
+    }
+    let areas = dense.then_some(area2.as_slice());
     // Candidates in id order; the marks are cleared for the next call as they are read.
     for (g, m) in marked.iter_mut().enumerate() {
         if *m {
@@ -463,7 +494,7 @@ pub fn check_separation_with(
         .map(|&g| {
             let g = g as usize;
             group_criterion(model, state, g)
-                .and_then(|cr| trigger(&cr, &group_stress(model, state, g)))
+                .and_then(|cr| trigger(&cr, &group_stress_with(model, state, g, areas)))
                 .map_or(0, |c| c as u8)
         })
         .collect_into_vec(causes);
