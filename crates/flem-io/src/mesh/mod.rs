@@ -2,15 +2,17 @@
 //!
 //! A [`Mesh`] is built from one or more [`Region`]s (rectangles or mapped four-sided
 //! regions, see [`generate()`]); regions that touch are joined by merging coincident points
-//! ([`join`]). Every mesh carries named sets of points, edges and elements: the automatic
-//! ones listed on [`Mesh`], plus user selections ([`NodeSelector`], [`EdgeSelector`],
-//! [`ElementSelector`]).
+//! ([`join`]). A mesh can also be read from a Gmsh `.msh` 4.1 file ([`read_gmsh`], module
+//! [`gmsh`]), its physical groups becoming named sets. Every mesh carries named sets of
+//! points, edges and elements: the automatic ones listed on [`Mesh`], plus user
+//! selections ([`NodeSelector`], [`EdgeSelector`], [`ElementSelector`]).
 //!
 //! This module is independent of the solver's types: ids are plain `u32` indices.
 
 mod check;
 mod error;
 mod generate;
+pub mod gmsh;
 mod merge;
 mod sets;
 
@@ -19,6 +21,7 @@ use std::collections::BTreeMap;
 pub use check::check_elements;
 pub use error::{ElementFault, MeshError, SetKind};
 pub use generate::{generate, quad, rectangle, Region, Shape};
+pub use gmsh::{parse_gmsh, read_gmsh, GmshError, GmshMesh, PhysicalGroup};
 pub use merge::{join, MERGE_TOLERANCE};
 pub use sets::{EdgeSelector, ElementSelector, NodeSelector, BOX_TOLERANCE};
 

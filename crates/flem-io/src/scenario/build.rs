@@ -4,31 +4,36 @@ use std::collections::BTreeMap;
 use std::ops::Range;
 
 use super::error::{ScenarioError, Src};
-use super::spec::{Scenario, SetRef, SetSpans, SetSpec};
+use super::spec::{MeshFileSpec, Scenario, SetRef, SetSpans, SetSpec};
 use super::suggest::{did_you_mean, list};
-use crate::mesh::{generate, Mesh, MeshError, Region, SetKind};
+use crate::mesh::{generate, read_gmsh, Mesh, MeshError, Region, SetKind};
 
 impl Scenario {
-    /// Generates the mesh: meshes and joins the regions, evaluates the user sets in file
-    /// order, then checks that every set named by a boundary, load or initial condition
-    /// exists and is not empty.
+    /// Generates the mesh: meshes and joins the regions (or reads `[mesh] file` and assigns
+    /// its materials), evaluates the user sets in file order, then checks that every set
+    /// named by a boundary, load or initial condition exists and is not empty.
     ///
     /// # Errors
     /// A [`ScenarioError`] located at the region, set or referencing key at fault.
     pub fn build_mesh(&self) -> Result<Mesh, ScenarioError> {
         let src = Src::new(&self.path, &self.source_text);
-        let regions: Vec<Region> = self
-            .mesh
-            .regions
-            .iter()
-            .map(|r| Region {
-                name: r.name.clone(),
-                shape: r.shape.clone(),
-                divisions: r.divisions,
-                material: r.material as u32,
-            })
-            .collect();
-        let mut mesh = generate(&regions).map_err(|e| self.region_error(&src, e))?;
+        let mut mesh = match &self.mesh.file {
+            Some(file) => read_mesh_file(&src, file)?,
+            None => {
+                let regions: Vec<Region> = self
+                    .mesh
+                    .regions
+                    .iter()
+                    .map(|r| Region {
+                        name: r.name.clone(),
+                        shape: r.shape.clone(),
+                        divisions: r.divisions,
+                        material: r.material as u32,
+                    })
+                    .collect();
+                generate(&regions).map_err(|e| self.region_error(&src, e))?
+            }
+        };
         for s in &self.mesh.node_sets {
             check_inputs(&src, &mesh.node_sets, SetKind::Node, s)?;
             let within = s.within.as_ref().map(|w| w.name.as_str());
@@ -197,4 +202,73 @@ fn set_error(src: &Src<'_>, err: MeshError, spans: &SetSpans) -> ScenarioError {
         Some(h) => err.with_help(h),
         None => err,
     }
+}
+
+/// Reads `[mesh] file` and assigns the materials (`material`, then `[[mesh.surface]]`
+/// in file order).
+fn read_mesh_file(src: &Src<'_>, file: &MeshFileSpec) -> Result<Mesh, ScenarioError> {
+    let gmsh = read_gmsh(&file.path).map_err(|e| {
+        let err = src.error(
+            file.span.clone(),
+            format!("cannot use the mesh file: {}", e.headline()),
+        );
+        match e.help {
+            Some(h) => err.with_help(h),
+            None => err,
+        }
+    })?;
+    let surfaces: Vec<String> = gmsh.surface_names().into_iter().map(String::from).collect();
+    let element_tags = gmsh.element_tags;
+    let mut mesh = gmsh.mesh;
+    let mut material: Vec<Option<u32>> = vec![file.material.map(|m| m as u32); mesh.num_elements()];
+    for s in &file.surfaces {
+        let known = surfaces.contains(&s.name.name);
+        let Some(elements) = mesh.element_sets.get(&s.name.name).filter(|_| known) else {
+            let loc = src.at(&s.name.span);
+            let names = list(surfaces.iter().map(String::as_str), 30);
+            let err = src.error(
+                s.name.span.clone(),
+                format!(
+                    "unknown physical surface `{}` for `{}` in {} (physical surfaces of {}: \
+                     {names})",
+                    s.name.name,
+                    loc.leaf,
+                    loc.context,
+                    file.path.display()
+                ),
+            );
+            return Err(
+                match did_you_mean(&s.name.name, surfaces.iter().map(String::as_str)) {
+                    Some(h) => err.with_help(h),
+                    None => err.with_help("name a Physical Surface of the .geo file"),
+                },
+            );
+        };
+        for &e in elements {
+            material[e as usize] = Some(s.material as u32);
+        }
+    }
+    for (e, m) in material.iter().enumerate() {
+        match m {
+            Some(m) => mesh.element_material[e] = *m,
+            None => {
+                let region = &mesh.regions[mesh.element_region[e] as usize];
+                return Err(src
+                    .error(
+                        file.table_span.clone(),
+                        format!(
+                            "element {} of {} (in `{region}`) has no material: [mesh] has no \
+                             `material` and no [[mesh.surface]] covers it",
+                            element_tags[e],
+                            file.path.display()
+                        ),
+                    )
+                    .with_help(
+                        "add material = \"...\" to [mesh] for the elements no \
+                         [[mesh.surface]] names",
+                    ));
+            }
+        }
+    }
+    Ok(mesh)
 }

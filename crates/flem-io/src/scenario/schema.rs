@@ -158,14 +158,40 @@ pub struct File {
     pub output: Option<S<OutputTable>>,
 }
 
-/// `[mesh]`.
+/// `[mesh]`: either generated from `[[mesh.region]]`s, or read from a Gmsh file (`file`).
+///
+/// ```toml
+/// [mesh]
+/// file = "slope.msh"      # Gmsh .msh 4.1, ASCII or binary, quadrilaterals
+/// material = "soil"       # material of every element not in a [[mesh.surface]]
+///
+/// [[mesh.surface]]        # optional: a material per physical surface
+/// name = "rock"           # physical surface name ($PhysicalNames)
+/// material = "rock"
+/// ```
+///
+/// The physical groups of the file are set names (see
+/// [`mesh::gmsh`](crate::mesh::gmsh)): physical points and curves are node sets
+/// (curves are edge sets too, for `[[pressure]]`), physical surfaces element sets, beside
+/// the automatic sets `all` and `boundary`. Clockwise elements are reordered; other
+/// problems with the file are errors located at `file`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MeshTable {
-    /// `[[mesh.region]]`: structured blocks; at least one. Regions that touch are joined
-    /// (their points must match along shared sides).
+    /// `[[mesh.region]]`: structured blocks; at least one unless `file` is given. Regions
+    /// that touch are joined (their points must match along shared sides).
     #[serde(default)]
     pub region: Vec<S<RegionTable>>,
+    /// Gmsh `.msh` 4.1 mesh file (ASCII or binary) instead of `[[mesh.region]]`: relative
+    /// to the scenario file's folder unless absolute.
+    pub file: Option<S<String>>,
+    /// With `file`: name of the `[[material]]` of the elements that no `[[mesh.surface]]`
+    /// gives one. Required unless the `[[mesh.surface]]`s cover every element.
+    pub material: Option<S<String>>,
+    /// With `file`: `[[mesh.surface]]`, the material of a physical surface (later entries
+    /// override earlier ones where surfaces overlap).
+    #[serde(default)]
+    pub surface: Vec<S<SurfaceTable>>,
     /// `[[mesh.node_set]]`: user node sets, evaluated in file order.
     #[serde(default)]
     pub node_set: Vec<S<NodeSetTable>>,
@@ -175,6 +201,16 @@ pub struct MeshTable {
     /// `[[mesh.element_set]]`: user element sets, evaluated in file order.
     #[serde(default)]
     pub element_set: Vec<S<ElementSetTable>>,
+}
+
+/// `[[mesh.surface]]`: the material of the elements of a physical surface of `file`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceTable {
+    /// Physical surface name (from the file's `$PhysicalNames`).
+    pub name: S<String>,
+    /// Name of the `[[material]]` of its elements.
+    pub material: S<String>,
 }
 
 /// Region geometry kinds.

@@ -56,14 +56,41 @@ pub struct SetRef {
 /// `[mesh]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeshSpec {
-    /// Regions, in file order; at least one.
+    /// Regions, in file order; at least one unless [`MeshSpec::file`] is given (then
+    /// none).
     pub regions: Vec<RegionSpec>,
+    /// The Gmsh mesh file, when the mesh is read instead of generated.
+    pub file: Option<MeshFileSpec>,
     /// User node sets, evaluated in order.
     pub node_sets: Vec<NodeSetSpec>,
     /// User edge sets, evaluated in order.
     pub edge_sets: Vec<EdgeSetSpec>,
     /// User element sets, evaluated in order.
     pub element_sets: Vec<ElementSetSpec>,
+}
+
+/// `[mesh] file = "..."`: a Gmsh `.msh` 4.1 mesh, with its materials.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshFileSpec {
+    /// The file (relative paths already joined to the scenario's folder).
+    pub path: PathBuf,
+    /// Byte range of the `file` value.
+    pub span: Range<usize>,
+    /// Index into [`Scenario::materials`] of the elements no surface entry covers.
+    pub material: Option<usize>,
+    /// Byte range of the `[mesh]` table (for errors about elements without material).
+    pub table_span: Range<usize>,
+    /// `[[mesh.surface]]` entries, in file order.
+    pub surfaces: Vec<SurfaceSpec>,
+}
+
+/// One `[[mesh.surface]]`: the material of a physical surface.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceSpec {
+    /// The physical surface (an element set of the file mesh).
+    pub name: SetRef,
+    /// Index into [`Scenario::materials`].
+    pub material: usize,
 }
 
 /// One `[[mesh.region]]`.

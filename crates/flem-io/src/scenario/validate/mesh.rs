@@ -1,22 +1,29 @@
 //! Checks of `[mesh]`: regions and user sets.
 
-use super::{set_ref, Checker, Names, Result};
+use std::path::{Path, PathBuf};
+
+use super::{line_column, set_ref, Checker, Names, Result};
 use crate::mesh::{EdgeSelector, ElementSelector, NodeSelector, Shape, GLOBAL_SET_NAMES};
 use crate::scenario::schema::{
     EdgeSetTable, ElementSetTable, Fixed, MeshTable, NodeSetTable, RegionKind, RegionTable, S,
 };
 use crate::scenario::spec::{
-    EdgeSetSpec, ElementSetSpec, MeshSpec, NodeSetSpec, RegionSpec, SetRef, SetSpans, SetSpec,
+    EdgeSetSpec, ElementSetSpec, MeshFileSpec, MeshSpec, NodeSetSpec, RegionSpec, SetRef, SetSpans,
+    SetSpec, SurfaceSpec,
 };
 
 impl Checker<'_> {
     pub(super) fn mesh(&self, mesh: &S<MeshTable>, materials: &Names) -> Result<MeshSpec> {
         let m = mesh.get_ref();
-        if m.region.is_empty() {
+        let file = self.mesh_file(mesh, materials)?;
+        if m.region.is_empty() && file.is_none() {
             return Err(self
                 .src
                 .error(mesh.span(), "the mesh has no region")
-                .with_help("add a [[mesh.region]] section"));
+                .with_help(
+                    "add a [[mesh.region]] section, or read a Gmsh mesh: file = \"mesh.msh\" \
+                     in [mesh]",
+                ));
         }
         self.names(m.region.iter().map(|r| &r.get_ref().name), "region")?;
         let regions = m
@@ -32,6 +39,7 @@ impl Checker<'_> {
         )?;
         Ok(MeshSpec {
             regions,
+            file,
             node_sets: m
                 .node_set
                 .iter()
@@ -48,6 +56,88 @@ impl Checker<'_> {
                 .map(|s| self.element_set(s))
                 .collect::<Result<_>>()?,
         })
+    }
+
+    /// `file`, `material` and `[[mesh.surface]]`: a mesh read from a Gmsh file.
+    fn mesh_file(&self, mesh: &S<MeshTable>, materials: &Names) -> Result<Option<MeshFileSpec>> {
+        let m = mesh.get_ref();
+        let Some(file) = &m.file else {
+            let why = "it is only for a mesh read from a file (`file = \"mesh.msh\"`)";
+            let help = "give each [[mesh.region]] its own material";
+            self.reject(&m.material, "material", why, help)?;
+            if let Some(s) = m.surface.first() {
+                let span = s.get_ref().name.span();
+                let ctx = self.src.at(&span).context;
+                return Err(self
+                    .src
+                    .error(
+                        span,
+                        format!("{ctx} is only for a mesh read from a file: {why}"),
+                    )
+                    .with_help(help));
+            }
+            return Ok(None);
+        };
+        if let Some(r) = m.region.first() {
+            return Err(self
+                .src
+                .error(
+                    file.span(),
+                    "`file` and [[mesh.region]] are both given in [mesh]: a mesh is either \
+                     read from a file or generated from regions",
+                )
+                .with_help(format!(
+                    "remove `file`, or the [[mesh.region]] sections (the first is on line {})",
+                    line_column(self.src.text, r.span().start).0
+                )));
+        }
+        if file.get_ref().trim().is_empty() {
+            return Err(self.src.invalid(file.span(), "the file name is empty"));
+        }
+        let path = PathBuf::from(file.get_ref());
+        let path = if path.is_absolute() {
+            path
+        } else {
+            let base = self.src.path.parent().map(Path::to_path_buf);
+            base.unwrap_or_default().join(path)
+        };
+        self.names(m.surface.iter().map(|s| &s.get_ref().name), "surface")?;
+        let surfaces = m
+            .surface
+            .iter()
+            .map(|s| {
+                let s = s.get_ref();
+                Ok(SurfaceSpec {
+                    name: set_ref(&s.name),
+                    material: self.lookup(&s.material, materials)?,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let material = match &m.material {
+            Some(name) => Some(self.lookup(name, materials)?),
+            None if surfaces.is_empty() => {
+                return Err(self
+                    .src
+                    .error(
+                        file.span(),
+                        "missing key `material` in [mesh]: the elements of the mesh file need \
+                         a material",
+                    )
+                    .with_help(format!(
+                        "add material = \"{}\" to [mesh] (or a [[mesh.surface]] per physical \
+                         surface)",
+                        materials.order.first().map_or("...", String::as_str)
+                    )));
+            }
+            None => None,
+        };
+        Ok(Some(MeshFileSpec {
+            path,
+            span: file.span(),
+            material,
+            table_span: mesh.span(),
+            surfaces,
+        }))
     }
 
     fn region(&self, table: &S<RegionTable>, materials: &Names) -> Result<RegionSpec> {
