@@ -1,4 +1,7 @@
-//! `flem`: run and check FLEM-DEM scenario files.
+//! `flem`: run and check FLEM-DEM scenario files, inspect and plot their output.
+
+mod info;
+mod plot;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -39,7 +42,58 @@ enum Command {
         /// Scenario file (TOML).
         scenario: PathBuf,
     },
+    /// Draw a frame of an output file (the deformed mesh coloured by a field), or a history.
+    #[command(after_help = PLOT_HELP)]
+    Plot {
+        /// Output file written by `flem run` (.h5).
+        file: PathBuf,
+        /// Frame to draw: an index from 0, or `last`.
+        #[arg(long, default_value = "last", value_name = "N|last")]
+        frame: plot::FrameSel,
+        /// Field colouring the elements (default: plastic_state where anything yielded,
+        /// else max shear stress). See below.
+        #[arg(long, value_name = "F")]
+        field: Option<String>,
+        /// Draw the history /history/NAME (value versus time) instead of a frame.
+        #[arg(long, value_name = "NAME", conflicts_with_all = ["field", "scale"])]
+        history: Option<String>,
+        /// With --history: put this history's values on the x axis (same length), or
+        /// `step`.
+        #[arg(long, value_name = "OTHER", requires = "history")]
+        versus: Option<String>,
+        /// Figure file, PNG (default: beside FILE, named after the frame or history).
+        #[arg(short, long, value_name = "FIG.png")]
+        output: Option<PathBuf>,
+        /// Magnify displacements by this factor (reference + S * displacement).
+        #[arg(long, value_name = "S")]
+        scale: Option<f64>,
+        /// Figure size in pixels (default: fitted to the mesh; 1400x960 for a history).
+        #[arg(long, value_name = "WxH")]
+        size: Option<plot::Size>,
+    },
+    /// Describe an output file: header, mesh, frames, fields, series, separations.
+    Info {
+        /// Output file written by `flem run` (.h5).
+        file: PathBuf,
+    },
 }
+
+const PLOT_HELP: &str = "\
+Fields for --field:
+  any per-element field with one component (plastic_state, plastic_strain, ...)
+  stress.xx, stress.yy, stress.xy, stress.zz   (Pa, tension positive)
+  shear      max in-plane shear stress sqrt(((sxx-syy)/2)^2 + sxy^2)
+  mises      von Mises stress (with szz)
+  pressure   -(sxx+syy+szz)/3
+  per-element-node fields, averaged over each element's 4 element nodes:
+  displacement.x, displacement.y, displacement.magnitude (or just displacement),
+  velocity.x, ...
+Separated element nodes are marked with black dots.
+
+Examples:
+  flem plot out.h5                          last frame, default field
+  flem plot out.h5 --frame 3 --field stress.yy -o syy.png
+  flem plot out.h5 --history energy --versus displacement -o curve.png";
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -59,6 +113,17 @@ fn main() -> ExitCode {
             .map(|summary| println!("{summary}"))
         }),
         Command::Check { scenario } => check_scenario(&scenario).map(|s| println!("{s}")),
+        Command::Plot {
+            file,
+            frame,
+            field,
+            history,
+            versus,
+            output,
+            scale,
+            size,
+        } => plot_command(file, frame, field, history, versus, output, scale, size),
+        Command::Info { file } => info::info(&file).map(|s| println!("{s}")),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -72,6 +137,70 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn plot_command(
+    file: PathBuf,
+    frame: plot::FrameSel,
+    field: Option<String>,
+    history: Option<String>,
+    versus: Option<String>,
+    output: Option<PathBuf>,
+    scale: Option<f64>,
+    size: Option<plot::Size>,
+) -> Result<(), FlemError> {
+    let reader = plot::open_output(&file, "plot")?;
+    let summary = match history {
+        Some(name) => {
+            let output = output.unwrap_or_else(|| {
+                plot::default_figure_path(&file, &format!("_history_{}", file_safe(&name)))
+            });
+            plot::plot_history(
+                &reader,
+                &plot::HistoryPlot {
+                    name,
+                    versus,
+                    output,
+                    size,
+                },
+            )?
+        }
+        None => {
+            let index = plot::resolve_frame(&reader, frame)?;
+            let output = output.unwrap_or_else(|| {
+                let field = field
+                    .as_deref()
+                    .map_or(String::new(), |f| format!("_{}", file_safe(f)));
+                plot::default_figure_path(&file, &format!("_frame{index:06}{field}"))
+            });
+            plot::plot_frame(
+                &reader,
+                &plot::FramePlot {
+                    frame: plot::FrameSel::Index(index),
+                    field,
+                    output,
+                    scale: scale.unwrap_or(1.0),
+                    size,
+                },
+            )?
+        }
+    };
+    println!("{summary}");
+    Ok(())
+}
+
+/// `name` with anything but letters, digits, `-` and `_` replaced by `_`.
+fn file_safe(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }
 
 fn set_threads(threads: Option<usize>) -> Result<(), FlemError> {
