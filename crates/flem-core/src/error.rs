@@ -69,6 +69,23 @@ pub enum CoreError {
         /// Description of the second condition.
         second: String,
     },
+    /// The contact stage failed (inconsistent input to flem-contact).
+    #[error("contact: {0}")]
+    Contact(String),
+    /// A given time step is above the stable limit of the contact springs.
+    #[error(
+        "time step dt = {dt:.6e} s is above the critical time step of the contact springs {critical:.6e} s \
+         (stiffness {stiffness:.3e} Pa on the lightest element node); use dt <= {critical:.6e}, dt = \"auto\", \
+         or softer contact (normal_stiffness, shear_stiffness)"
+    )]
+    UnstableContactTimeStep {
+        /// The time step asked for [s].
+        dt: f64,
+        /// The contact critical time step [s].
+        critical: f64,
+        /// The largest contact stiffness [Pa].
+        stiffness: f64,
+    },
     /// The implicit solver cannot be used or failed.
     #[error("implicit solve failed: {0}")]
     Implicit(String),

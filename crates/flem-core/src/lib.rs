@@ -12,6 +12,7 @@
 //! Layout follows the pipeline style of rapier: [`model::Model`] holds what is fixed in
 //! time, [`model::State`] what changes each step, and [`step::Solver`] only scratch.
 
+pub mod contact;
 pub mod curve;
 pub mod element;
 pub mod error;
@@ -25,6 +26,7 @@ pub mod stage;
 pub mod step;
 pub mod timestep;
 
+pub use contact::{contact_critical_dt, ContactStage};
 pub use curve::TimeCurve;
 pub use error::{CoreError, Result};
 pub use implicit::{

@@ -174,6 +174,9 @@ pub struct Model {
     pub nodal_forces: Vec<NodalForce>,
     /// Pressures of the current stage.
     pub pressures: Vec<EdgePressure>,
+    /// Edge-to-node contact between separated parts and separate bodies (METHOD.md
+    /// section 4); `None` switches it off.
+    pub contact: Option<flem_contact::ContactConfig>,
 }
 
 /// Everything that changes every step.
@@ -278,6 +281,7 @@ impl Model {
             conditions: Vec::new(),
             nodal_forces: Vec::new(),
             pressures: Vec::new(),
+            contact: None,
         };
         model.rebuild_groups()?;
         Ok(model)

@@ -349,6 +349,7 @@ fn separate(
     }
     apply_separation(model, state, &scratch.events)?;
     solver.resize(model);
+    solver.topology_changed(model, state)?;
     observer
         .separated(model, state, &scratch.events)
         .map_err(RunError::Observer)

@@ -13,7 +13,9 @@
 //! 3. `apply_external_loads`: pressures and nodal forces at `t_{n+1}` on `x_{n+1}`,
 //!    added to the element-node forces, in a fixed order on one thread (they touch only
 //!    boundary rows).
-//! 4. `contact`: hook for edge-to-node contact forces (filled by flem-contact).
+//! 4. `contact`: edge-to-node contact forces on `x_{n+1}` with the increments
+//!    `v_{n+1/2} dt` (flem-contact, adapted in [`crate::contact`]), added to the
+//!    element-node forces.
 //! 5. advance `t` and the step count.
 //!
 //! Nothing allocates inside `step`: per-chunk partial results live in scratch buffers
@@ -23,6 +25,7 @@
 
 use rayon::prelude::*;
 
+use crate::contact::ContactStage;
 use crate::element::{element_forces, update_element};
 use crate::error::{CoreError, Result};
 use crate::model::{DofKind, Model, Motion, State};
@@ -79,6 +82,9 @@ pub struct Solver {
     element_faults: Vec<Option<(u32, crate::element::Inverted)>>,
     curve_velocity: Vec<f64>,
     curve_load: Vec<f64>,
+    /// The contact pipeline (made on first use when the model has contact). It keeps the
+    /// contact history: see [`crate::contact`] for why it lives here.
+    contact: Option<ContactStage>,
 }
 
 impl Solver {
@@ -90,6 +96,7 @@ impl Solver {
             element_faults: Vec::new(),
             curve_velocity: Vec::new(),
             curve_load: Vec::new(),
+            contact: None,
         };
         s.resize(model);
         s
@@ -123,7 +130,42 @@ impl Solver {
             state.force[4 * e..4 * e + 4].copy_from_slice(&f);
         }
         apply_external_loads(model, state, &self.curve_load);
-        Ok(())
+        self.contact_forces(model, state, 0.0)
+    }
+
+    /// Stage 4: contact forces on the current configuration, with the increment `v dt`
+    /// of the step just taken (see [`crate::contact`]). No-op without contact.
+    fn contact_forces(&mut self, model: &Model, state: &mut State, dt: f64) -> Result<()> {
+        let Some(config) = &model.contact else {
+            return Ok(());
+        };
+        if self.contact.is_none() {
+            self.contact = Some(ContactStage::new(model, state, config)?);
+        }
+        match &mut self.contact {
+            Some(c) => c.apply(model, state, dt),
+            None => Ok(()),
+        }
+    }
+
+    /// Tells the contact stage that the grouping changed (after a separation), so that it
+    /// rebuilds its surface before the next step.
+    pub fn topology_changed(&mut self, model: &Model, state: &State) -> Result<()> {
+        match &mut self.contact {
+            Some(c) => c.topology_changed(model, state),
+            None => Ok(()),
+        }
+    }
+
+    /// The contact stage, once made (by the first step or `prepare` of a model with
+    /// contact).
+    pub fn contact(&self) -> Option<&ContactStage> {
+        self.contact.as_ref()
+    }
+
+    /// The contact stage, mutable (to restore a history).
+    pub fn contact_mut(&mut self) -> Option<&mut ContactStage> {
+        self.contact.as_mut()
     }
 
     /// Advances the state by one step (see the module docs for the stages).
@@ -143,7 +185,7 @@ impl Solver {
         let report = self.integrate_groups(model, state, params)?;
         self.update_elements(model, state, dt)?;
         apply_external_loads(model, state, &self.curve_load);
-        contact_forces(model, state);
+        self.contact_forces(model, state, dt)?;
         state.step += 1;
         state.time = t_end;
         Ok(report)
@@ -416,11 +458,6 @@ pub fn apply_external_loads(model: &Model, state: &mut State, curve_factors: &[f
         f[1] += s * nf.force[1];
     }
 }
-
-/// Stage 4: contact forces between separated parts. Until the contact issue lands this
-/// is a no-op: separated parts do not push back on each other.
-#[inline(always)]
-fn contact_forces(_model: &Model, _state: &mut State) {}
 
 /// Kinetic energy `sum 1/2 m v^2` over groups [J/m].
 pub fn kinetic_energy(model: &Model, state: &State) -> f64 {

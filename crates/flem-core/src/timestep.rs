@@ -2,6 +2,7 @@
 
 use rayon::prelude::*;
 
+use crate::contact::contact_critical_dt;
 use crate::element::element_critical_dt;
 use crate::error::{CoreError, Result};
 use crate::model::{Model, State};
@@ -50,6 +51,21 @@ pub enum TimeStepChoice {
 /// Resolves the time step: a fixed `dt` above the critical step is an error giving both.
 pub fn choose_time_step(model: &Model, state: &State, choice: TimeStepChoice) -> Result<f64> {
     let (critical, element) = critical_time_step(model, state);
+    if let (Some(contact), Some(config)) = (contact_critical_dt(model), model.contact.as_ref()) {
+        if contact < critical {
+            return match choice {
+                TimeStepChoice::Fixed(dt) if dt > contact => {
+                    Err(CoreError::UnstableContactTimeStep {
+                        dt,
+                        critical: contact,
+                        stiffness: config.max_stiffness(),
+                    })
+                }
+                TimeStepChoice::Fixed(dt) => Ok(dt),
+                TimeStepChoice::Auto { safety } => Ok(safety * contact),
+            };
+        }
+    }
     match choice {
         TimeStepChoice::Fixed(dt) if dt > critical => Err(CoreError::UnstableTimeStep {
             dt,

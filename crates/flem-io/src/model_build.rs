@@ -108,6 +108,7 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
         }
     }
     model.gravity = scenario.gravity;
+    model.contact = contact_config(scenario, mesh, &model)?;
     model.curves = scenario
         .curves
         .iter()
@@ -132,7 +133,10 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
         }
     }
 
-    let (critical_dt, critical_element) = critical_time_step(&model, &state);
+    let (mut critical_dt, critical_element) = critical_time_step(&model, &state);
+    if let Some(c) = flem_core::contact_critical_dt(&model) {
+        critical_dt = critical_dt.min(c);
+    }
     let choice = match scenario.time.dt {
         TimeStep::Auto { safety } => TimeStepChoice::Auto { safety },
         TimeStep::Fixed(dt) => TimeStepChoice::Fixed(dt),
@@ -281,4 +285,58 @@ impl JunctionIndex {
         &self.nodes
             [self.start[junction as usize] as usize..self.start[junction as usize + 1] as usize]
     }
+}
+
+/// Default Verlet skin and depth limit, as fractions of the smallest element edge.
+const DEFAULT_MARGIN_FRACTION: f64 = 0.1;
+const DEFAULT_DEPTH_FRACTION: f64 = 0.25;
+/// Default penalty factor of the stiffness rule (see [`flem_contact::ContactParams::from_elastic`]).
+const DEFAULT_STIFFNESS_SCALE: f64 = 0.1;
+
+/// The contact configuration of `[contact]`: the law of every (node material, edge
+/// material) pair, `[[contact.pair]]` entries overriding `[contact]` in both orders, and
+/// stiffnesses not given from the default rule of the softer material of the pair.
+fn contact_config(
+    scenario: &Scenario,
+    mesh: &Mesh,
+    model: &Model,
+) -> Result<Option<flem_contact::ContactConfig>, CoreError> {
+    let Some(spec) = &scenario.contact else {
+        return Ok(None);
+    };
+    let n = model.materials.len();
+    let mut table = Vec::with_capacity(n * n);
+    for a in 0..n {
+        for b in 0..n {
+            let law = spec
+                .pairs
+                .iter()
+                .rev()
+                .find(|(p, q, _)| (*p, *q) == (a, b) || (*p, *q) == (b, a))
+                .map_or(spec.law, |(_, _, l)| *l);
+            let (ea, eb) = (model.materials[a].elastic(), model.materials[b].elastic());
+            let soft = if ea.young <= eb.young { ea } else { eb };
+            let rule = flem_contact::ContactParams::from_elastic(
+                soft.young,
+                soft.poisson,
+                DEFAULT_STIFFNESS_SCALE,
+            );
+            table.push(flem_contact::ContactParams {
+                normal_stiffness: law.normal_stiffness.unwrap_or(rule.normal_stiffness),
+                shear_stiffness: law.shear_stiffness.unwrap_or(rule.shear_stiffness),
+                friction: law.friction,
+                cohesion: law.cohesion,
+                damping_ratio: law.damping_ratio,
+            });
+        }
+    }
+    let h = mesh.min_edge_length();
+    let config = flem_contact::ContactConfig::new(
+        spec.margin.unwrap_or(DEFAULT_MARGIN_FRACTION * h),
+        spec.depth_limit.unwrap_or(DEFAULT_DEPTH_FRACTION * h),
+        n,
+        table,
+    )
+    .map_err(|e| CoreError::InvalidModel(format!("[contact]: {e}")))?;
+    Ok(Some(config))
 }

@@ -156,6 +156,73 @@ pub struct File {
     pub stage: Vec<S<StageTable>>,
     /// `[output]`: where and how often to write results. Optional.
     pub output: Option<S<OutputTable>>,
+    /// `[contact]`: edge-to-node contact between separated parts. Optional (off).
+    pub contact: Option<S<ContactTable>>,
+}
+
+/// `[contact]`: edge-to-node contact (METHOD.md section 4) between separated parts and
+/// between bodies that meet. Present means on (unless `enabled = false`).
+///
+/// ```toml
+/// [contact]
+/// normal_stiffness = 1.614e6   # k_n [N/m per m = Pa]; default 0.1 E / (1 - nu^2)
+/// shear_stiffness = 4.03e5     # k_s [Pa]; default k_n / (2 (1 + nu))
+/// friction = 30.0              # joint friction angle [deg], default 0
+/// cohesion = 0.0               # joint cohesion [Pa], default 0
+/// damping_ratio = 0.0          # normal dashpot ratio [-], default 0
+/// margin = 0.01                # Verlet skin [m], default 0.1 x smallest element edge
+/// depth_limit = 0.02           # largest penetration counted [m], default 0.25 x smallest edge
+///
+/// [[contact.pair]]             # optional: other values for a pair of materials
+/// materials = ["rock", "soil"] # both orders
+/// friction = 20.0
+/// ```
+///
+/// The default stiffness rule uses the softer material (smaller `E`) of the pair.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactTable {
+    /// Whether contact is computed (default true).
+    pub enabled: Option<S<bool>>,
+    // The contact law of every pair not listed in `[[contact.pair]]` (the same keys as
+    // [`ContactPairTable`]; serde's `flatten` would lose the spans and the
+    // unknown-key check, hence the repetition).
+    /// `k_n` \[Pa\], positive.
+    pub normal_stiffness: Option<S<f64>>,
+    /// `k_s` \[Pa\], >= 0.
+    pub shear_stiffness: Option<S<f64>>,
+    /// Joint friction angle \[deg\], 0 <= friction < 90.
+    pub friction: Option<S<f64>>,
+    /// Joint cohesion \[Pa\], >= 0.
+    pub cohesion: Option<S<f64>>,
+    /// Normal damping ratio, 0 <= ratio < 1.
+    pub damping_ratio: Option<S<f64>>,
+    /// Verlet skin of the broad phase \[m\], positive.
+    pub margin: Option<S<f64>>,
+    /// Largest penetration that counts as contact \[m\], positive.
+    pub depth_limit: Option<S<f64>>,
+    /// Per material pair values.
+    #[serde(default)]
+    pub pair: Vec<S<ContactPairTable>>,
+}
+
+/// `[[contact.pair]]`: contact law of one pair of materials (keys not given take the
+/// `[contact]` values).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactPairTable {
+    /// The two material names (the same name twice for contact within one material).
+    pub materials: S<Fixed<S<String>, 2>>,
+    /// `k_n` \[Pa\], positive.
+    pub normal_stiffness: Option<S<f64>>,
+    /// `k_s` \[Pa\], >= 0.
+    pub shear_stiffness: Option<S<f64>>,
+    /// Joint friction angle \[deg\], 0 <= friction < 90.
+    pub friction: Option<S<f64>>,
+    /// Joint cohesion \[Pa\], >= 0.
+    pub cohesion: Option<S<f64>>,
+    /// Normal damping ratio, 0 <= ratio < 1.
+    pub damping_ratio: Option<S<f64>>,
 }
 
 /// `[mesh]`: either generated from `[[mesh.region]]`s, or read from a Gmsh file (`file`).

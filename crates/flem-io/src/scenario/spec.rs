@@ -38,6 +38,8 @@ pub struct Scenario {
     pub stages: Vec<StageSpec>,
     /// Output file and frequency.
     pub output: OutputSpec,
+    /// Edge-to-node contact (`None`: off).
+    pub contact: Option<ContactSpec>,
     /// The scenario text (for error messages).
     pub source_text: String,
     /// The scenario file path as given (for error messages and relative paths).
@@ -419,4 +421,34 @@ pub enum OutputInterval {
     Steps(u64),
     /// Every this much time \[s\] (positive).
     Time(f64),
+}
+
+/// `[contact]`, checked: the law of every pair and the broad-phase lengths.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactSpec {
+    /// The law of pairs not listed in `pairs`.
+    pub law: ContactLawSpec,
+    /// `(material a, material b, law)`, in file order (later entries win); applies to
+    /// both orders.
+    pub pairs: Vec<(usize, usize, ContactLawSpec)>,
+    /// Verlet skin \[m\] (`None`: 0.1 x the smallest element edge).
+    pub margin: Option<f64>,
+    /// Depth limit \[m\] (`None`: 0.25 x the smallest element edge).
+    pub depth_limit: Option<f64>,
+}
+
+/// One contact law; stiffnesses `None` take the default rule (see
+/// [`ContactTable`](super::schema::ContactTable)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactLawSpec {
+    /// `k_n` \[Pa\].
+    pub normal_stiffness: Option<f64>,
+    /// `k_s` \[Pa\].
+    pub shear_stiffness: Option<f64>,
+    /// Joint friction angle \[rad\].
+    pub friction: f64,
+    /// Joint cohesion \[Pa\].
+    pub cohesion: f64,
+    /// Normal damping ratio.
+    pub damping_ratio: f64,
 }

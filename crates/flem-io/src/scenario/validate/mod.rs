@@ -4,6 +4,7 @@
 //! check the regions and sets, the stages / time / output, and the materials, curves and
 //! boundary conditions.
 
+mod contact;
 mod items;
 mod mesh;
 mod stage;
@@ -162,6 +163,10 @@ pub(crate) fn resolve(src: &Src<'_>, file: File) -> Result<Scenario> {
         .collect::<Result<Vec<_>>>()?;
     let time = v.time(file.time.as_ref().map(|t| t.get_ref()))?;
     let output = v.output(file.output.as_ref().map(|o| o.get_ref()))?;
+    let contact = match &file.contact {
+        Some(c) => v.contact(c.get_ref(), &material_names)?,
+        None => None,
+    };
     let gravity = match &file.gravity {
         Some(g) => v.finite_array(g)?,
         None => [0.0, 0.0],
@@ -180,6 +185,7 @@ pub(crate) fn resolve(src: &Src<'_>, file: File) -> Result<Scenario> {
         initial_velocities,
         stages,
         output,
+        contact,
         source_text: src.text.to_owned(),
         path: src.path.to_path_buf(),
     })

@@ -1,0 +1,401 @@
+//! Narrow phase, METHOD.md eqs. (5)-(15): the local frame of an edge, the touch test, and
+//! the incremental force law with its history, run node by node over the candidate pairs.
+//!
+//! Per node `p` (its candidate pairs are contiguous in the sorted pair list) and step:
+//!
+//! 1. *Touch*: `p` in the frame of each candidate edge (eq. 5); it touches when
+//!    `-tol L <= x' <= L + tol L` and `0 <= y' <= depth_limit` (eq. 6, with the vertex
+//!    tolerance `tol`). A *new* contact needs `y' > 0` (a node exactly on the line carries
+//!    no force; a contact in progress persists down to `y' = 0`).
+//! 2. *Vertex rule*: a node at the vertex shared by two consecutive edges (end `j` of one is
+//!    joined to, or coincides with, start `i` of the next) is within the closed range of
+//!    both. It stays in contact with one only: a pair that was in contact keeps it and a new
+//!    pair yields; between two new pairs the first in (node, edge) order keeps it. This is
+//!    what stops a node from being pushed twice as it crosses a vertex.
+//! 3. *Handover*: a pair that was in contact and now lies beyond one end of its edge
+//!    (`x' < -tol L` or `x' > L + tol L`) hands its history `(f_n, f_s)` to the new pair on
+//!    the consecutive edge at that end, if `p` touches it. History is carried as local
+//!    scalars (normal stays normal, shear stays shear), so a node sliding along collinear
+//!    edges keeps exactly its force, and around a convex corner the force follows the
+//!    surface.
+//! 4. *One face per element*: a node inside an element near a corner lies within the depth
+//!    limit of two of its edges; it is pushed out through one only: the one with history
+//!    (own or handed over), else the one of least penetration (ties: first in order).
+//!    Different elements each keep their own contact (a node in a concave corner between
+//!    two bodies is pushed by both).
+//! 5. *Law*: `du_c = du_p - ((1 - w) du_i + w du_j)` with `w = x'/L` (eqs. 7-8), turned to
+//!    the frame; `f_n += k_n du_n`, `f_s += k_s du_s` (eq. 9). A pair seen for the first
+//!    time (no history, none handed over) starts from `f_n = k_n y'`, `f_s = 0`: for a node
+//!    that entered during this step that is exactly what the incremental law gives from the
+//!    moment of entry, and it keeps the law sound for pairs that appear already penetrated
+//!    (after a separation, a restart, or a refresh after a large step).
+//! 6. *No tension*: `f_n < 0` breaks the contact: no force, history dropped.
+//! 7. *Coulomb*: `|f_s| <= f_n tan(phi) + c l` with `l` the node's tributary length; the
+//!    clipped value is what the history keeps (sliding).
+//! 8. *Damping*: a normal dashpot `2 zeta sqrt(k_n m_eff) du_n / dt`, `m_eff` the reduced
+//!    mass of `p` and the edge mass interpolated at the contact point, added to the spring
+//!    force but not to the history; the applied normal force `f_n + f_d` is clipped at zero
+//!    (a fast-opening contact pushes nothing but is not broken while the spring is
+//!    compressed).
+//!
+//! The force on the edge at the contact point is `F = f_s t + f_N n` (`t` along `x'`, `n`
+//! along `y'`, eq. 10); `j` takes `w F`, `i` takes `F - w F` (eqs. 11-12) and `p` takes
+//! `-F` (eqs. 13-15): `p` is pushed back out of the element (towards `-y'`) and the pair's
+//! forces sum to zero to round-off.
+
+use crate::params::Law;
+use crate::{Edge, Surface};
+
+/// A node expressed in the local frame of an edge (eq. 5): origin at `i`, `x'` along the
+/// edge towards `j`, `y'` to its left (into the element that owns the edge).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalPoint {
+    /// Coordinate along the edge [m].
+    pub along: f64,
+    /// Coordinate normal to the edge, positive into the owning element [m].
+    pub normal: f64,
+    /// Edge length `x'_j` [m].
+    pub length: f64,
+}
+
+impl LocalPoint {
+    /// Eq. (6): the node lies over the edge (`0 <= x' <= L`) and has crossed it
+    /// (`0 <= y' <= depth_limit`).
+    pub fn touches(&self, depth_limit: f64) -> bool {
+        self.touches_within(depth_limit, 0.0)
+    }
+
+    /// Eq. (6) with the range along the edge widened by `along_tol` [m] at both ends
+    /// (`-tol <= x' <= L + tol`): the test the narrow phase applies, with
+    /// `along_tol = vertex_tolerance * L`.
+    pub fn touches_within(&self, depth_limit: f64, along_tol: f64) -> bool {
+        self.along >= -along_tol
+            && self.along <= self.length + along_tol
+            && self.normal >= 0.0
+            && self.normal <= depth_limit
+    }
+
+    /// Weight of node `j` at the contact point, `x'_p / x'_j` (eqs. 7, 11-12); node `i`
+    /// takes `1 -` this.
+    pub fn weight_j(&self) -> f64 {
+        self.along / self.length
+    }
+}
+
+/// Eq. (5): node `p` in the local frame of edge `xi -> xj`.
+pub fn to_edge_frame(p: [f64; 2], xi: [f64; 2], xj: [f64; 2]) -> LocalPoint {
+    let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
+    let length = (ex * ex + ey * ey).sqrt();
+    let (c, s) = (ex / length, ey / length);
+    let (dx, dy) = (p[0] - xi[0], p[1] - xi[1]);
+    LocalPoint {
+        along: c * dx + s * dy,
+        normal: -s * dx + c * dy,
+        length,
+    }
+}
+
+/// Unit direction `(cos, sin)` of edge `xi -> xj`.
+#[inline]
+pub(crate) fn edge_direction(xi: [f64; 2], xj: [f64; 2]) -> (f64, f64) {
+    let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
+    let length = (ex * ex + ey * ey).sqrt();
+    (ex / length, ey / length)
+}
+
+/// Pair flag: touching this step (after the vertex rule) and not broken: carries force.
+pub(crate) const TOUCH: u8 = 1;
+/// Pair flag: has history (was in contact at the end of the last processed step).
+pub(crate) const ACTIVE: u8 = 2;
+/// Pair flag: shear force at the Coulomb limit this step.
+pub(crate) const SLIDING: u8 = 4;
+/// Pair flag: pulled apart this step (the normal spring force went negative).
+pub(crate) const BROKEN: u8 = 8;
+/// Pair flag: received its history from the consecutive edge this step.
+pub(crate) const HANDED: u8 = 16;
+/// Pair flag: gave its history to the consecutive edge this step.
+pub(crate) const DONATED: u8 = 32;
+
+/// One candidate (node, edge) pair with its contact history. The edge's end nodes are
+/// copied in so the hot touch test reads no edge table (48 bytes a pair).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Pair {
+    /// Element node `p`.
+    pub node: u32,
+    /// Index into the surface's exposed edges.
+    pub edge: u32,
+    /// Edge start node.
+    pub i: u32,
+    /// Edge end node.
+    pub j: u32,
+    /// Normal spring force [N/m] (history; >= 0).
+    pub f_n: f64,
+    /// Shear force [N/m] along `x'` (history; positive when `p` has moved towards `j`
+    /// relative to the edge, and then the force on `p` points towards `i`).
+    pub f_s: f64,
+    /// Applied normal force this step [N/m]: spring plus dashpot, clipped at zero.
+    pub f_applied: f64,
+    /// `TOUCH | ACTIVE | ...`.
+    pub flags: u8,
+}
+
+/// Everything the per-node kernel reads.
+pub(crate) struct StepInput<'a> {
+    pub x: &'a [[f64; 2]],
+    pub du: &'a [[f64; 2]],
+    pub mass: &'a [f64],
+    pub group: &'a [u32],
+    pub dt: f64,
+    pub surface: &'a Surface,
+    pub laws: &'a [Law],
+    pub n_materials: usize,
+    pub depth_limit: f64,
+    pub vertex_tolerance: f64,
+}
+
+impl StepInput<'_> {
+    #[inline]
+    fn edge(&self, pr: &Pair) -> &Edge {
+        &self.surface.edges()[pr.edge as usize]
+    }
+
+    #[inline]
+    fn frame(&self, pr: &Pair) -> LocalPoint {
+        to_edge_frame(
+            self.x[pr.node as usize],
+            self.x[pr.i as usize],
+            self.x[pr.j as usize],
+        )
+    }
+
+    /// Whether element nodes `a` and `b` are the same surface vertex: one junction, or
+    /// (separated parts) the same position to within `tol`.
+    #[inline]
+    fn same_vertex(&self, a: u32, b: u32, tol: f64) -> bool {
+        let (a, b) = (a as usize, b as usize);
+        if self.group[a] == self.group[b] {
+            return true;
+        }
+        let (pa, pb) = (self.x[a], self.x[b]);
+        (pa[0] - pb[0]).abs() <= tol && (pa[1] - pb[1]).abs() <= tol
+    }
+}
+
+/// Steps 1-8 of the module doc for the pairs of one node (`run`, all with the same
+/// `node`, in edge order). Writes only into `run`.
+pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput) {
+    let tol = inp.vertex_tolerance;
+    // 1. Touch test; clear the last step's transient flags. Unnormalised (no square root,
+    // no division): `a = x' L`, `b = y' L`, `l2 = L^2`; most candidate pairs do not touch.
+    let depth2 = inp.depth_limit * inp.depth_limit;
+    let xp = inp.x[run[0].node as usize];
+    let mut touching = 0usize;
+    for pr in run.iter_mut() {
+        let (xi, xj) = (inp.x[pr.i as usize], inp.x[pr.j as usize]);
+        let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
+        let (dx, dy) = (xp[0] - xi[0], xp[1] - xi[1]);
+        let l2 = ex * ex + ey * ey;
+        let a = ex * dx + ey * dy;
+        let b = ex * dy - ey * dx;
+        let t = tol * l2;
+        pr.flags &= ACTIVE;
+        // A new contact needs a strictly positive penetration: a node exactly on the edge
+        // line carries no force yet, and creating a zero-force pair there would let a
+        // crack face that a node merely grazes compete with the face it slides on.
+        let crossed = b > 0.0 || (b == 0.0 && pr.flags & ACTIVE != 0);
+        if crossed && a >= -t && a <= l2 + t && b * b <= depth2 * l2 {
+            pr.flags |= TOUCH;
+            touching += 1;
+        }
+    }
+    let has_history = |pr: &Pair| pr.flags & (ACTIVE | HANDED) != 0;
+    if touching > 0 && run.len() > 1 {
+        // 2. Vertex rule (only new pairs yield).
+        for k in 0..run.len() {
+            if run[k].flags & (TOUCH | ACTIVE) == TOUCH && yields_at_vertex(run, k, inp) {
+                run[k].flags &= !TOUCH;
+            }
+        }
+        // 3. Handover: a new pair takes the history of the pair that just slid off the end
+        // of the consecutive edge (written into its own history fields).
+        for k in 0..run.len() {
+            if run[k].flags & (TOUCH | ACTIVE) != TOUCH {
+                continue;
+            }
+            if let Some(m) = find_donor(run, k, inp) {
+                run[m].flags |= DONATED;
+                run[k].flags |= HANDED;
+                run[k].f_n = run[m].f_n;
+                run[k].f_s = run[m].f_s;
+            }
+        }
+        // 4. One edge per element: a node inside an element is pushed out through one face
+        // only, the one it is already in contact with, else the nearest.
+        if touching > 1 {
+            for k in 0..run.len() {
+                if run[k].flags & TOUCH == 0 {
+                    continue;
+                }
+                let ek = inp.edge(&run[k]).element;
+                let beaten = (0..run.len()).any(|m| {
+                    let (a, b) = (&run[m], &run[k]);
+                    m != k
+                        && a.flags & TOUCH != 0
+                        && inp.edge(a).element == ek
+                        && match (has_history(a), has_history(b)) {
+                            (true, false) => true,
+                            (false, true) => false,
+                            _ => {
+                                let (pa, pb) = (inp.frame(a).normal, inp.frame(b).normal);
+                                pa < pb || (pa == pb && m < k)
+                            }
+                        }
+                });
+                if beaten {
+                    run[k].flags &= !TOUCH;
+                }
+            }
+        }
+    }
+    // 5-8. Force law.
+    let p = run[0].node as usize;
+    let cand = inp
+        .surface
+        .candidate_index(run[0].node)
+        .expect("candidate node");
+    let mat_p = inp.surface.node_material(cand) as usize;
+    let mut trib = f64::NAN; // tributary length, computed once and only if needed
+    for pr in run.iter_mut() {
+        if pr.flags & TOUCH == 0 {
+            continue;
+        }
+        let (ei, ej) = (pr.i as usize, pr.j as usize);
+        let (xi, xj) = (inp.x[ei], inp.x[ej]);
+        let lp = to_edge_frame(inp.x[p], xi, xj);
+        let (c, s) = edge_direction(xi, xj);
+        let w = (lp.along / lp.length).clamp(0.0, 1.0);
+        let (dui, duj, dup) = (inp.du[ei], inp.du[ej], inp.du[p]);
+        let dcx = dup[0] - ((1.0 - w) * dui[0] + w * duj[0]);
+        let dcy = dup[1] - ((1.0 - w) * dui[1] + w * duj[1]);
+        let du_s = c * dcx + s * dcy;
+        let du_n = -s * dcx + c * dcy;
+        let law = &inp.laws[mat_p * inp.n_materials + inp.surface.edge_material(pr.edge) as usize];
+
+        let (f_n, mut f_s) = if has_history(pr) {
+            (pr.f_n + law.k_n * du_n, pr.f_s + law.k_s * du_s)
+        } else {
+            (law.k_n * lp.normal, 0.0)
+        };
+        if f_n < 0.0 {
+            // 6. A pull breaks the contact.
+            pr.flags = BROKEN | (pr.flags & HANDED);
+            continue;
+        }
+        // 7. Coulomb limit.
+        let cohesion = if law.cohesion > 0.0 {
+            if trib.is_nan() {
+                trib = inp.surface.tributary_length(cand, inp.x);
+            }
+            law.cohesion * trib
+        } else {
+            0.0
+        };
+        let f_max = f_n * law.tan_phi + cohesion;
+        if f_s.abs() > f_max {
+            f_s = f_max.copysign(f_s);
+            pr.flags |= SLIDING;
+        }
+        // 8. Dashpot (not in the history).
+        let mut f_applied = f_n;
+        if law.zeta > 0.0 && inp.dt > 0.0 {
+            let m_p = inp.mass[p];
+            let m_e = (1.0 - w) * inp.mass[ei] + w * inp.mass[ej];
+            let m_sum = m_p + m_e;
+            if m_sum > 0.0 {
+                let m_eff = m_p * m_e / m_sum;
+                f_applied += 2.0 * law.zeta * (law.k_n * m_eff).sqrt() * du_n / inp.dt;
+            }
+        }
+        pr.f_n = f_n;
+        pr.f_s = f_s;
+        pr.f_applied = f_applied.max(0.0);
+        pr.flags |= ACTIVE;
+    }
+    // Pairs not in contact now keep no history.
+    for pr in run.iter_mut() {
+        if pr.flags & TOUCH == 0 {
+            pr.flags &= !ACTIVE;
+            pr.f_n = 0.0;
+            pr.f_s = 0.0;
+            pr.f_applied = 0.0;
+        }
+    }
+}
+
+/// Step 2: whether new touching pair `k` sits at a vertex it shares with another touching
+/// pair that has priority (one in contact already, or an earlier new one).
+fn yields_at_vertex(run: &[Pair], k: usize, inp: &StepInput) -> bool {
+    let tol = inp.vertex_tolerance;
+    let lk = inp.frame(&run[k]);
+    let ek = inp.edge(&run[k]);
+    let tk = tol * lk.length;
+    (0..run.len()).any(|m| {
+        let other = &run[m];
+        if m == k || other.flags & TOUCH == 0 || (other.flags & ACTIVE == 0 && m > k) {
+            return false;
+        }
+        let lm = inp.frame(other);
+        let em = inp.edge(other);
+        let tm = tol * lm.length;
+        let vt = tk.max(tm);
+        (lk.along >= lk.length - tk && lm.along <= tm && inp.same_vertex(ek.j, em.i, vt))
+            || (lk.along <= tk && lm.along >= lm.length - tm && inp.same_vertex(ek.i, em.j, vt))
+    })
+}
+
+/// The pair of this node that was in contact, has just slid off one end of its edge, and
+/// whose edge continues into `ek` at that end (step 3). `k` is the receiving pair.
+fn find_donor(run: &[Pair], k: usize, inp: &StepInput) -> Option<usize> {
+    let tol = inp.vertex_tolerance;
+    let ek = inp.edge(&run[k]);
+    let len_k = inp.frame(&run[k]).length;
+    (0..run.len()).find(|&m| {
+        let d = &run[m];
+        if m == k || d.flags & (ACTIVE | TOUCH | DONATED) != ACTIVE {
+            return false;
+        }
+        let lm = inp.frame(d);
+        let em = inp.edge(d);
+        let tm = tol * lm.length;
+        let vt = tm.max(tol * len_k);
+        (lm.along > lm.length + tm && inp.same_vertex(em.j, ek.i, vt))
+            || (lm.along < -tm && inp.same_vertex(em.i, ek.j, vt))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn local_frame_of_a_tilted_edge() {
+        // Edge at 90 degrees (pointing +y): its left (inside) is -x.
+        let q = to_edge_frame([-0.1, 0.5], [1.0, 0.0], [1.0, 2.0]);
+        assert!((q.length - 2.0).abs() < 1e-15);
+        assert!((q.along - 0.5).abs() < 1e-15);
+        assert!((q.normal - 1.1).abs() < 1e-15);
+        assert!(q.touches(2.0) && !q.touches(1.0));
+        assert!((q.weight_j() - 0.25).abs() < 1e-15);
+        // Beyond the end of the edge: no contact.
+        assert!(!to_edge_frame([0.5, 2.5], [1.0, 0.0], [1.0, 2.0]).touches(10.0));
+    }
+
+    #[test]
+    fn vertex_tolerance_widens_the_range_only_along() {
+        let q = to_edge_frame([2.0 + 1e-12, 0.1], [0.0, 0.0], [2.0, 0.0]);
+        assert!(!q.touches(1.0));
+        assert!(q.touches_within(1.0, 1e-9));
+        let below = to_edge_frame([1.0, -1e-12], [0.0, 0.0], [2.0, 0.0]);
+        assert!(!below.touches_within(1.0, 1e-9));
+    }
+}

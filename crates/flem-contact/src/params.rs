@@ -1,0 +1,347 @@
+//! Contact law parameters per material pair, and the configuration of the contact system.
+
+use crate::ContactError;
+
+/// Contact law parameters of one (node material, edge material) pair, per unit thickness
+/// (plane strain: forces are N per metre of thickness).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactParams {
+    /// Normal stiffness `k_n` [N/m per m of thickness = Pa]: normal force per unit thickness
+    /// per metre of penetration.
+    pub normal_stiffness: f64,
+    /// Shear stiffness `k_s` [N/m per m = Pa].
+    pub shear_stiffness: f64,
+    /// Joint friction angle `phi_j` [rad].
+    pub friction: f64,
+    /// Joint cohesion `c_j` [Pa]; times the node's tributary length it bounds the shear
+    /// force [N/m] together with friction.
+    pub cohesion: f64,
+    /// Normal damping ratio `zeta` [-] of the contact dashpot `c = 2 zeta sqrt(k_n m_eff)`;
+    /// 0 switches it off.
+    pub damping_ratio: f64,
+}
+
+impl ContactParams {
+    /// Default rule for the stiffnesses from the elastic constants of the touching material.
+    ///
+    /// A penalty contact spreads a pressure `p = alpha E' / h * penetration` (with
+    /// `E' = E / (1 - nu^2)` the plane-strain modulus and `h` the element size) over the
+    /// node's tributary length, which is also about `h`: the nodal stiffness per unit
+    /// thickness is `k_n = alpha E'`, independent of the mesh size. `alpha` (`scale`) is
+    /// a dimensionless penalty factor; `k_s = k_n / (2 (1 + nu))` keeps the ratio `G / E`.
+    /// Friction, cohesion and damping start at zero.
+    ///
+    /// The paper's Table 1 (`k_n = 1.614e6`, `k_s = 4.03e5` N/m per m for E = 9.80665 MPa,
+    /// nu = 0.3) is `scale` = 0.1498 for `k_n` but `k_s = k_n / 4`: pass such values
+    /// explicitly when they are known.
+    pub fn from_elastic(young: f64, poisson: f64, scale: f64) -> Self {
+        let k_n = scale * young / (1.0 - poisson * poisson);
+        ContactParams {
+            normal_stiffness: k_n,
+            shear_stiffness: k_n / (2.0 * (1.0 + poisson)),
+            friction: 0.0,
+            cohesion: 0.0,
+            damping_ratio: 0.0,
+        }
+    }
+
+    /// The same stiffnesses with joint strength `friction` [rad] and `cohesion` [Pa].
+    pub fn with_strength(self, friction: f64, cohesion: f64) -> Self {
+        ContactParams {
+            friction,
+            cohesion,
+            ..self
+        }
+    }
+
+    /// The same parameters with normal damping ratio `zeta`.
+    pub fn with_damping(self, zeta: f64) -> Self {
+        ContactParams {
+            damping_ratio: zeta,
+            ..self
+        }
+    }
+
+    /// Checks every field's range.
+    pub fn validate(&self) -> Result<(), ContactError> {
+        let checks: [(&'static str, f64, bool, &'static str); 5] = [
+            (
+                "normal_stiffness",
+                self.normal_stiffness,
+                self.normal_stiffness > 0.0 && self.normal_stiffness.is_finite(),
+                "must be positive and finite",
+            ),
+            (
+                "shear_stiffness",
+                self.shear_stiffness,
+                self.shear_stiffness >= 0.0 && self.shear_stiffness.is_finite(),
+                "must be non-negative and finite",
+            ),
+            (
+                "friction",
+                self.friction,
+                self.friction >= 0.0 && self.friction < std::f64::consts::FRAC_PI_2,
+                "must be in [0, pi/2) radians",
+            ),
+            (
+                "cohesion",
+                self.cohesion,
+                self.cohesion >= 0.0 && self.cohesion.is_finite(),
+                "must be non-negative and finite",
+            ),
+            (
+                "damping_ratio",
+                self.damping_ratio,
+                self.damping_ratio >= 0.0 && self.damping_ratio.is_finite(),
+                "must be non-negative and finite",
+            ),
+        ];
+        for (name, value, ok, reason) in checks {
+            if !ok {
+                return Err(ContactError::InvalidParameter {
+                    name,
+                    value,
+                    reason,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The larger of the two contact stiffnesses [Pa].
+    pub fn max_stiffness(&self) -> f64 {
+        self.normal_stiffness.max(self.shear_stiffness)
+    }
+
+    /// Stable time step [s] of the explicit central-difference scheme for a contact spring
+    /// between nodes of lumped mass at least `mass_min` [kg per m of thickness].
+    ///
+    /// Two masses `m` on a spring `k` vibrate at `omega^2 = k / m_red` with the reduced
+    /// mass `m_red = m / 2` in the worst (equal-mass) case, so
+    /// `dt_crit = 2 / omega = sqrt(2 m / k)`; with damping ratio `zeta` the bound shrinks
+    /// by `sqrt(1 + zeta^2) - zeta`. `k` is the larger of `k_n` and `k_s`. The solver
+    /// should take the minimum of this and its element bound, times its usual safety
+    /// factor: a node touching two edges at once (a concave corner) and its own element
+    /// stiffness add up, which the factor has to cover.
+    pub fn critical_dt(&self, mass_min: f64) -> f64 {
+        let z = self.damping_ratio;
+        (2.0 * mass_min / self.max_stiffness()).sqrt() * ((1.0 + z * z).sqrt() - z)
+    }
+}
+
+/// Configuration of a [`crate::ContactSystem`]: broad-phase skin, depth limit and the
+/// table of law parameters per (node material, edge material).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactConfig {
+    margin: f64,
+    depth_limit: f64,
+    vertex_tolerance: f64,
+    n_materials: usize,
+    table: Vec<ContactParams>,
+    /// Number of pair-list refreshes between full rebuilds of the bounding-volume trees;
+    /// the refreshes in between only refit the trees (same topology, new boxes). 1 rebuilds
+    /// at every refresh. Default 4 (see the benches: a rebuild costs a few refits, and a
+    /// refitted tree degrades slowly under the small motions between refreshes).
+    pub rebuild_interval: u32,
+    /// Run the narrow phase and the skin check on the rayon pool (default `true`). Results
+    /// are bitwise identical either way.
+    pub parallel: bool,
+}
+
+impl ContactConfig {
+    /// A configuration with `n_materials` materials and `table[node_mat * n + edge_mat]`
+    /// the parameters for a node of material `node_mat` against an edge of `edge_mat`.
+    ///
+    /// - `margin` [m]: Verlet skin of the broad phase; the candidate pair list is rebuilt
+    ///   when any candidate node has moved more than `margin / 2` since the last build.
+    ///   Take several steps' worth of motion (e.g. 1-5 % of the element size).
+    /// - `depth_limit` [m]: largest penetration `y'` that still counts as contact (eq. 6);
+    ///   keeps nodes deep inside a neighbour from snapping to far edges. Take a fraction of
+    ///   the element size (e.g. 0.25 h).
+    pub fn new(
+        margin: f64,
+        depth_limit: f64,
+        n_materials: usize,
+        table: Vec<ContactParams>,
+    ) -> Result<Self, ContactError> {
+        if !(margin > 0.0 && margin.is_finite()) {
+            return Err(ContactError::InvalidParameter {
+                name: "margin",
+                value: margin,
+                reason: "must be positive and finite",
+            });
+        }
+        if !(depth_limit > 0.0 && depth_limit.is_finite()) {
+            return Err(ContactError::InvalidParameter {
+                name: "depth_limit",
+                value: depth_limit,
+                reason: "must be positive and finite",
+            });
+        }
+        if n_materials == 0 || table.len() != n_materials * n_materials {
+            return Err(ContactError::TableSize {
+                len: table.len(),
+                expected: n_materials * n_materials,
+                n_materials,
+            });
+        }
+        for p in &table {
+            p.validate()?;
+        }
+        Ok(ContactConfig {
+            margin,
+            depth_limit,
+            vertex_tolerance: 1e-9,
+            n_materials,
+            table,
+            rebuild_interval: 4,
+            parallel: true,
+        })
+    }
+
+    /// One material: the same `params` for every pair.
+    pub fn uniform(
+        margin: f64,
+        depth_limit: f64,
+        params: ContactParams,
+    ) -> Result<Self, ContactError> {
+        Self::new(margin, depth_limit, 1, vec![params])
+    }
+
+    /// Sets the relative tolerance on `x'` at the ends of an edge (default 1e-9): a node
+    /// within `tol * L` of a vertex counts as over the edge, so that round-off cannot let a
+    /// node slip between two edges that meet there (see the vertex rule in the narrow
+    /// phase).
+    pub fn with_vertex_tolerance(mut self, tol: f64) -> Result<Self, ContactError> {
+        if !(0.0..0.01).contains(&tol) {
+            return Err(ContactError::InvalidParameter {
+                name: "vertex_tolerance",
+                value: tol,
+                reason: "must be in [0, 0.01)",
+            });
+        }
+        self.vertex_tolerance = tol;
+        Ok(self)
+    }
+
+    /// Verlet skin [m].
+    pub fn margin(&self) -> f64 {
+        self.margin
+    }
+
+    /// Largest penetration that counts as contact [m].
+    pub fn depth_limit(&self) -> f64 {
+        self.depth_limit
+    }
+
+    /// Relative tolerance on `x'` at the edge ends.
+    pub fn vertex_tolerance(&self) -> f64 {
+        self.vertex_tolerance
+    }
+
+    /// Number of materials in the table.
+    pub fn n_materials(&self) -> usize {
+        self.n_materials
+    }
+
+    /// Parameters for a node of material `node_material` against an edge of
+    /// `edge_material`.
+    pub fn params(&self, node_material: u32, edge_material: u32) -> &ContactParams {
+        &self.table[node_material as usize * self.n_materials + edge_material as usize]
+    }
+
+    /// The smallest [`ContactParams::critical_dt`] over the table, for nodes of mass at
+    /// least `mass_min`.
+    pub fn critical_dt(&self, mass_min: f64) -> f64 {
+        self.table
+            .iter()
+            .map(|p| p.critical_dt(mass_min))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The largest stiffness in the table [Pa].
+    pub fn max_stiffness(&self) -> f64 {
+        self.table
+            .iter()
+            .map(ContactParams::max_stiffness)
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Law constants derived once from [`ContactParams`] (tan of the friction angle).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Law {
+    pub k_n: f64,
+    pub k_s: f64,
+    pub tan_phi: f64,
+    pub cohesion: f64,
+    pub zeta: f64,
+}
+
+impl From<&ContactParams> for Law {
+    fn from(p: &ContactParams) -> Self {
+        Law {
+            k_n: p.normal_stiffness,
+            k_s: p.shear_stiffness,
+            tan_phi: p.friction.tan(),
+            cohesion: p.cohesion,
+            zeta: p.damping_ratio,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> ContactParams {
+        ContactParams {
+            normal_stiffness: 1.614e6,
+            shear_stiffness: 4.03e5,
+            friction: 30f64.to_radians(),
+            cohesion: 9806.65,
+            damping_ratio: 0.0,
+        }
+    }
+
+    #[test]
+    fn from_elastic_rule() {
+        let p = ContactParams::from_elastic(9.80665e6, 0.3, 0.1498);
+        assert!((p.normal_stiffness / 1.614e6 - 1.0).abs() < 1e-3);
+        assert!((p.shear_stiffness - p.normal_stiffness / 2.6).abs() < 1e-6);
+    }
+
+    #[test]
+    fn critical_dt_of_two_masses() {
+        let p = paper();
+        let m = 2.65; // 1 dm^2 of rock per m thickness shared by four nodes, roughly
+        let dt = p.critical_dt(m);
+        assert!((dt - (2.0 * m / 1.614e6).sqrt()).abs() < 1e-15);
+        // Damping can only shorten it.
+        assert!(p.with_damping(0.5).critical_dt(m) < dt);
+    }
+
+    #[test]
+    fn config_validation() {
+        assert!(ContactConfig::uniform(0.01, 0.1, paper()).is_ok());
+        assert!(matches!(
+            ContactConfig::uniform(0.0, 0.1, paper()),
+            Err(ContactError::InvalidParameter { name: "margin", .. })
+        ));
+        assert!(matches!(
+            ContactConfig::new(0.01, 0.1, 2, vec![paper(); 3]),
+            Err(ContactError::TableSize { expected: 4, .. })
+        ));
+        let mut bad = paper();
+        bad.friction = 2.0;
+        assert!(matches!(
+            ContactConfig::uniform(0.01, 0.1, bad),
+            Err(ContactError::InvalidParameter {
+                name: "friction",
+                ..
+            })
+        ));
+        let c = ContactConfig::new(0.01, 0.1, 2, vec![paper(); 4]).unwrap();
+        assert_eq!(c.params(1, 0), &paper());
+    }
+}

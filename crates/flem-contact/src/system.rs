@@ -1,0 +1,444 @@
+//! The contact system: surface, broad phase, pair list with history, and the per-step call.
+
+use rayon::prelude::*;
+
+use crate::history::{self, HistoryEntry};
+use crate::narrow::{
+    edge_direction, to_edge_frame, update_node_pairs, Pair, StepInput, BROKEN, HANDED, SLIDING,
+    TOUCH,
+};
+use crate::params::Law;
+use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
+
+/// Below this many candidate pairs the narrow phase runs sequentially.
+const PAR_MIN_PAIRS: usize = 4096;
+
+/// One contact of the current step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactRecord {
+    /// Element node `p` that penetrates.
+    pub node: u32,
+    /// Index of the edge in [`ContactSystem::exposed_edges`].
+    pub edge: u32,
+    /// Element owning the edge.
+    pub element: u32,
+    /// Local index of the edge in its element.
+    pub local: u8,
+    /// Contact point on the edge (projection of `p`) [m].
+    pub point: [f64; 2],
+    /// Unit normal of the edge, into its element (`y'`) [-]; the force on `p` is
+    /// `-(normal_force * normal + shear_force * t)` with `t = (normal[1], -normal[0])`.
+    pub normal: [f64; 2],
+    /// Penetration `y'_p` [m].
+    pub penetration: f64,
+    /// Applied normal force [N/m] (spring plus dashpot, >= 0).
+    pub normal_force: f64,
+    /// Shear force [N/m] along the edge (`i -> j`).
+    pub shear_force: f64,
+    /// The shear force is at the Coulomb limit.
+    pub sliding: bool,
+}
+
+/// Counters of one [`ContactSystem::compute`] call.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactStats {
+    /// Candidate (node, edge) pairs from the broad phase.
+    pub candidate_pairs: usize,
+    /// Pairs in contact (force carried).
+    pub contacts: usize,
+    /// Contacts at the Coulomb limit.
+    pub sliding: usize,
+    /// Contacts broken by a pull this step.
+    pub broken: usize,
+    /// Histories handed over to a consecutive edge this step.
+    pub handovers: usize,
+    /// The pair list was rebuilt this step (skin exceeded, topology or history changed).
+    pub refreshed: bool,
+    /// Largest penetration among the contacts [m].
+    pub max_penetration: f64,
+}
+
+/// Edge-to-node contact between the separated parts of a FLEM mesh (METHOD.md section 4).
+///
+/// Owns the contact surface, the broad phase, the candidate pair list with the contact
+/// history, and scratch buffers; the state it keeps across steps is the history
+/// ([`history`](Self::history) / [`set_history`](Self::set_history) for restarts).
+///
+/// Per step, [`compute`](Self::compute):
+/// 1. skin check: if a candidate node moved more than `margin / 2` since the last
+///    refresh, refit the trees (rebuild them every `rebuild_interval` refreshes) and
+///    rebuild the candidate pair list by a tree-against-tree traversal, dropping excluded
+///    pairs, sorted by (node, edge), history carried over by key;
+/// 2. narrow phase node by node (in parallel: each node writes only its own pairs);
+/// 3. scatter of the pair forces into `force`, sequentially in pair order, so the sums
+///    are the same for any number of threads.
+pub struct ContactSystem {
+    config: ContactConfig,
+    laws: Vec<Law>,
+    surface: Surface,
+    broad: BroadPhase,
+    pairs: Vec<Pair>,
+    raw: Vec<u64>,
+    /// History waiting to be merged into the next pair list.
+    pending: Vec<HistoryEntry>,
+    /// `pending` is the authoritative history (set by a topology change or a restore).
+    pending_set: bool,
+    /// The pair list must be rebuilt before the next narrow phase.
+    pairs_stale: bool,
+    has_topology: bool,
+    refreshes_since_rebuild: u32,
+    records: Vec<ContactRecord>,
+}
+
+impl ContactSystem {
+    /// A system with no surface yet; call [`update_topology`](Self::update_topology)
+    /// before the first [`compute`](Self::compute).
+    pub fn new(config: ContactConfig) -> Self {
+        let n = config.n_materials();
+        let mut laws = Vec::with_capacity(n * n);
+        for a in 0..n as u32 {
+            for b in 0..n as u32 {
+                laws.push(Law::from(config.params(a, b)));
+            }
+        }
+        let broad = BroadPhase::new(
+            config.margin(),
+            config.depth_limit(),
+            config.vertex_tolerance(),
+        );
+        ContactSystem {
+            config,
+            laws,
+            surface: Surface::new(),
+            broad,
+            pairs: Vec::new(),
+            raw: Vec::new(),
+            pending: Vec::new(),
+            pending_set: false,
+            pairs_stale: true,
+            has_topology: false,
+            refreshes_since_rebuild: 0,
+            records: Vec::new(),
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ContactConfig {
+        &self.config
+    }
+
+    /// Rebuilds the surface (exposed edges, candidate nodes) and the broad-phase trees for
+    /// connectivity `elements`, materials `element_material`, junctions `group` and
+    /// positions `x`. Call once at the start and after every separation event (whenever
+    /// `group` changes). The contact history is kept (it is keyed by node, element and
+    /// local edge). Allocates.
+    pub fn update_topology(
+        &mut self,
+        elements: &[[u32; 4]],
+        element_material: &[u32],
+        group: &[u32],
+        x: &[[f64; 2]],
+    ) -> Result<(), ContactError> {
+        let n_mat = self.config.n_materials();
+        if let Some((e, &m)) = element_material
+            .iter()
+            .enumerate()
+            .find(|(_, &m)| m as usize >= n_mat)
+        {
+            return Err(ContactError::MaterialOutOfRange {
+                element: e as u32,
+                material: m,
+                n_materials: n_mat,
+            });
+        }
+        check_len("x", x.len(), group.len())?;
+        let surface = Surface::build(elements, element_material, group)?;
+        if !self.pending_set {
+            self.pending.clear();
+            history::extract(&self.pairs, self.surface.edges(), &mut self.pending);
+            self.pending_set = true;
+        }
+        self.surface = surface;
+        self.pairs.clear();
+        self.broad.build(&self.surface, x);
+        self.refreshes_since_rebuild = 0;
+        self.pairs_stale = true;
+        self.has_topology = true;
+        Ok(())
+    }
+
+    /// Adds the contact forces of this step into `force` (per element node) and returns the
+    /// step's counters.
+    ///
+    /// `x`: current positions (end of the step's displacement), `du`: displacement
+    /// increments over the step, `mass`: lumped mass per element node (used by the dashpot
+    /// only), `group`: junction of each element node (must be the one given to the last
+    /// [`update_topology`](Self::update_topology)), `dt`: the step [s] (dashpot only).
+    /// All slices have one entry per element node. Allocates nothing once the buffers have
+    /// grown to the problem (except when a refresh finds more pairs than ever before).
+    #[allow(clippy::too_many_arguments)]
+    pub fn compute(
+        &mut self,
+        x: &[[f64; 2]],
+        du: &[[f64; 2]],
+        mass: &[f64],
+        group: &[u32],
+        dt: f64,
+        force: &mut [[f64; 2]],
+    ) -> Result<ContactStats, ContactError> {
+        if !self.has_topology {
+            return Err(ContactError::NoTopology);
+        }
+        let n = self.surface.n_element_nodes();
+        check_len("x", x.len(), n)?;
+        check_len("du", du.len(), n)?;
+        check_len("mass", mass.len(), n)?;
+        check_len("group", group.len(), n)?;
+        check_len("force", force.len(), n)?;
+
+        let half = 0.5 * self.config.margin();
+        let parallel = self.config.parallel;
+        let drifted = self.broad.max_drift_sq(&self.surface, x, parallel) > half * half;
+        let refreshed = drifted || self.pairs_stale;
+        if drifted {
+            self.update_trees(x);
+        }
+        if refreshed {
+            self.refresh_pairs(group);
+        }
+
+        let inp = StepInput {
+            x,
+            du,
+            mass,
+            group,
+            dt,
+            surface: &self.surface,
+            laws: &self.laws,
+            n_materials: self.config.n_materials(),
+            depth_limit: self.config.depth_limit(),
+            vertex_tolerance: self.config.vertex_tolerance(),
+        };
+        let same_node = |a: &Pair, b: &Pair| a.node == b.node;
+        if parallel && self.pairs.len() >= PAR_MIN_PAIRS {
+            self.pairs
+                .par_chunk_by_mut(same_node)
+                .for_each(|run| update_node_pairs(run, &inp));
+        } else {
+            self.pairs
+                .chunk_by_mut(same_node)
+                .for_each(|run| update_node_pairs(run, &inp));
+        }
+
+        let mut stats = ContactStats {
+            candidate_pairs: self.pairs.len(),
+            refreshed,
+            ..ContactStats::default()
+        };
+        self.records.clear();
+        scatter(
+            &self.pairs,
+            self.surface.edges(),
+            x,
+            force,
+            &mut self.records,
+            &mut stats,
+        );
+        Ok(stats)
+    }
+
+    /// Refit or rebuild the trees at `x` (skin exceeded).
+    fn update_trees(&mut self, x: &[[f64; 2]]) {
+        self.refreshes_since_rebuild += 1;
+        if self.refreshes_since_rebuild >= self.config.rebuild_interval.max(1) {
+            self.broad.rebuild(&self.surface, x);
+            self.refreshes_since_rebuild = 0;
+        } else {
+            self.broad.refit(&self.surface, x);
+        }
+    }
+
+    /// New candidate pair list from the trees, with the history carried over.
+    fn refresh_pairs(&mut self, group: &[u32]) {
+        if !self.pending_set {
+            self.pending.clear();
+            history::extract(&self.pairs, self.surface.edges(), &mut self.pending);
+        }
+        self.raw.clear();
+        self.broad.find_pairs(&mut self.raw);
+        let s = &self.surface;
+        let edges = s.edges();
+        // Exclusions (rule 3): no contact with the node's own element, nor with an edge
+        // joined to it through an intact junction at either end.
+        self.raw.retain(|&key| {
+            let (c, e) = ((key >> 32) as u32, key as u32);
+            let edge = &edges[e as usize];
+            let p = s.nodes()[c as usize] as usize;
+            s.node_element(c) != edge.element
+                && group[p] != group[edge.i as usize]
+                && group[p] != group[edge.j as usize]
+        });
+        // Keys are unique, so an unstable sort gives one order whatever the threads.
+        if self.config.parallel && self.raw.len() >= PAR_MIN_PAIRS {
+            self.raw.par_sort_unstable();
+        } else {
+            self.raw.sort_unstable();
+        }
+        self.raw.dedup();
+        self.pairs.clear();
+        self.pairs.extend(self.raw.iter().map(|&key| {
+            let (c, e) = ((key >> 32) as u32, key as u32);
+            let edge = &edges[e as usize];
+            Pair {
+                node: s.nodes()[c as usize],
+                edge: e,
+                i: edge.i,
+                j: edge.j,
+                ..Pair::default()
+            }
+        }));
+        history::merge(&mut self.pairs, edges, &self.pending);
+        self.pending.clear();
+        self.pending_set = false;
+        self.pairs_stale = false;
+    }
+
+    /// The contacts of the last [`compute`](Self::compute), in (node, edge) order.
+    pub fn contacts(&self) -> &[ContactRecord] {
+        &self.records
+    }
+
+    /// Number of contacts of the last step.
+    pub fn contact_count(&self) -> usize {
+        self.records.len()
+    }
+
+    /// Candidate (node, edge) pairs of the current list, as (element node, edge index).
+    pub fn candidate_pairs(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.pairs.iter().map(|p| (p.node, p.edge))
+    }
+
+    /// The contact history (pairs in contact at the end of the last step, or the history
+    /// given to [`set_history`](Self::set_history) / kept over
+    /// [`update_topology`](Self::update_topology) and not yet used), sorted by key.
+    pub fn history(&self) -> Vec<HistoryEntry> {
+        if self.pending_set {
+            self.pending.clone()
+        } else {
+            let mut out = Vec::new();
+            history::extract(&self.pairs, self.surface.edges(), &mut out);
+            out
+        }
+    }
+
+    /// Replaces the contact history (restart from a checkpoint). Entries whose pair is not
+    /// a broad-phase candidate at the next step are dropped.
+    pub fn set_history(&mut self, entries: &[HistoryEntry]) {
+        self.pending.clear();
+        self.pending.extend_from_slice(entries);
+        self.pending.sort_unstable_by_key(HistoryEntry::key);
+        self.pending.dedup_by(|a, b| a.key() == b.key());
+        self.pending_set = true;
+        self.pairs_stale = true;
+    }
+
+    /// Forgets all contact history: every pair starts afresh at the next step. Keeps the
+    /// candidate pair list (no refresh).
+    pub fn clear_history(&mut self) {
+        self.pending.clear();
+        for p in &mut self.pairs {
+            *p = Pair {
+                node: p.node,
+                edge: p.edge,
+                i: p.i,
+                j: p.j,
+                ..Pair::default()
+            };
+        }
+    }
+
+    /// Exposed edges of the current surface, in (element, local) order.
+    pub fn exposed_edges(&self) -> &[Edge] {
+        self.surface.edges()
+    }
+
+    /// Candidate nodes (element nodes on exposed edges), ascending.
+    pub fn candidate_nodes(&self) -> &[u32] {
+        self.surface.nodes()
+    }
+
+    /// The contact surface.
+    pub fn surface(&self) -> &Surface {
+        &self.surface
+    }
+
+    /// The broad phase (for inspection and benchmarks).
+    pub fn broad_phase(&self) -> &BroadPhase {
+        &self.broad
+    }
+}
+
+fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), ContactError> {
+    if len == expected {
+        Ok(())
+    } else {
+        Err(ContactError::LengthMismatch {
+            what,
+            len,
+            expected,
+        })
+    }
+}
+
+/// Eqs. (10)-(15): each contact's force into `force`, in pair order.
+fn scatter(
+    pairs: &[Pair],
+    edges: &[Edge],
+    x: &[[f64; 2]],
+    force: &mut [[f64; 2]],
+    records: &mut Vec<ContactRecord>,
+    stats: &mut ContactStats,
+) {
+    for pr in pairs {
+        if pr.flags & BROKEN != 0 {
+            stats.broken += 1;
+        }
+        if pr.flags & HANDED != 0 {
+            stats.handovers += 1;
+        }
+        if pr.flags & TOUCH == 0 {
+            continue;
+        }
+        let e = &edges[pr.edge as usize];
+        let (p, i, j) = (pr.node as usize, pr.i as usize, pr.j as usize);
+        let lp = to_edge_frame(x[p], x[i], x[j]);
+        let (c, s) = edge_direction(x[i], x[j]);
+        let w = (lp.along / lp.length).clamp(0.0, 1.0);
+        let f = [pr.f_s * c - pr.f_applied * s, pr.f_s * s + pr.f_applied * c];
+        let fj = [w * f[0], w * f[1]];
+        for d in 0..2 {
+            force[p][d] -= f[d];
+            force[i][d] += f[d] - fj[d];
+            force[j][d] += fj[d];
+        }
+        let sliding = pr.flags & SLIDING != 0;
+        stats.contacts += 1;
+        stats.sliding += sliding as usize;
+        stats.max_penetration = stats.max_penetration.max(lp.normal);
+        records.push(ContactRecord {
+            node: pr.node,
+            edge: pr.edge,
+            element: e.element,
+            local: e.local,
+            point: [
+                x[i][0] + w * (x[j][0] - x[i][0]),
+                x[i][1] + w * (x[j][1] - x[i][1]),
+            ],
+            normal: [-s, c],
+            penetration: lp.normal,
+            normal_force: pr.f_applied,
+            shear_force: pr.f_s,
+            sliding,
+        });
+    }
+}

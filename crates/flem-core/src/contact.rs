@@ -1,0 +1,155 @@
+//! Stage 4 of the step: edge-to-node contact (METHOD.md section 4), adapting the
+//! element-node storage to flem-contact's plain slices.
+//!
+//! flem-contact knows nothing of groups and motions: it wants, per element node, the
+//! position, the displacement increment of the step and the junction id. This stage
+//! gathers them from the groups (a parallel, element-node-wise copy: each slot is written
+//! once, so the result does not depend on the thread count), calls the contact system
+//! and lets it add the contact forces into `State::force` (per element node, the very
+//! array the junction pass gathers).
+//!
+//! The contact system keeps the contact history from step to step. It lives with the
+//! solver (as rapier's `NarrowPhase` keeps its contact graph next to, not inside, the
+//! body set): the solver is then no longer scratch only, and a checkpoint has to save
+//! [`ContactStage::history`] with the state.
+
+use flem_contact::{ContactConfig, ContactRecord, ContactStats, ContactSystem, HistoryEntry};
+use rayon::prelude::*;
+
+use crate::error::{CoreError, Result};
+use crate::model::{Model, State};
+use crate::par::GROUP_CHUNK;
+
+/// The contact pipeline of a model with contact, and its gather buffers.
+pub struct ContactStage {
+    system: ContactSystem,
+    /// Quadrilateral connectivity in element nodes: element `e` owns `4e..4e+4`.
+    elements: Vec<[u32; 4]>,
+    /// Position of every element node (its group's).
+    x: Vec<[f64; 2]>,
+    /// Displacement increment of every element node over the step.
+    du: Vec<[f64; 2]>,
+    stats: ContactStats,
+}
+
+impl std::fmt::Debug for ContactStage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ContactStage")
+            .field("elements", &self.elements.len())
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+fn contact_error(e: flem_contact::ContactError) -> CoreError {
+    CoreError::Contact(e.to_string())
+}
+
+impl ContactStage {
+    /// The contact stage of `model` (its surface built from the current grouping).
+    pub fn new(model: &Model, state: &State, config: &ContactConfig) -> Result<Self> {
+        let n_en = model.nodes.len();
+        let elements = (0..model.n_elements() as u32)
+            .map(|e| [4 * e, 4 * e + 1, 4 * e + 2, 4 * e + 3])
+            .collect();
+        let mut stage = ContactStage {
+            system: ContactSystem::new(config.clone()),
+            elements,
+            x: vec![[0.0; 2]; n_en],
+            du: vec![[0.0; 2]; n_en],
+            stats: ContactStats::default(),
+        };
+        stage.topology_changed(model, state)?;
+        Ok(stage)
+    }
+
+    /// Rebuilds the contact surface after the grouping changed (separation). The history
+    /// of the pairs in contact is kept.
+    pub fn topology_changed(&mut self, model: &Model, state: &State) -> Result<()> {
+        self.gather(model, state, 0.0);
+        self.system
+            .update_topology(
+                &self.elements,
+                &model.element_material,
+                &model.nodes.group,
+                &self.x,
+            )
+            .map_err(contact_error)
+    }
+
+    /// Adds the contact forces on the current configuration into `state.force`, with the
+    /// displacement increment `v dt` of the step just taken (`dt = 0` when the forces are
+    /// only being refreshed, at the start of a stage: no increment, the history stays).
+    pub fn apply(&mut self, model: &Model, state: &mut State, dt: f64) -> Result<()> {
+        self.gather(model, state, dt);
+        self.stats = self
+            .system
+            .compute(
+                &self.x,
+                &self.du,
+                &model.nodes.mass,
+                &model.nodes.group,
+                dt,
+                &mut state.force,
+            )
+            .map_err(contact_error)?;
+        Ok(())
+    }
+
+    fn gather(&mut self, model: &Model, state: &State, dt: f64) {
+        let group = &model.nodes.group;
+        let motion = &state.motion;
+        self.x
+            .par_chunks_mut(4 * GROUP_CHUNK)
+            .zip(self.du.par_chunks_mut(4 * GROUP_CHUNK))
+            .enumerate()
+            .for_each(|(c, (x, du))| {
+                let base = 4 * GROUP_CHUNK * c;
+                for (k, (x, du)) in x.iter_mut().zip(du.iter_mut()).enumerate() {
+                    let m = &motion[group[base + k] as usize];
+                    *x = m.x;
+                    *du = [m.v[0] * dt, m.v[1] * dt];
+                }
+            });
+    }
+
+    /// Counters of the last step.
+    pub fn stats(&self) -> ContactStats {
+        self.stats
+    }
+
+    /// The contacts of the last step, in (node, edge) order.
+    pub fn contacts(&self) -> &[ContactRecord] {
+        self.system.contacts()
+    }
+
+    /// The contact history (for checkpoints).
+    pub fn history(&self) -> Vec<HistoryEntry> {
+        self.system.history()
+    }
+
+    /// Restores a history saved by [`history`](Self::history).
+    pub fn set_history(&mut self, entries: &[HistoryEntry]) {
+        self.system.set_history(entries);
+    }
+
+    /// The exposed edges (element, local index, end nodes).
+    pub fn exposed_edges(&self) -> &[flem_contact::Edge] {
+        self.system.exposed_edges()
+    }
+}
+
+/// The stable time step of the contact springs [s] (`None` without contact): the bound
+/// of [`ContactConfig::critical_dt`] for the lightest element node, which is what a
+/// fully separated point moves with.
+pub fn contact_critical_dt(model: &Model) -> Option<f64> {
+    let config = model.contact.as_ref()?;
+    let m_min = model
+        .nodes
+        .mass
+        .iter()
+        .copied()
+        .filter(|&m| m > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    m_min.is_finite().then(|| config.critical_dt(m_min))
+}
