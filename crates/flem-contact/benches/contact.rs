@@ -5,8 +5,9 @@
 //! `cargo bench -p flem-contact --bench contact -- --warm-up-time 1 --measurement-time 3`
 
 use std::hint::black_box;
+use std::time::Instant;
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use flem_contact::{BroadPhase, ContactConfig, ContactParams, ContactSystem, Surface};
 
 struct Grid {
@@ -71,6 +72,8 @@ fn bench(c: &mut Criterion) {
     for &side in &SIDES {
         let g = grid(side);
         let n_edges = 4 * side * side;
+        // Throughput in exposed edges: criterion's "elem/s" is edges per second.
+        group.throughput(Throughput::Elements(n_edges as u64));
         let surface = Surface::build(&g.elements, &g.material, &g.group).unwrap();
         assert_eq!(surface.edges().len(), n_edges);
         let cfg = config(true);
@@ -119,12 +122,40 @@ fn bench(c: &mut Criterion) {
                 );
             }
             let tag = if parallel { "par" } else { "seq" };
-            group.bench_function(BenchmarkId::new(format!("narrow_{tag}"), n_edges), |b| {
-                b.iter(|| {
-                    sys.compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
-                        .unwrap()
+            // A step with no refresh (skin not exceeded), stated per exposed edge and per
+            // element of the fully separated grid (4 exposed edges each), to set beside
+            // flem-core's element force pass. Median of 7 batches of ~2e6 edge visits.
+            let reps = (2_000_000 / n_edges).max(2);
+            let mut per_edge: Vec<f64> = (0..7)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    for _ in 0..reps {
+                        let st = sys
+                            .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
+                            .unwrap();
+                        assert!(!st.refreshed);
+                        black_box(st);
+                    }
+                    t0.elapsed().as_secs_f64() / (reps * n_edges) as f64
                 })
-            });
+                .collect();
+            per_edge.sort_by(f64::total_cmp);
+            let med = per_edge[per_edge.len() / 2];
+            eprintln!(
+                "compute_no_refresh_{tag}/{n_edges}: {:.1} ns per exposed edge, {:.1} ns per element ({} elements)",
+                1e9 * med,
+                4e9 * med,
+                side * side
+            );
+            group.bench_function(
+                BenchmarkId::new(format!("compute_no_refresh_{tag}"), n_edges),
+                |b| {
+                    b.iter(|| {
+                        sys.compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
+                            .unwrap()
+                    })
+                },
+            );
             if parallel {
                 // Every call moves all nodes past the skin: a refresh (refit, or rebuild
                 // every `rebuild_interval`-th) plus the narrow phase.

@@ -30,25 +30,38 @@ impl HistoryEntry {
 
 /// Appends the history of every pair in contact to `out`, in pair order (which is key
 /// order).
-pub(crate) fn extract(pairs: &[Pair], edges: &[Edge], out: &mut Vec<HistoryEntry>) {
-    out.extend(pairs.iter().filter(|p| p.flags & ACTIVE != 0).map(|p| {
-        let e = &edges[p.edge as usize];
-        HistoryEntry {
-            node: p.node,
-            element: e.element,
-            local: e.local,
-            normal_force: p.f_n,
-            shear_force: p.f_s,
-        }
-    }));
+pub(crate) fn extract<'a>(
+    pairs: impl IntoIterator<Item = &'a Pair>,
+    edges: &[Edge],
+    out: &mut Vec<HistoryEntry>,
+) {
+    out.extend(
+        pairs
+            .into_iter()
+            .filter(|p| p.flags & ACTIVE != 0)
+            .map(|p| {
+                let e = &edges[p.edge as usize];
+                HistoryEntry {
+                    node: p.node,
+                    element: e.element,
+                    local: e.local,
+                    normal_force: p.f_n,
+                    shear_force: p.f_s,
+                }
+            }),
+    );
 }
 
 /// Gives each pair the history of its entry in `src` (sorted by key), by one merge of the
 /// two sorted lists. Entries without a pair are dropped: a pair that is not even a
 /// broad-phase candidate cannot be touching.
-pub(crate) fn merge(pairs: &mut [Pair], edges: &[Edge], src: &[HistoryEntry]) {
+pub(crate) fn merge<'a>(
+    pairs: impl IntoIterator<Item = &'a mut Pair>,
+    edges: &[Edge],
+    src: &[HistoryEntry],
+) {
     let mut s = 0;
-    for p in pairs.iter_mut() {
+    for p in pairs {
         let e = &edges[p.edge as usize];
         let key = (p.node, e.element, e.local);
         while s < src.len() && src[s].key() < key {

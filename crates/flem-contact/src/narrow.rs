@@ -44,7 +44,7 @@
 //! forces sum to zero to round-off.
 
 use crate::params::Law;
-use crate::{Edge, Surface};
+use crate::{ContactRecord, Edge, Surface};
 
 /// A node expressed in the local frame of an edge (eq. 5): origin at `i`, `x'` along the
 /// edge towards `j`, `y'` to its left (into the element that owns the edge).
@@ -95,14 +95,6 @@ pub fn to_edge_frame(p: [f64; 2], xi: [f64; 2], xj: [f64; 2]) -> LocalPoint {
     }
 }
 
-/// Unit direction `(cos, sin)` of edge `xi -> xj`.
-#[inline]
-pub(crate) fn edge_direction(xi: [f64; 2], xj: [f64; 2]) -> (f64, f64) {
-    let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
-    let length = (ex * ex + ey * ey).sqrt();
-    (ex / length, ey / length)
-}
-
 /// Pair flag: touching this step (after the vertex rule) and not broken: carries force.
 pub(crate) const TOUCH: u8 = 1;
 /// Pair flag: has history (was in contact at the end of the last processed step).
@@ -116,27 +108,71 @@ pub(crate) const HANDED: u8 = 16;
 /// Pair flag: gave its history to the consecutive edge this step.
 pub(crate) const DONATED: u8 = 32;
 
-/// One candidate (node, edge) pair with its contact history. The edge's end nodes are
-/// copied in so the hot touch test reads no edge table (48 bytes a pair).
+/// One candidate (node, edge) pair with its contact history (32 bytes a pair: the hot
+/// touch test reads the edge's geometry from the per-step [`EdgeGeom`] table).
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Pair {
     /// Element node `p`.
     pub node: u32,
     /// Index into the surface's exposed edges.
     pub edge: u32,
-    /// Edge start node.
-    pub i: u32,
-    /// Edge end node.
-    pub j: u32,
     /// Normal spring force [N/m] (history; >= 0).
     pub f_n: f64,
     /// Shear force [N/m] along `x'` (history; positive when `p` has moved towards `j`
     /// relative to the edge, and then the force on `p` points towards `i`).
     pub f_s: f64,
-    /// Applied normal force this step [N/m]: spring plus dashpot, clipped at zero.
-    pub f_applied: f64,
     /// `TOUCH | ACTIVE | ...`.
     pub flags: u8,
+}
+
+/// Geometry of one exposed edge at the current positions, made once per step: start point
+/// `x_i` and `x_j - x_i` (exactly the differences the per-pair arithmetic would form).
+pub(crate) type EdgeGeom = [f64; 4];
+
+/// Fills `geom` (one entry per exposed edge) at positions `x`.
+pub(crate) fn edge_geometry(edges: &[Edge], x: &[[f64; 2]], geom: &mut [EdgeGeom]) {
+    for (g, e) in geom.iter_mut().zip(edges) {
+        let (xi, xj) = (x[e.i as usize], x[e.j as usize]);
+        *g = [xi[0], xi[1], xj[0] - xi[0], xj[1] - xi[1]];
+    }
+}
+
+/// Eq. (5) from an edge's [`EdgeGeom`]: the same arithmetic as [`to_edge_frame`], and the
+/// unit direction `(c, s)` with it.
+#[inline]
+fn frame_of(p: [f64; 2], g: &EdgeGeom) -> (LocalPoint, f64, f64) {
+    let (ex, ey) = (g[2], g[3]);
+    let length = (ex * ex + ey * ey).sqrt();
+    let (c, s) = (ex / length, ey / length);
+    let (dx, dy) = (p[0] - g[0], p[1] - g[1]);
+    (
+        LocalPoint {
+            along: c * dx + s * dy,
+            normal: -s * dx + c * dy,
+            length,
+        },
+        c,
+        s,
+    )
+}
+
+/// One contact of a step as the narrow phase leaves it for the scatter: its record plus
+/// the edge's end nodes and the weight of `j`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Contact {
+    pub rec: ContactRecord,
+    pub i: u32,
+    pub j: u32,
+    pub w: f64,
+}
+
+/// What the narrow phase of one chunk of pairs produces: its contacts in pair order and
+/// counters.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ChunkOut {
+    pub contacts: Vec<Contact>,
+    pub broken: usize,
+    pub handovers: usize,
 }
 
 /// Everything the per-node kernel reads.
@@ -147,6 +183,7 @@ pub(crate) struct StepInput<'a> {
     pub group: &'a [u32],
     pub dt: f64,
     pub surface: &'a Surface,
+    pub geom: &'a [EdgeGeom],
     pub laws: &'a [Law],
     pub n_materials: usize,
     pub depth_limit: f64,
@@ -161,11 +198,7 @@ impl StepInput<'_> {
 
     #[inline]
     fn frame(&self, pr: &Pair) -> LocalPoint {
-        to_edge_frame(
-            self.x[pr.node as usize],
-            self.x[pr.i as usize],
-            self.x[pr.j as usize],
-        )
+        frame_of(self.x[pr.node as usize], &self.geom[pr.edge as usize]).0
     }
 
     /// Whether element nodes `a` and `b` are the same surface vertex: one junction, or
@@ -181,9 +214,27 @@ impl StepInput<'_> {
     }
 }
 
+/// Whether `xp` lies inside the (convex, counter-clockwise) element owning exposed edge
+/// `edge`, to within `tol` (relative, per edge). A new contact needs it: eq. (6) alone
+/// also accepts a node that lies *outside* the element, beyond a convex corner, in the
+/// strip perpendicular to a slightly rotated neighbouring edge (a block sliding on a
+/// base caught the base nodes passing under its corner so, at a depth of a quarter of
+/// an element, and was shot off). A node that has really crossed the edge is inside.
+#[inline]
+fn inside_element(inp: &StepInput, edge: u32, xp: [f64; 2], tol: f64) -> bool {
+    let c = inp.surface.edge_element_nodes(edge);
+    (0..4).all(|k| {
+        let (xi, xj) = (inp.x[c[k] as usize], inp.x[c[(k + 1) % 4] as usize]);
+        let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
+        let (dx, dy) = (xp[0] - xi[0], xp[1] - xi[1]);
+        // Counter-clockwise: the inside is on the left, cross(e, d) >= 0.
+        ex * dy - ey * dx >= -tol * (ex * ex + ey * ey)
+    })
+}
+
 /// Steps 1-8 of the module doc for the pairs of one node (`run`, all with the same
 /// `node`, in edge order). Writes only into `run`.
-pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput) {
+pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut ChunkOut) {
     let tol = inp.vertex_tolerance;
     // 1. Touch test; clear the last step's transient flags. Unnormalised (no square root,
     // no division): `a = x' L`, `b = y' L`, `l2 = L^2`; most candidate pairs do not touch.
@@ -191,9 +242,9 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput) {
     let xp = inp.x[run[0].node as usize];
     let mut touching = 0usize;
     for pr in run.iter_mut() {
-        let (xi, xj) = (inp.x[pr.i as usize], inp.x[pr.j as usize]);
-        let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
-        let (dx, dy) = (xp[0] - xi[0], xp[1] - xi[1]);
+        let g = &inp.geom[pr.edge as usize];
+        let (ex, ey) = (g[2], g[3]);
+        let (dx, dy) = (xp[0] - g[0], xp[1] - g[1]);
         let l2 = ex * ex + ey * ey;
         let a = ex * dx + ey * dy;
         let b = ex * dy - ey * dx;
@@ -203,7 +254,12 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput) {
         // line carries no force yet, and creating a zero-force pair there would let a
         // crack face that a node merely grazes compete with the face it slides on.
         let crossed = b > 0.0 || (b == 0.0 && pr.flags & ACTIVE != 0);
-        if crossed && a >= -t && a <= l2 + t && b * b <= depth2 * l2 {
+        if crossed
+            && a >= -t
+            && a <= l2 + t
+            && b * b <= depth2 * l2
+            && (pr.flags & ACTIVE != 0 || inside_element(inp, pr.edge, xp, tol))
+        {
             pr.flags |= TOUCH;
             touching += 1;
         }
@@ -269,10 +325,10 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput) {
         if pr.flags & TOUCH == 0 {
             continue;
         }
-        let (ei, ej) = (pr.i as usize, pr.j as usize);
-        let (xi, xj) = (inp.x[ei], inp.x[ej]);
-        let lp = to_edge_frame(inp.x[p], xi, xj);
-        let (c, s) = edge_direction(xi, xj);
+        let edge = inp.edge(pr);
+        let (ei, ej) = (edge.i as usize, edge.j as usize);
+        let g = &inp.geom[pr.edge as usize];
+        let (lp, c, s) = frame_of(inp.x[p], g);
         let w = (lp.along / lp.length).clamp(0.0, 1.0);
         let (dui, duj, dup) = (inp.du[ei], inp.du[ej], inp.du[p]);
         let dcx = dup[0] - ((1.0 - w) * dui[0] + w * duj[0]);
@@ -318,16 +374,34 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput) {
         }
         pr.f_n = f_n;
         pr.f_s = f_s;
-        pr.f_applied = f_applied.max(0.0);
         pr.flags |= ACTIVE;
+        let f_applied = f_applied.max(0.0);
+        out.contacts.push(Contact {
+            rec: ContactRecord {
+                node: pr.node,
+                edge: pr.edge,
+                element: edge.element,
+                local: edge.local,
+                point: [g[0] + w * g[2], g[1] + w * g[3]],
+                normal: [-s, c],
+                penetration: lp.normal,
+                normal_force: f_applied,
+                shear_force: f_s,
+                sliding: pr.flags & SLIDING != 0,
+            },
+            i: edge.i,
+            j: edge.j,
+            w,
+        });
     }
     // Pairs not in contact now keep no history.
     for pr in run.iter_mut() {
+        out.broken += (pr.flags & BROKEN != 0) as usize;
+        out.handovers += (pr.flags & HANDED != 0) as usize;
         if pr.flags & TOUCH == 0 {
             pr.flags &= !ACTIVE;
             pr.f_n = 0.0;
             pr.f_s = 0.0;
-            pr.f_applied = 0.0;
         }
     }
 }

@@ -33,6 +33,8 @@ pub struct Edge {
 pub struct Surface {
     edges: Vec<Edge>,
     edge_material: Vec<u32>,
+    /// The four element nodes (counter-clockwise) of each exposed edge's element.
+    edge_element_nodes: Vec<[u32; 4]>,
     nodes: Vec<u32>,
     node_element: Vec<u32>,
     node_material: Vec<u32>,
@@ -120,6 +122,7 @@ impl Surface {
                         local: k as u8,
                     });
                     s.edge_material.push(element_material[e]);
+                    s.edge_element_nodes.push(*el);
                     s.candidate_of[a as usize] = 0;
                     s.candidate_of[b as usize] = 0;
                 }
@@ -152,6 +155,11 @@ impl Surface {
     /// Exposed edges, in (element, local) order.
     pub fn edges(&self) -> &[Edge] {
         &self.edges
+    }
+
+    /// The element nodes (counter-clockwise) of the element owning exposed edge `e`.
+    pub fn edge_element_nodes(&self, e: u32) -> &[u32; 4] {
+        &self.edge_element_nodes[e as usize]
     }
 
     /// Candidate nodes (element nodes on exposed edges), ascending.
@@ -196,7 +204,10 @@ impl Surface {
             if e != NONE {
                 let edge = &self.edges[e as usize];
                 let (a, b) = (x[edge.i as usize], x[edge.j as usize]);
-                l += 0.5 * (b[0] - a[0]).hypot(b[1] - a[1]);
+                // `sqrt` of the sum of squares, not `hypot` (several times slower, and its
+                // overflow safety is moot for mesh coordinates).
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                l += 0.5 * (dx * dx + dy * dy).sqrt();
             }
         }
         l

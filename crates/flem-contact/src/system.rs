@@ -3,15 +3,30 @@
 use rayon::prelude::*;
 
 use crate::history::{self, HistoryEntry};
-use crate::narrow::{
-    edge_direction, to_edge_frame, update_node_pairs, Pair, StepInput, BROKEN, HANDED, SLIDING,
-    TOUCH,
-};
+use crate::narrow::{edge_geometry, update_node_pairs, ChunkOut, EdgeGeom, Pair, StepInput};
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
 
 /// Below this many candidate pairs the narrow phase runs sequentially.
 const PAR_MIN_PAIRS: usize = 4096;
+
+/// Below this many exposed edges the per-step edge geometry is made sequentially.
+const PAR_MIN_EDGES: usize = 16384;
+
+/// Edges per parallel task of the edge geometry.
+const GEOM_CHUNK: usize = 4096;
+
+/// Target number of pairs in one chunk of the pair list (a chunk ends at the first node
+/// boundary after this many): the unit of parallel work of the narrow phase. The chunking
+/// depends on the pair list only, never on the number of threads.
+const CHUNK_PAIRS: usize = 1024;
+
+/// A run of whole nodes of the sorted pair list, with the narrow phase's output for it.
+#[derive(Debug, Clone, Default)]
+struct Chunk {
+    pairs: Vec<Pair>,
+    out: ChunkOut,
+}
 
 /// One contact of the current step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,7 +92,13 @@ pub struct ContactSystem {
     laws: Vec<Law>,
     surface: Surface,
     broad: BroadPhase,
-    pairs: Vec<Pair>,
+    /// The sorted candidate pair list, cut into chunks of whole nodes; only the first
+    /// `n_chunks` are in use (the rest keep their memory for the next refresh).
+    chunks: Vec<Chunk>,
+    n_chunks: usize,
+    n_pairs: usize,
+    /// Per-step edge geometry (one entry per exposed edge).
+    geom: Vec<EdgeGeom>,
     raw: Vec<u64>,
     /// History waiting to be merged into the next pair list.
     pending: Vec<HistoryEntry>,
@@ -111,7 +132,10 @@ impl ContactSystem {
             laws,
             surface: Surface::new(),
             broad,
-            pairs: Vec::new(),
+            chunks: Vec::new(),
+            n_chunks: 0,
+            n_pairs: 0,
+            geom: Vec::new(),
             raw: Vec::new(),
             pending: Vec::new(),
             pending_set: false,
@@ -155,11 +179,16 @@ impl ContactSystem {
         let surface = Surface::build(elements, element_material, group)?;
         if !self.pending_set {
             self.pending.clear();
-            history::extract(&self.pairs, self.surface.edges(), &mut self.pending);
+            history::extract(
+                all_pairs(&self.chunks[..self.n_chunks]),
+                self.surface.edges(),
+                &mut self.pending,
+            );
             self.pending_set = true;
         }
         self.surface = surface;
-        self.pairs.clear();
+        self.n_chunks = 0;
+        self.n_pairs = 0;
         self.broad.build(&self.surface, x);
         self.refreshes_since_rebuild = 0;
         self.pairs_stale = true;
@@ -207,6 +236,17 @@ impl ContactSystem {
             self.refresh_pairs(group);
         }
 
+        let edges = self.surface.edges();
+        self.geom.resize(edges.len(), [0.0; 4]);
+        if parallel && edges.len() >= PAR_MIN_EDGES {
+            self.geom
+                .par_chunks_mut(GEOM_CHUNK)
+                .zip(edges.par_chunks(GEOM_CHUNK))
+                .for_each(|(g, e)| edge_geometry(e, x, g));
+        } else {
+            edge_geometry(edges, x, &mut self.geom);
+        }
+
         let inp = StepInput {
             x,
             du,
@@ -214,37 +254,40 @@ impl ContactSystem {
             group,
             dt,
             surface: &self.surface,
+            geom: &self.geom,
             laws: &self.laws,
             n_materials: self.config.n_materials(),
             depth_limit: self.config.depth_limit(),
             vertex_tolerance: self.config.vertex_tolerance(),
         };
-        let same_node = |a: &Pair, b: &Pair| a.node == b.node;
-        if parallel && self.pairs.len() >= PAR_MIN_PAIRS {
-            self.pairs
-                .par_chunk_by_mut(same_node)
-                .for_each(|run| update_node_pairs(run, &inp));
+        let work = |ch: &mut Chunk| {
+            ch.out.contacts.clear();
+            ch.out.broken = 0;
+            ch.out.handovers = 0;
+            for run in ch.pairs.chunk_by_mut(|a, b| a.node == b.node) {
+                update_node_pairs(run, &inp, &mut ch.out);
+            }
+        };
+        let chunks = &mut self.chunks[..self.n_chunks];
+        if parallel && self.n_pairs >= PAR_MIN_PAIRS {
+            chunks.par_iter_mut().for_each(work);
         } else {
-            self.pairs
-                .chunk_by_mut(same_node)
-                .for_each(|run| update_node_pairs(run, &inp));
+            chunks.iter_mut().for_each(work);
         }
 
         let mut stats = ContactStats {
-            candidate_pairs: self.pairs.len(),
+            candidate_pairs: self.n_pairs,
             refreshed,
             ..ContactStats::default()
         };
         self.records.clear();
-        scatter(
-            &self.pairs,
-            self.surface.edges(),
-            x,
-            force,
-            &mut self.records,
-            &mut stats,
-        );
+        scatter(chunks, force, &mut self.records, &mut stats);
         Ok(stats)
+    }
+
+    /// All candidate pairs, in (node, edge) order.
+    fn pairs(&self) -> impl Iterator<Item = &Pair> + '_ {
+        all_pairs(&self.chunks[..self.n_chunks])
     }
 
     /// Refit or rebuild the trees at `x` (skin exceeded).
@@ -262,7 +305,11 @@ impl ContactSystem {
     fn refresh_pairs(&mut self, group: &[u32]) {
         if !self.pending_set {
             self.pending.clear();
-            history::extract(&self.pairs, self.surface.edges(), &mut self.pending);
+            history::extract(
+                all_pairs(&self.chunks[..self.n_chunks]),
+                self.surface.edges(),
+                &mut self.pending,
+            );
         }
         self.raw.clear();
         self.broad.find_pairs(&mut self.raw);
@@ -285,19 +332,32 @@ impl ContactSystem {
             self.raw.sort_unstable();
         }
         self.raw.dedup();
-        self.pairs.clear();
-        self.pairs.extend(self.raw.iter().map(|&key| {
+        let mut nc = 0;
+        let mut prev = u32::MAX;
+        for &key in &self.raw {
             let (c, e) = ((key >> 32) as u32, key as u32);
-            let edge = &edges[e as usize];
-            Pair {
-                node: s.nodes()[c as usize],
-                edge: e,
-                i: edge.i,
-                j: edge.j,
-                ..Pair::default()
+            let node = s.nodes()[c as usize];
+            if nc == 0 || (node != prev && self.chunks[nc - 1].pairs.len() >= CHUNK_PAIRS) {
+                if nc == self.chunks.len() {
+                    self.chunks.push(Chunk::default());
+                }
+                self.chunks[nc].pairs.clear();
+                nc += 1;
             }
-        }));
-        history::merge(&mut self.pairs, edges, &self.pending);
+            self.chunks[nc - 1].pairs.push(Pair {
+                node,
+                edge: e,
+                ..Pair::default()
+            });
+            prev = node;
+        }
+        self.n_chunks = nc;
+        self.n_pairs = self.raw.len();
+        history::merge(
+            self.chunks[..nc].iter_mut().flat_map(|c| &mut c.pairs),
+            edges,
+            &self.pending,
+        );
         self.pending.clear();
         self.pending_set = false;
         self.pairs_stale = false;
@@ -315,7 +375,7 @@ impl ContactSystem {
 
     /// Candidate (node, edge) pairs of the current list, as (element node, edge index).
     pub fn candidate_pairs(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
-        self.pairs.iter().map(|p| (p.node, p.edge))
+        self.pairs().map(|p| (p.node, p.edge))
     }
 
     /// The contact history (pairs in contact at the end of the last step, or the history
@@ -326,7 +386,7 @@ impl ContactSystem {
             self.pending.clone()
         } else {
             let mut out = Vec::new();
-            history::extract(&self.pairs, self.surface.edges(), &mut out);
+            history::extract(self.pairs(), self.surface.edges(), &mut out);
             out
         }
     }
@@ -346,14 +406,14 @@ impl ContactSystem {
     /// candidate pair list (no refresh).
     pub fn clear_history(&mut self) {
         self.pending.clear();
-        for p in &mut self.pairs {
-            *p = Pair {
-                node: p.node,
-                edge: p.edge,
-                i: p.i,
-                j: p.j,
-                ..Pair::default()
-            };
+        for c in &mut self.chunks[..self.n_chunks] {
+            for p in &mut c.pairs {
+                *p = Pair {
+                    node: p.node,
+                    edge: p.edge,
+                    ..Pair::default()
+                };
+            }
         }
     }
 
@@ -378,6 +438,11 @@ impl ContactSystem {
     }
 }
 
+/// The pairs of `chunks`, in order.
+fn all_pairs(chunks: &[Chunk]) -> impl Iterator<Item = &Pair> + '_ {
+    chunks.iter().flat_map(|c| &c.pairs)
+}
+
 fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), ContactError> {
     if len == expected {
         Ok(())
@@ -390,55 +455,34 @@ fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), Cont
     }
 }
 
-/// Eqs. (10)-(15): each contact's force into `force`, in pair order.
+/// Eqs. (10)-(15): each contact's force into `force`, sequentially in pair order (so the
+/// sums are the same for any number of threads), and its record into `records`.
 fn scatter(
-    pairs: &[Pair],
-    edges: &[Edge],
-    x: &[[f64; 2]],
+    chunks: &[Chunk],
     force: &mut [[f64; 2]],
     records: &mut Vec<ContactRecord>,
     stats: &mut ContactStats,
 ) {
-    for pr in pairs {
-        if pr.flags & BROKEN != 0 {
-            stats.broken += 1;
+    for ch in chunks {
+        stats.broken += ch.out.broken;
+        stats.handovers += ch.out.handovers;
+        for ct in &ch.out.contacts {
+            let r = &ct.rec;
+            let (p, i, j) = (r.node as usize, ct.i as usize, ct.j as usize);
+            // `normal = (-s, c)`; negation is exact.
+            let (c, s) = (r.normal[1], -r.normal[0]);
+            let (f_s, f_n) = (r.shear_force, r.normal_force);
+            let f = [f_s * c - f_n * s, f_s * s + f_n * c];
+            let fj = [ct.w * f[0], ct.w * f[1]];
+            for d in 0..2 {
+                force[p][d] -= f[d];
+                force[i][d] += f[d] - fj[d];
+                force[j][d] += fj[d];
+            }
+            stats.sliding += r.sliding as usize;
+            stats.max_penetration = stats.max_penetration.max(r.penetration);
+            records.push(*r);
         }
-        if pr.flags & HANDED != 0 {
-            stats.handovers += 1;
-        }
-        if pr.flags & TOUCH == 0 {
-            continue;
-        }
-        let e = &edges[pr.edge as usize];
-        let (p, i, j) = (pr.node as usize, pr.i as usize, pr.j as usize);
-        let lp = to_edge_frame(x[p], x[i], x[j]);
-        let (c, s) = edge_direction(x[i], x[j]);
-        let w = (lp.along / lp.length).clamp(0.0, 1.0);
-        let f = [pr.f_s * c - pr.f_applied * s, pr.f_s * s + pr.f_applied * c];
-        let fj = [w * f[0], w * f[1]];
-        for d in 0..2 {
-            force[p][d] -= f[d];
-            force[i][d] += f[d] - fj[d];
-            force[j][d] += fj[d];
-        }
-        let sliding = pr.flags & SLIDING != 0;
-        stats.contacts += 1;
-        stats.sliding += sliding as usize;
-        stats.max_penetration = stats.max_penetration.max(lp.normal);
-        records.push(ContactRecord {
-            node: pr.node,
-            edge: pr.edge,
-            element: e.element,
-            local: e.local,
-            point: [
-                x[i][0] + w * (x[j][0] - x[i][0]),
-                x[i][1] + w * (x[j][1] - x[i][1]),
-            ],
-            normal: [-s, c],
-            penetration: lp.normal,
-            normal_force: pr.f_applied,
-            shear_force: pr.f_s,
-            sliding,
-        });
+        stats.contacts += ch.out.contacts.len();
     }
 }

@@ -140,8 +140,12 @@ impl ContactStage {
 }
 
 /// The stable time step of the contact springs [s] (`None` without contact): the bound
-/// of [`ContactConfig::critical_dt`] for the lightest element node, which is what a
-/// fully separated point moves with.
+/// of [`ContactConfig::critical_dt`] for half the lightest element node's mass.
+///
+/// Half, because contact is checked both ways: where two surfaces meet point to point,
+/// an element node is pushed by its own contact *and*, as the end of an edge, by the
+/// node of the other side that sits on that edge, so it feels twice `k_n` (two blocks
+/// colliding face to face gained energy at 0.8 of the single-spring bound).
 pub fn contact_critical_dt(model: &Model) -> Option<f64> {
     let config = model.contact.as_ref()?;
     let m_min = model
@@ -151,5 +155,5 @@ pub fn contact_critical_dt(model: &Model) -> Option<f64> {
         .copied()
         .filter(|&m| m > 0.0)
         .fold(f64::INFINITY, f64::min);
-    m_min.is_finite().then(|| config.critical_dt(m_min))
+    m_min.is_finite().then(|| config.critical_dt(0.5 * m_min))
 }

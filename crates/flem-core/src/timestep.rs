@@ -52,19 +52,16 @@ pub enum TimeStepChoice {
 pub fn choose_time_step(model: &Model, state: &State, choice: TimeStepChoice) -> Result<f64> {
     let (critical, element) = critical_time_step(model, state);
     if let (Some(contact), Some(config)) = (contact_critical_dt(model), model.contact.as_ref()) {
-        if contact < critical {
-            return match choice {
-                TimeStepChoice::Fixed(dt) if dt > contact => {
-                    Err(CoreError::UnstableContactTimeStep {
-                        dt,
-                        critical: contact,
-                        stiffness: config.max_stiffness(),
-                    })
-                }
-                TimeStepChoice::Fixed(dt) => Ok(dt),
-                TimeStepChoice::Auto { safety } => Ok(safety * contact),
-            };
-        }
+        let combined = with_contact(critical, contact);
+        return match choice {
+            TimeStepChoice::Fixed(dt) if dt > combined => Err(CoreError::UnstableContactTimeStep {
+                dt,
+                critical: combined,
+                stiffness: config.max_stiffness(),
+            }),
+            TimeStepChoice::Fixed(dt) => Ok(dt),
+            TimeStepChoice::Auto { safety } => Ok(safety * combined),
+        };
     }
     match choice {
         TimeStepChoice::Fixed(dt) if dt > critical => Err(CoreError::UnstableTimeStep {
@@ -75,4 +72,12 @@ pub fn choose_time_step(model: &Model, state: &State, choice: TimeStepChoice) ->
         TimeStepChoice::Fixed(dt) => Ok(dt),
         TimeStepChoice::Auto { safety } => Ok(safety * critical),
     }
+}
+
+/// The critical step of an element node held by its element (bound `element`) and by a
+/// contact spring (bound `contact`) at once: the two stiffnesses act in parallel on the
+/// same mass, `omega^2 = omega_e^2 + omega_c^2`, so `dt = (dt_e^-2 + dt_c^-2)^(-1/2)`. (The
+/// plain minimum of the two let two blocks colliding at 0.8 of it gain energy.)
+pub fn with_contact(element: f64, contact: f64) -> f64 {
+    1.0 / (element.powi(-2) + contact.powi(-2)).sqrt()
 }

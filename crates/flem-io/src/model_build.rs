@@ -135,7 +135,7 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
 
     let (mut critical_dt, critical_element) = critical_time_step(&model, &state);
     if let Some(c) = flem_core::contact_critical_dt(&model) {
-        critical_dt = critical_dt.min(c);
+        critical_dt = flem_core::timestep::with_contact(critical_dt, c);
     }
     let choice = match scenario.time.dt {
         TimeStep::Auto { safety } => TimeStepChoice::Auto { safety },

@@ -103,7 +103,22 @@ pub fn brute_force_touching(
                 mesh.x[e.i as usize],
                 mesh.x[e.j as usize],
             );
-            if lp.normal > 0.0 && lp.touches_within(depth_limit, vertex_tolerance * lp.length) {
+            // A new contact also needs the node inside the edge's element.
+            let corners = &mesh.elements[e.element as usize];
+            let inside = (0..4).all(|k| {
+                let (xi, xj) = (
+                    mesh.x[corners[k] as usize],
+                    mesh.x[corners[(k + 1) % 4] as usize],
+                );
+                let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
+                let q = mesh.x[p as usize];
+                let (dx, dy) = (q[0] - xi[0], q[1] - xi[1]);
+                ex * dy - ey * dx >= -vertex_tolerance * (ex * ex + ey * ey)
+            });
+            if inside
+                && lp.normal > 0.0
+                && lp.touches_within(depth_limit, vertex_tolerance * lp.length)
+            {
                 let slot = best
                     .entry((p, e.element))
                     .or_insert((f64::INFINITY, u32::MAX));
