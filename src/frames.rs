@@ -144,6 +144,11 @@ impl FrameWriter {
             .append_series("/separation/cause", FieldValues::U8(&cause))
     }
 
+    /// The HDF5 writer, for other series (monitor histories).
+    pub fn writer_mut(&mut self) -> &mut H5Writer {
+        &mut self.writer
+    }
+
     /// Frames committed so far.
     pub fn frames_written(&self) -> u64 {
         self.writer.frames_written()

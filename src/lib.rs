@@ -17,6 +17,7 @@ pub use flem_io as io;
 
 pub mod error;
 pub mod frames;
+pub mod monitor;
 pub mod progress;
 pub mod run;
 

@@ -13,6 +13,7 @@ use flem_io::scenario::Scenario;
 
 use crate::error::FlemError;
 use crate::frames::FrameWriter;
+use crate::monitor::{MonitorError, Monitors};
 use crate::progress::Progress;
 
 /// How to run.
@@ -180,7 +181,7 @@ pub fn check_scenario(path: &Path) -> Result<String, FlemError> {
 
 /// Runs every stage of a scenario, writing frames as it goes.
 pub fn run_scenario(options: &RunOptions) -> Result<RunSummary, FlemError> {
-    let (scenario, _mesh, built) = load(&options.scenario)?;
+    let (scenario, mesh, built) = load(&options.scenario)?;
     let BuiltModel {
         mut model,
         mut state,
@@ -193,6 +194,8 @@ pub fn run_scenario(options: &RunOptions) -> Result<RunSummary, FlemError> {
         .output
         .clone()
         .unwrap_or_else(|| scenario.output.file.clone());
+    let monitors = Monitors::new(&scenario, &mesh, &model, &output)?;
+    drop(mesh);
     let element_nodes: Vec<u32> = (0..model.nodes.len() as u32).collect();
     let reference: Vec<f64> = model.nodes.reference.as_flattened().to_vec();
     let writer = H5Writer::create(
@@ -214,6 +217,9 @@ pub fn run_scenario(options: &RunOptions) -> Result<RunSummary, FlemError> {
         progress: Progress::new(options.progress),
         stage_name: String::new(),
         error: None,
+        monitors,
+        n_stages: stages.len(),
+        last_info: None,
     };
     let mut solver = Solver::new(&model, options.par);
     let mut summaries = Vec::new();
@@ -277,6 +283,10 @@ struct RunObserver {
     progress: Progress,
     stage_name: String,
     error: Option<flem_io::output::OutputError>,
+    monitors: Monitors,
+    n_stages: usize,
+    /// The report of the last step (for the monitors' last sample).
+    last_info: Option<StepInfo>,
 }
 
 impl RunObserver {
@@ -287,12 +297,34 @@ impl RunObserver {
         stage: usize,
     ) -> flem_core::stage::ObserverResult<()> {
         match self.frames.write(model, state, stage, &self.stage_name) {
-            Ok(_) => Ok(()),
+            Ok(_) => {
+                // The frame's commit carries the buffered history samples.
+                self.monitors.committed();
+                Ok(())
+            }
             Err(e) => {
                 let msg = e.to_string();
                 self.error = Some(e);
                 Err(msg.into())
             }
+        }
+    }
+}
+
+impl RunObserver {
+    /// Keeps a monitor error for the caller and turns it into an observer error.
+    fn monitor_result(
+        &mut self,
+        r: Result<(), MonitorError>,
+    ) -> flem_core::stage::ObserverResult<()> {
+        match r {
+            Ok(()) => Ok(()),
+            Err(MonitorError::Output(e)) => {
+                let msg = e.to_string();
+                self.error = Some(e);
+                Err(msg.into())
+            }
+            Err(MonitorError::Scenario(e)) => Err(e.to_string().into()),
         }
     }
 }
@@ -313,6 +345,10 @@ impl StageObserver for RunObserver {
             StageKind::Equilibrium { .. } => None,
         };
         self.progress.start_stage(&plan.name, steps);
+        if stage == 0 {
+            let r = self.monitors.start(self.frames.writer_mut(), model, state);
+            self.monitor_result(r)?;
+        }
         // A stage opens with a frame unless the previous stage ended on this very state.
         if !self.frames.has_step(state.step) || plan.reset_displacement || plan.reset_velocity {
             self.write(model, state, stage)?;
@@ -331,6 +367,11 @@ impl StageObserver for RunObserver {
             state.time,
             info.ratio_checked.then_some(info.report.unbalanced_ratio),
         );
+        self.last_info = Some(*info);
+        let r = self
+            .monitors
+            .step(self.frames.writer_mut(), model, state, info);
+        self.monitor_result(r)?;
         if self.frames.due(state) {
             self.write(model, state, info.stage)?;
         }
@@ -343,6 +384,7 @@ impl StageObserver for RunObserver {
         _state: &State,
         events: &[flem_core::SeparationEvent],
     ) -> flem_core::stage::ObserverResult<()> {
+        self.monitors.separated(events.len());
         match self.frames.separations(events) {
             Ok(()) => Ok(()),
             Err(e) => {
@@ -359,8 +401,17 @@ impl StageObserver for RunObserver {
         _plan: &StagePlan,
         model: &Model,
         state: &State,
-        _outcome: &StageOutcome,
+        outcome: &StageOutcome,
     ) -> flem_core::stage::ObserverResult<()> {
+        if stage + 1 == self.n_stages || outcome.stopped {
+            // The last state of the run. The last step's report describes it unless the
+            // stage took no step (an implicit solve).
+            let info = self.last_info.filter(|_| outcome.steps > 0);
+            let r = self
+                .monitors
+                .finish(self.frames.writer_mut(), model, state, info.as_ref());
+            self.monitor_result(r)?;
+        }
         if !self.frames.has_step(state.step) {
             self.write(model, state, stage)?;
         }

@@ -85,6 +85,8 @@ pub struct StepInfo {
     pub ratio_checked: bool,
     /// For dynamic stages the total steps of the stage; for equilibrium the limit.
     pub stage_steps_planned: u64,
+    /// Edge-to-node contacts of the step (0 without contact).
+    pub contacts: usize,
 }
 
 /// How a stage ended.
@@ -269,6 +271,7 @@ pub fn run_stage(
                     report,
                     ratio_checked: check,
                     stage_steps_planned: max_steps,
+                    contacts: contact_count(solver),
                 };
                 if observer
                     .step_done(model, state, &info)
@@ -309,6 +312,7 @@ pub fn run_stage(
                     report,
                     ratio_checked: false,
                     stage_steps_planned: n_steps,
+                    contacts: contact_count(solver),
                 };
                 if observer
                     .step_done(model, state, &info)
@@ -325,6 +329,11 @@ pub fn run_stage(
         .stage_finished(stage, plan, model, state, &outcome)
         .map_err(RunError::Observer)?;
     Ok(outcome)
+}
+
+/// Number of contacts of the solver's last step.
+fn contact_count(solver: &Solver) -> usize {
+    solver.contact().map_or(0, |c| c.contacts().len())
 }
 
 /// Buffers of the separation check, kept for a stage.

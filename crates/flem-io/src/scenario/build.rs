@@ -4,9 +4,9 @@ use std::collections::BTreeMap;
 use std::ops::Range;
 
 use super::error::{ScenarioError, Src};
-use super::spec::{MeshFileSpec, Scenario, SetRef, SetSpans, SetSpec};
+use super::spec::{MeshFileSpec, MonitorTarget, Scenario, SetRef, SetSpans, SetSpec};
 use super::suggest::{did_you_mean, list};
-use crate::mesh::{generate, read_gmsh, Mesh, MeshError, Region, SetKind};
+use crate::mesh::{generate, read_gmsh, Mesh, MeshError, NodeSelector, Region, SetKind};
 
 impl Scenario {
     /// Generates the mesh: meshes and joins the regions (or reads `[mesh] file` and assigns
@@ -54,6 +54,32 @@ impl Scenario {
         }
         self.check_references(&src, &mesh)?;
         Ok(mesh)
+    }
+
+    /// The mesh point a monitor's `point = [x, y]` selects (as a node set `point`).
+    ///
+    /// # Errors
+    /// No mesh point within half the smallest element edge; located at the `point` value.
+    pub fn monitor_point(
+        &self,
+        mesh: &Mesh,
+        name: &str,
+        at: [f64; 2],
+        span: &Range<usize>,
+    ) -> Result<u32, ScenarioError> {
+        let src = Src::new(&self.path, &self.source_text);
+        match mesh.select_nodes(name, &NodeSelector::Point(at), None) {
+            Ok(ids) => Ok(ids[0]),
+            Err(e) => {
+                let text = e.to_string();
+                let reason = text
+                    .split_once(": ")
+                    .map_or(text.as_str(), |(_, rest)| rest);
+                Err(src
+                    .invalid(span.clone(), reason)
+                    .with_help("check the coordinates against the extent of the mesh"))
+            }
+        }
     }
 
     fn region_error(&self, src: &Src<'_>, err: MeshError) -> ScenarioError {
@@ -109,6 +135,20 @@ impl Scenario {
         }
         for v in &self.initial_velocities {
             require(src, &mesh.node_sets, SetKind::Node, &v.nodes)?;
+        }
+        for m in &self.monitors {
+            match &m.target {
+                MonitorTarget::Model => {}
+                MonitorTarget::Nodes(set) => {
+                    require(src, &mesh.node_sets, SetKind::Node, set)?;
+                }
+                MonitorTarget::Elements(set) => {
+                    require(src, &mesh.element_sets, SetKind::Element, set)?;
+                }
+                MonitorTarget::Point { at, span } => {
+                    self.monitor_point(mesh, &m.name, *at, span)?;
+                }
+            }
         }
         Ok(())
     }

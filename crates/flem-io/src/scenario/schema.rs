@@ -158,6 +158,79 @@ pub struct File {
     pub output: Option<S<OutputTable>>,
     /// `[contact]`: edge-to-node contact between separated parts. Optional (off).
     pub contact: Option<S<ContactTable>>,
+    /// `[[monitor]]`: histories sampled while the run goes. Optional.
+    #[serde(default)]
+    pub monitor: Vec<S<MonitorTable>>,
+}
+
+/// `[[monitor]]`: a quantity at a point or over a set, sampled every `every_steps` steps
+/// into the appendable datasets `/history/<name>/time` \[s\], `/history/<name>/step` and
+/// `/history/<name>/value` (f64, one entry per sample) of the output file, and optionally
+/// into a CSV file (`step,time,value`, one line per sample, flushed line by line).
+/// `flem plot OUT.h5 --history NAME [--versus OTHER]` draws them.
+///
+/// ```toml
+/// [[monitor]]
+/// name = "push"            # unique; a letter or _, then letters, digits, _ or -
+/// quantity = "reaction"    # see below
+/// nodes = "driven"         # a node set (its mesh points), or
+/// # elements = "upper"     # an element set (stress), or
+/// # point = [x, y]         # the nearest mesh point (as a node_set `point`)
+/// component = "x"          # as the quantity needs (see below)
+/// reduce = "sum"           # sum | mean | max | min; default sum for reaction, else mean
+/// every_steps = 10         # >= 1, default 10
+/// csv = "push.csv"         # optional, relative to the output file's folder
+/// ```
+///
+/// Quantities ([`MonitorQuantity`](super::MonitorQuantity)):
+///
+/// | `quantity` | target | `component` | value |
+/// |---|---|---|---|
+/// | `displacement`, `velocity` | `nodes` or `point` | `x`, `y`, `magnitude` | per mesh point the mean over its element nodes (m, m/s) |
+/// | `stress` | `elements` or `point` (the elements with a corner there) | `xx`, `yy`, `xy`, `zz`, `mises`, `mean` | element mean stress (Pa, tension positive) |
+/// | `reaction` | `nodes` or `point` | `x`, `y`, `magnitude` | reaction of each node group at the points with a fixed or prescribed degree of freedom, each group once (N/m) |
+/// | `unbalanced_ratio` | none | none | the unbalanced-force ratio (measured when the step did not compute it) |
+/// | `kinetic_energy` | none | none | J/m |
+/// | `contacts` | none | none | number of edge-to-node contacts of the step |
+/// | `separations` | none | none | separation events since the start of the run |
+///
+/// `sum` and `mean` combine the vectors (stress tensors) first and then take the
+/// component, so `component = "magnitude"` with `reduce = "sum"` is the magnitude of the
+/// total reaction; `max` and `min` take the component of each point, group or element.
+/// The stress `mean` is weighted by the current element areas. A reduction over nothing
+/// (no group with a condition: a reaction in a stage without one) is 0 for `sum` and NaN
+/// otherwise. Whole-model quantities take no target, `component` or `reduce`.
+///
+/// Samples are taken at the steps of the run (counted from its start, over all stages)
+/// that are multiples of `every_steps`, at step 0 (the state before the first step) and
+/// at the last step. The output file commits them with every frame and at least every
+/// 2 s of wall time, so a reader sees them while the run goes.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonitorTable {
+    /// History name: unique among monitors, a letter or `_` then letters, digits, `_`
+    /// or `-`, at most 64 characters.
+    pub name: S<String>,
+    /// What to sample.
+    pub quantity: S<super::MonitorQuantity>,
+    /// A node set: the mesh points sampled (displacement, velocity, reaction).
+    pub nodes: Option<S<String>>,
+    /// An element set: the elements sampled (stress).
+    pub elements: Option<S<String>>,
+    /// `[x, y]` \[m\]: the nearest mesh point (at most half the smallest element edge
+    /// away); for stress the elements with a corner at it.
+    pub point: Option<S<Fixed<f64, 2>>>,
+    /// Component, required for displacement, velocity, reaction (`x`, `y`,
+    /// `magnitude`) and stress (`xx`, `yy`, `xy`, `zz`, `mises`, `mean`).
+    pub component: Option<S<super::MonitorComponent>>,
+    /// `sum`, `mean`, `max` or `min` over the target (default `sum` for reaction, `mean`
+    /// otherwise).
+    pub reduce: Option<S<super::MonitorReduce>>,
+    /// Sample every this many steps, >= 1 (default 10).
+    pub every_steps: Option<S<u64>>,
+    /// Also write the samples to this CSV file (relative to the output file's folder
+    /// unless absolute).
+    pub csv: Option<S<String>>,
 }
 
 /// `[contact]`: edge-to-node contact (METHOD.md section 4) between separated parts and

@@ -3,6 +3,8 @@
 use std::ops::Range;
 use std::path::PathBuf;
 
+use serde::Deserialize;
+
 use crate::mesh::{EdgeSelector, ElementSelector, NodeSelector, Shape};
 
 /// A checked scenario, ready for a model builder.
@@ -40,6 +42,8 @@ pub struct Scenario {
     pub output: OutputSpec,
     /// Edge-to-node contact (`None`: off).
     pub contact: Option<ContactSpec>,
+    /// Histories sampled during the run (`[[monitor]]`), in file order.
+    pub monitors: Vec<MonitorSpec>,
     /// The scenario text (for error messages).
     pub source_text: String,
     /// The scenario file path as given (for error messages and relative paths).
@@ -451,4 +455,193 @@ pub struct ContactLawSpec {
     pub cohesion: f64,
     /// Normal damping ratio.
     pub damping_ratio: f64,
+}
+
+/// One `[[monitor]]`: a quantity sampled into `/history/<name>/{time,step,value}` (see
+/// [`MonitorTable`](super::schema::MonitorTable)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MonitorSpec {
+    /// History name (unique; a valid HDF5 name: a letter or `_`, then letters, digits,
+    /// `_` or `-`, at most 64 characters).
+    pub name: String,
+    /// What is sampled.
+    pub quantity: MonitorQuantity,
+    /// Where it is sampled ([`MonitorTarget::Model`] for whole-model quantities).
+    pub target: MonitorTarget,
+    /// Component (`None` for scalar quantities); one of
+    /// [`MonitorQuantity::components`].
+    pub component: Option<MonitorComponent>,
+    /// How the values of the points / groups / elements of the target are combined.
+    pub reduce: MonitorReduce,
+    /// Sampling interval in steps of the run, >= 1 (the first and the last state of the
+    /// run are sampled too).
+    pub every_steps: u64,
+    /// CSV file as written in the scenario (relative paths are relative to the folder of
+    /// the output file, which `flem run -o` may change).
+    pub csv: Option<PathBuf>,
+}
+
+/// Where a monitor samples.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MonitorTarget {
+    /// The whole model (`unbalanced_ratio`, `kinetic_energy`, `contacts`, `separations`).
+    Model,
+    /// The mesh points of a node set.
+    Nodes(SetRef),
+    /// The elements of an element set.
+    Elements(SetRef),
+    /// The mesh point nearest to `at` (as a `[[mesh.node_set]]` `point`); for stress,
+    /// the elements with a corner there.
+    Point {
+        /// `[x, y]` \[m\].
+        at: [f64; 2],
+        /// Byte range of the `point` value.
+        span: Range<usize>,
+    },
+}
+
+/// What a monitor samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MonitorQuantity {
+    /// Displacement of mesh points \[m\] (components x, y, magnitude).
+    Displacement,
+    /// Velocity of mesh points \[m/s\] (components x, y, magnitude).
+    Velocity,
+    /// Element mean stress \[Pa\] (components xx, yy, xy, zz, mises, mean).
+    Stress,
+    /// Reaction of the fixed / prescribed degrees of freedom of the node groups at the
+    /// points \[N/m\] (components x, y, magnitude).
+    Reaction,
+    /// Unbalanced-force ratio of the model.
+    UnbalancedRatio,
+    /// Kinetic energy of the model \[J/m\].
+    KineticEnergy,
+    /// Number of edge-to-node contacts.
+    Contacts,
+    /// Cumulative number of separation events.
+    Separations,
+}
+
+/// What a monitor's target must be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MonitorTargetKind {
+    /// `nodes` or `point`.
+    Points,
+    /// `elements` or `point`.
+    Elements,
+    /// No target: a whole-model quantity.
+    Model,
+}
+
+impl MonitorQuantity {
+    /// Every quantity, in the order of the enum.
+    pub const ALL: [MonitorQuantity; 8] = [
+        MonitorQuantity::Displacement,
+        MonitorQuantity::Velocity,
+        MonitorQuantity::Stress,
+        MonitorQuantity::Reaction,
+        MonitorQuantity::UnbalancedRatio,
+        MonitorQuantity::KineticEnergy,
+        MonitorQuantity::Contacts,
+        MonitorQuantity::Separations,
+    ];
+
+    /// The name used in scenario files.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            MonitorQuantity::Displacement => "displacement",
+            MonitorQuantity::Velocity => "velocity",
+            MonitorQuantity::Stress => "stress",
+            MonitorQuantity::Reaction => "reaction",
+            MonitorQuantity::UnbalancedRatio => "unbalanced_ratio",
+            MonitorQuantity::KineticEnergy => "kinetic_energy",
+            MonitorQuantity::Contacts => "contacts",
+            MonitorQuantity::Separations => "separations",
+        }
+    }
+
+    /// What its target must be.
+    pub fn target_kind(self) -> MonitorTargetKind {
+        match self {
+            MonitorQuantity::Displacement
+            | MonitorQuantity::Velocity
+            | MonitorQuantity::Reaction => MonitorTargetKind::Points,
+            MonitorQuantity::Stress => MonitorTargetKind::Elements,
+            _ => MonitorTargetKind::Model,
+        }
+    }
+
+    /// The components it accepts (empty: a scalar, no `component`).
+    pub fn components(self) -> &'static [MonitorComponent] {
+        use MonitorComponent::*;
+        match self.target_kind() {
+            MonitorTargetKind::Points => &[X, Y, Magnitude],
+            MonitorTargetKind::Elements => &[Xx, Yy, Xy, Zz, Mises, Mean],
+            MonitorTargetKind::Model => &[],
+        }
+    }
+
+    /// The default `reduce`: sum for reactions, mean otherwise.
+    pub fn default_reduce(self) -> MonitorReduce {
+        match self {
+            MonitorQuantity::Reaction => MonitorReduce::Sum,
+            _ => MonitorReduce::Mean,
+        }
+    }
+}
+
+/// A component of a monitored vector or stress.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MonitorComponent {
+    /// x of a vector.
+    X,
+    /// y of a vector.
+    Y,
+    /// `sxx`.
+    Xx,
+    /// `syy`.
+    Yy,
+    /// `sxy`.
+    Xy,
+    /// `szz` (out of plane).
+    Zz,
+    /// Length of a vector.
+    Magnitude,
+    /// von Mises stress `sqrt(((sxx-syy)^2 + (syy-szz)^2 + (szz-sxx)^2) / 2 + 3 sxy^2)`.
+    Mises,
+    /// Mean stress `(sxx + syy + szz) / 3` (tension positive).
+    Mean,
+}
+
+impl MonitorComponent {
+    /// The name used in scenario files.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            MonitorComponent::X => "x",
+            MonitorComponent::Y => "y",
+            MonitorComponent::Xx => "xx",
+            MonitorComponent::Yy => "yy",
+            MonitorComponent::Xy => "xy",
+            MonitorComponent::Zz => "zz",
+            MonitorComponent::Magnitude => "magnitude",
+            MonitorComponent::Mises => "mises",
+            MonitorComponent::Mean => "mean",
+        }
+    }
+}
+
+/// How a monitor combines the values over its target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MonitorReduce {
+    /// Sum.
+    Sum,
+    /// Mean (area-weighted for stresses).
+    Mean,
+    /// Largest value.
+    Max,
+    /// Smallest value.
+    Min,
 }

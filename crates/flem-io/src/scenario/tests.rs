@@ -1097,3 +1097,230 @@ fn bad_separation_values_are_located() {
     assert_eq!(e.line, line_of(&text, "strenght"), "{e}");
     assert_has(&e, &["strenght"]);
 }
+
+/// The column scenario with `monitors` (`[[monitor]]` tables) appended.
+fn with_monitors(monitors: &str) -> String {
+    format!("{COLUMN}\n{monitors}")
+}
+
+#[test]
+fn monitors_parse_with_defaults() {
+    let text = with_monitors(
+        r#"
+[[monitor]]
+name = "base_reaction"
+quantity = "reaction"
+nodes = "bottom"
+component = "y"
+csv = "base.csv"
+
+[[monitor]]
+name = "top-settlement"
+quantity = "displacement"
+point = [0.5, 10.0]
+component = "magnitude"
+reduce = "max"
+every_steps = 50
+
+[[monitor]]
+name = "stress_soil"
+quantity = "stress"
+elements = "soil"
+component = "mises"
+
+[[monitor]]
+name = "ke"
+quantity = "kinetic_energy"
+"#,
+    );
+    let s = parse(&text).unwrap();
+    assert_eq!(s.monitors.len(), 4);
+    let m = &s.monitors[0];
+    assert_eq!(m.name, "base_reaction");
+    assert_eq!(m.quantity, MonitorQuantity::Reaction);
+    assert!(matches!(&m.target, MonitorTarget::Nodes(r) if r.name == "bottom"));
+    assert_eq!(m.component, Some(MonitorComponent::Y));
+    assert_eq!(m.reduce, MonitorReduce::Sum);
+    assert_eq!(m.every_steps, DEFAULT_MONITOR_EVERY_STEPS);
+    assert_eq!(m.csv.as_deref(), Some(Path::new("base.csv")));
+    let m = &s.monitors[1];
+    assert!(matches!(m.target, MonitorTarget::Point { at, .. } if at == [0.5, 10.0]));
+    assert_eq!(m.reduce, MonitorReduce::Max);
+    assert_eq!(m.every_steps, 50);
+    assert_eq!(m.csv, None);
+    let m = &s.monitors[2];
+    assert!(matches!(&m.target, MonitorTarget::Elements(r) if r.name == "soil"));
+    assert_eq!(m.component, Some(MonitorComponent::Mises));
+    assert_eq!(m.reduce, MonitorReduce::Mean);
+    let m = &s.monitors[3];
+    assert_eq!(m.target, MonitorTarget::Model);
+    assert_eq!(m.component, None);
+    s.build_mesh().unwrap();
+}
+
+/// A `[[monitor]]` named "m" with the given keys (name excluded).
+fn monitor(keys: &str) -> String {
+    with_monitors(&format!("[[monitor]]\nname = \"m\"\n{keys}\n"))
+}
+
+#[test]
+fn monitor_value_errors_are_located() {
+    let text = monitor("quantity = \"displacment\"\nnodes = \"top\"\ncomponent = \"x\"");
+    let e = err(&text);
+    assert_at(
+        &e,
+        &text,
+        "quantity = \"displacment\"",
+        "monitor[0].quantity",
+    );
+    assert_has(
+        &e,
+        &[
+            "invalid value `displacment` for `quantity` in [[monitor]] \"m\"",
+            "\"kinetic_energy\"",
+            "did you mean `displacement`?",
+        ],
+    );
+
+    let text = monitor("quantity = \"reaction\"\nnodes = \"top\"\ncomponent = \"xx\"");
+    let e = err(&text);
+    assert_at(&e, &text, "component = \"xx\"", "monitor[0].component");
+    assert_has(
+        &e,
+        &[
+            "invalid `component` in [[monitor]] \"m\": `xx` is not a component of `reaction` \
+             (expected one of: \"x\", \"y\", \"magnitude\")",
+            "help: vector components",
+        ],
+    );
+
+    let text = monitor("quantity = \"stress\"\nelements = \"soil\"\ncomponent = \"x\"");
+    let e = err(&text);
+    assert_at(&e, &text, "component = \"x\"", "monitor[0].component");
+    assert_has(&e, &["`x` is not a component of `stress`", "mises"]);
+
+    let text = monitor("quantity = \"velocity\"\nnodes = \"top\"");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "[[monitor]]"), "{e}");
+    assert_has(
+        &e,
+        &[
+            "missing key `component` in [[monitor]] \"m\": `velocity` needs one of",
+            "help: add component = \"x\"",
+        ],
+    );
+
+    let text = monitor("quantity = \"kinetic_energy\"\nnodes = \"top\"");
+    let e = err(&text);
+    assert_at(&e, &text, "nodes = \"top\"", "monitor[0].nodes");
+    assert_has(
+        &e,
+        &["`nodes` is not allowed in [[monitor]] \"m\": `kinetic_energy` is a whole-model quantity"],
+    );
+
+    let text = monitor("quantity = \"contacts\"\nreduce = \"max\"");
+    assert_at(&err(&text), &text, "reduce = \"max\"", "monitor[0].reduce");
+
+    let text = monitor("quantity = \"stress\"\nnodes = \"top\"\ncomponent = \"yy\"");
+    let e = err(&text);
+    assert_at(&e, &text, "nodes = \"top\"", "monitor[0].nodes");
+    assert_has(&e, &["`stress` is sampled on an element set or at a point"]);
+
+    let text = monitor("quantity = \"displacement\"\ncomponent = \"y\"");
+    let e = err(&text);
+    assert_has(
+        &e,
+        &["missing target in [[monitor]] \"m\": `displacement` needs `nodes` (a node set) or `point`"],
+    );
+
+    let text = monitor(
+        "quantity = \"displacement\"\nnodes = \"top\"\npoint = [0.0, 10.0]\ncomponent = \"y\"",
+    );
+    let e = err(&text);
+    assert_at(&e, &text, "point = [0.0", "monitor[0].point");
+    assert_has(&e, &["`nodes` and `point` are exclusive"]);
+
+    let text = monitor("quantity = \"kinetic_energy\"\nevery_steps = 0");
+    let e = err(&text);
+    assert_at(&e, &text, "every_steps = 0", "monitor[0].every_steps");
+    assert_has(&e, &["must be at least 1"]);
+
+    let text = monitor("quantity = \"kinetic_energy\"\nreduse = \"sum\"");
+    assert_has(
+        &err(&text),
+        &[
+            "unknown key `reduse` in [[monitor]] \"m\"",
+            "did you mean `reduce`?",
+        ],
+    );
+
+    let text = with_monitors("[[monitor]]\nname = \"a.b\"\nquantity = \"kinetic_energy\"\n");
+    let e = err(&text);
+    assert_at(&e, &text, "name = \"a.b\"", "monitor[0].name");
+    assert_has(&e, &["`a.b` cannot name a history"]);
+}
+
+#[test]
+fn monitor_names_and_csv_files_are_unique() {
+    let text = with_monitors(
+        "[[monitor]]\nname = \"ke\"\nquantity = \"kinetic_energy\"\ncsv = \"h.csv\"\n\n\
+         [[monitor]]\nname = \"ke\"\nquantity = \"separations\"\n",
+    );
+    let e = err(&text);
+    let second = text.rfind("name = \"ke\"").unwrap();
+    assert_eq!(e.line, text[..second].matches('\n').count() + 1, "{e}");
+    assert_has(
+        &e,
+        &[
+            &format!(
+                "duplicate monitor name `ke` (first defined on line {})",
+                line_of(&text, "name = \"ke\"")
+            ),
+            "give every monitor its own name",
+        ],
+    );
+    let text = with_monitors(
+        "[[monitor]]\nname = \"ke\"\nquantity = \"kinetic_energy\"\ncsv = \"h.csv\"\n\n\
+         [[monitor]]\nname = \"n\"\nquantity = \"separations\"\ncsv = \"h.csv\"\n",
+    );
+    let e = err(&text);
+    assert_eq!(e.key, "monitor[1].csv", "{e}");
+    assert_has(&e, &["another monitor already writes `h.csv`"]);
+}
+
+#[test]
+fn monitor_sets_and_points_are_checked_on_the_mesh() {
+    let text = monitor("quantity = \"reaction\"\nnodes = \"botom\"\ncomponent = \"y\"");
+    let e = parse(&text).unwrap().build_mesh().unwrap_err();
+    assert_at(&e, &text, "nodes = \"botom\"", "monitor[0].nodes");
+    assert_has(
+        &e,
+        &[
+            "unknown node set `botom` for `nodes` in [[monitor]] \"m\"",
+            "did you mean `bottom`?",
+        ],
+    );
+
+    let text = monitor("quantity = \"stress\"\nelements = \"rock\"\ncomponent = \"mean\"");
+    let e = parse(&text).unwrap().build_mesh().unwrap_err();
+    assert_at(&e, &text, "elements = \"rock\"", "monitor[0].elements");
+    assert_has(&e, &["unknown element set `rock`"]);
+
+    let text = monitor("quantity = \"displacement\"\npoint = [5.0, 5.0]\ncomponent = \"x\"");
+    let e = parse(&text).unwrap().build_mesh().unwrap_err();
+    assert_at(&e, &text, "point = [5.0", "monitor[0].point");
+    assert_has(
+        &e,
+        &["invalid `point` in [[monitor]] \"m\": no mesh point near (5, 5)"],
+    );
+
+    // A point on the mesh selects its nearest point.
+    let text = monitor("quantity = \"stress\"\npoint = [0.52, 5.01]\ncomponent = \"yy\"");
+    let s = parse(&text).unwrap();
+    let mesh = s.build_mesh().unwrap();
+    let MonitorTarget::Point { at, span } = &s.monitors[0].target else {
+        panic!("{:?}", s.monitors[0].target)
+    };
+    let p = s.monitor_point(&mesh, "m", *at, span).unwrap();
+    assert_eq!(mesh.points[p as usize], [0.5, 5.0]);
+}

@@ -7,6 +7,7 @@
 mod contact;
 mod items;
 mod mesh;
+mod monitor;
 mod stage;
 
 use std::collections::HashMap;
@@ -18,6 +19,8 @@ use super::spec::{
     SetRef,
 };
 use super::suggest::{did_you_mean, list};
+
+pub use monitor::DEFAULT_MONITOR_EVERY_STEPS;
 
 type Result<T> = std::result::Result<T, ScenarioError>;
 
@@ -167,6 +170,7 @@ pub(crate) fn resolve(src: &Src<'_>, file: File) -> Result<Scenario> {
         Some(c) => v.contact(c.get_ref(), &material_names)?,
         None => None,
     };
+    let monitors = v.monitors(&file.monitor)?;
     let gravity = match &file.gravity {
         Some(g) => v.finite_array(g)?,
         None => [0.0, 0.0],
@@ -186,6 +190,7 @@ pub(crate) fn resolve(src: &Src<'_>, file: File) -> Result<Scenario> {
         stages,
         output,
         contact,
+        monitors,
         source_text: src.text.to_owned(),
         path: src.path.to_path_buf(),
     })
