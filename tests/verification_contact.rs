@@ -249,18 +249,19 @@ fn block_sticks_on_a_gentle_incline() {
 }
 
 /// Test 3: two elastic blocks, one moving at 1 m/s, collide: the total momentum is
-/// conserved to 1e-9 (relative), the contact never pulls, and momentum is transferred.
-#[test]
-fn colliding_blocks_conserve_momentum_and_never_pull() {
+/// conserved to 1e-9 (relative), the contact never pulls, momentum is transferred, and no
+/// kinetic energy is gained. `velocity` is block a's initial velocity: head-on (`vy = 0`,
+/// the faces' points line up exactly and meet vertex on vertex) or oblique.
+fn colliding_blocks(velocity: [f64; 2]) {
     let mut t = region("a", [0.0, 0.0], [1.0, 1.0], [2, 2], "rock");
     t += &region("b", [1.0 + GAP, 0.0], [1.0, 1.0], [2, 2], "rock");
     t += "[[mesh.node_set]]\nname = \"a_nodes\"\nbox = [-0.1, -0.1, 1.00001, 1.1]\n\n";
     t += &elastic("rock", 1.0e8);
-    // Known limit (see the contact issue's note): a head-on impact of faces whose points
-    // line up exactly (vy = 0 here) gains energy, a node caught in the concave kink at a
-    // struck vertex being pushed by both edges; this oblique impact does not.
-    t += "[contact]\nnormal_stiffness = 1.0e8\nshear_stiffness = 1.0e8\nfriction = 30.0\n\n\
-          [[initial_velocity]]\nnodes = \"a_nodes\"\nvalue = [1.0, 0.2]\n\n";
+    t += "[contact]\nnormal_stiffness = 1.0e8\nshear_stiffness = 1.0e8\nfriction = 30.0\n\n";
+    t += &format!(
+        "[[initial_velocity]]\nnodes = \"a_nodes\"\nvalue = [{}, {}]\n\n",
+        velocity[0], velocity[1]
+    );
     t += "\
           [[stage]]\nname = \"crash\"\nkind = \"dynamic\"\nduration = 0.1\n";
     let (_, _, built) = build(&t);
@@ -305,7 +306,7 @@ fn colliding_blocks_conserve_momentum_and_never_pull() {
     let (vb, _, _) = body_motion(&model, &state, &upper);
     let e1 = kinetic(&state);
     println!(
-        "{steps} steps, {touched} contact-steps, momentum error {worst:e}, smallest normal force \
+        "v0 {velocity:?}: {steps} steps, {touched} contact-steps, momentum error {worst:e}, smallest normal force \
          {min_fn:e}, block b velocity {vb:?}, kinetic energy {e1} J/m of {e0}"
     );
     // Apart again, the blocks keep part of the energy as vibration: the kinetic energy
@@ -322,4 +323,17 @@ fn colliding_blocks_conserve_momentum_and_never_pull() {
         vb[0] > 0.5 && vb[0] < 1.0,
         "block b did not pick up the momentum: {vb:?}"
     );
+}
+
+#[test]
+fn colliding_blocks_conserve_momentum_and_never_pull() {
+    colliding_blocks([1.0, 0.2]);
+}
+
+/// Head-on: the struck face points meet vertex on vertex and the faces dent and bulge at
+/// them (a node there must be pushed through one edge only, and never slip into the gap of
+/// a dented vertex unseen).
+#[test]
+fn colliding_blocks_head_on_conserve_energy_and_never_pull() {
+    colliding_blocks([1.0, 0.0]);
 }

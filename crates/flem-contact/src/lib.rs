@@ -17,7 +17,8 @@
 //!   each other; Verlet skin, so the pair list is rebuilt only when something moved more than
 //!   half the margin.
 //! - narrow phase (`narrow`): local frame (eq. 5), touch test (eq. 6), incremental force
-//!   law (eqs. 7-15) with no tension, Coulomb limit, optional normal dashpot, vertex rule
+//!   law (eqs. 7-15) with no tension, Coulomb limit, optional normal dashpot, reflex-vertex
+//!   gap, one of two consecutive edges (vertex rule), one face per element
 //!   and history handover between consecutive edges.
 //! - [`HistoryEntry`] (`history`): the contact history keyed by (node, element, local edge).
 //! - [`ContactParams`], [`ContactConfig`] (`params`): law parameters per material pair.

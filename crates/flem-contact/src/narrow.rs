@@ -6,23 +6,36 @@
 //! 1. *Touch*: `p` in the frame of each candidate edge (eq. 5); it touches when
 //!    `-tol L <= x' <= L + tol L` and `0 <= y' <= depth_limit` (eq. 6, with the vertex
 //!    tolerance `tol`). A *new* contact needs `y' > 0` (a node exactly on the line carries
-//!    no force; a contact in progress persists down to `y' = 0`).
-//! 2. *Vertex rule*: a node at the vertex shared by two consecutive edges (end `j` of one is
-//!    joined to, or coincides with, start `i` of the next) is within the closed range of
-//!    both. It stays in contact with one only: a pair that was in contact keeps it and a new
-//!    pair yields; between two new pairs the first in (node, edge) order keeps it. This is
-//!    what stops a node from being pushed twice as it crosses a vertex.
+//!    no force; a contact in progress persists down to `y' = 0`) and `p` inside the edge's
+//!    element (`inside_element`). *Reflex vertex*: where two consecutive edges meet
+//!    at a vertex that is reflex on the inside (a dent, e.g. a struck face point pushed in
+//!    by an impact), the strips over the two edges leave a wedge between their normals at
+//!    the vertex that neither covers: a node that has crossed both lines and lies in it
+//!    (beyond the end of one edge and before the start of the next, by more than the
+//!    tolerance, within `depth_limit` of the vertex) also touches each of the two (that
+//!    it is inside the element of, or already in contact with), the contact point clamped
+//!    to the vertex. Without this a node driven straight into a dented vertex is missed
+//!    while its penetration grows, then caught deep, at `f_n = k_n y'`: energy from
+//!    nowhere.
+//! 2. *Consecutive edges*: a node near the vertex shared by two consecutive edges (end `j`
+//!    of one is joined to, or coincides with, start `i` of the next) may be over both: at
+//!    the vertex itself, in the overlap of the two strips on the inside of a convex vertex,
+//!    or in the gap of a reflex one. It is pushed through one of them only (resolved with
+//!    step 4, same priority). This is what stops a node from being pushed twice as it
+//!    crosses a vertex, or as it sits at a face point of a struck face that bulges.
 //! 3. *Handover*: a pair that was in contact and now lies beyond one end of its edge
-//!    (`x' < -tol L` or `x' > L + tol L`) hands its history `(f_n, f_s)` to the new pair on
-//!    the consecutive edge at that end, if `p` touches it. History is carried as local
-//!    scalars (normal stays normal, shear stays shear), so a node sliding along collinear
-//!    edges keeps exactly its force, and around a convex corner the force follows the
-//!    surface.
+//!    (`x' < -tol L` or `x' > L + tol L`) and does not touch it (no reflex gap) hands its
+//!    history `(f_n, f_s)` to the new pair on the consecutive edge at that end, if `p`
+//!    touches it. History is carried as local scalars (normal stays normal, shear stays
+//!    shear), so a node sliding along collinear edges keeps exactly its force, and around a
+//!    convex corner the force follows the surface.
 //! 4. *One face per element*: a node inside an element near a corner lies within the depth
-//!    limit of two of its edges; it is pushed out through one only: the one with history
-//!    (own or handed over), else the one of least penetration (ties: first in order).
-//!    Different elements each keep their own contact (a node in a concave corner between
-//!    two bodies is pushed by both).
+//!    limit of two of its edges; it is pushed out through one only. Steps 2 and 4 together:
+//!    the touching pairs are taken in priority order (history, own or handed over, first;
+//!    then least penetration `y'`; then edge order) and each is kept unless its edge is of
+//!    the same element as, or consecutive to, the edge of a pair kept already. Different
+//!    elements that are not consecutive each keep their own contact (a node in a concave
+//!    corner between two bodies is pushed by both).
 //! 5. *Law*: `du_c = du_p - ((1 - w) du_i + w du_j)` with `w = x'/L` (eqs. 7-8), turned to
 //!    the frame; `f_n += k_n du_n`, `f_s += k_s du_s` (eq. 9). A pair seen for the first
 //!    time (no history, none handed over) starts from `f_n = k_n y'`, `f_s = 0`: for a node
@@ -125,25 +138,28 @@ pub(crate) struct Pair {
     pub flags: u8,
 }
 
-/// Geometry of one exposed edge at the current positions, made once per step: start point
-/// `x_i` and `x_j - x_i` (exactly the differences the per-pair arithmetic would form).
-pub(crate) type EdgeGeom = [f64; 4];
+/// Geometry of one exposed edge at the current positions, made once per step (in
+/// parallel for large surfaces): start point `x_i`, `x_j - x_i` (exactly the differences
+/// the per-pair arithmetic would form), the length `L` and `1 / L`, so that no pair needs
+/// a square root or a division.
+pub(crate) type EdgeGeom = [f64; 6];
 
 /// Fills `geom` (one entry per exposed edge) at positions `x`.
 pub(crate) fn edge_geometry(edges: &[Edge], x: &[[f64; 2]], geom: &mut [EdgeGeom]) {
     for (g, e) in geom.iter_mut().zip(edges) {
         let (xi, xj) = (x[e.i as usize], x[e.j as usize]);
-        *g = [xi[0], xi[1], xj[0] - xi[0], xj[1] - xi[1]];
+        let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
+        // `sqrt` of the sum of squares, as `Surface::tributary_length` forms it.
+        let len = (ex * ex + ey * ey).sqrt();
+        *g = [xi[0], xi[1], ex, ey, len, 1.0 / len];
     }
 }
 
-/// Eq. (5) from an edge's [`EdgeGeom`]: the same arithmetic as [`to_edge_frame`], and the
-/// unit direction `(c, s)` with it.
+/// Eq. (5) from an edge's [`EdgeGeom`], and the unit direction `(c, s)` with it.
 #[inline]
 fn frame_of(p: [f64; 2], g: &EdgeGeom) -> (LocalPoint, f64, f64) {
-    let (ex, ey) = (g[2], g[3]);
-    let length = (ex * ex + ey * ey).sqrt();
-    let (c, s) = (ex / length, ey / length);
+    let (ex, ey, length, inv) = (g[2], g[3], g[4], g[5]);
+    let (c, s) = (ex * inv, ey * inv);
     let (dx, dy) = (p[0] - g[0], p[1] - g[1]);
     (
         LocalPoint {
@@ -232,6 +248,17 @@ fn inside_element(inp: &StepInput, edge: u32, xp: [f64; 2], tol: f64) -> bool {
     })
 }
 
+/// Pair flag (transient, within one step): `p` has crossed the edge's line
+/// (`0 < y' <= depth_limit`, `y' >= 0` for a contact in progress) but lies beyond one of
+/// its ends by more than the vertex tolerance, within `depth_limit` of that end vertex.
+const OUT: u8 = 64;
+/// Pair flag (transient): `OUT`, and the pair may carry force (in contact already, or `p`
+/// inside the edge's element): it touches if the consecutive edge at that end is `OUT`
+/// too (`p` lies in the gap of a reflex vertex, step 1).
+const OUT_OK: u8 = 128;
+/// Pair flag (transient, reuses `OUT`'s bit once the gap is resolved): kept by step 4.
+const KEPT: u8 = 64;
+
 /// Steps 1-8 of the module doc for the pairs of one node (`run`, all with the same
 /// `node`, in edge order). Writes only into `run`.
 pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut ChunkOut) {
@@ -241,37 +268,64 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
     let depth2 = inp.depth_limit * inp.depth_limit;
     let xp = inp.x[run[0].node as usize];
     let mut touching = 0usize;
+    let mut outside = 0usize;
     for pr in run.iter_mut() {
         let g = &inp.geom[pr.edge as usize];
         let (ex, ey) = (g[2], g[3]);
         let (dx, dy) = (xp[0] - g[0], xp[1] - g[1]);
-        let l2 = ex * ex + ey * ey;
-        let a = ex * dx + ey * dy;
         let b = ex * dy - ey * dx;
-        let t = tol * l2;
         pr.flags &= ACTIVE;
         // A new contact needs a strictly positive penetration: a node exactly on the edge
         // line carries no force yet, and creating a zero-force pair there would let a
         // crack face that a node merely grazes compete with the face it slides on.
-        let crossed = b > 0.0 || (b == 0.0 && pr.flags & ACTIVE != 0);
-        if crossed
-            && a >= -t
-            && a <= l2 + t
-            && b * b <= depth2 * l2
-            && (pr.flags & ACTIVE != 0 || inside_element(inp, pr.edge, xp, tol))
-        {
-            pr.flags |= TOUCH;
-            touching += 1;
+        if !(b > 0.0 || (b == 0.0 && pr.flags & ACTIVE != 0)) {
+            continue;
+        }
+        let l2 = ex * ex + ey * ey;
+        let dl2 = depth2 * l2;
+        if b * b > dl2 {
+            continue;
+        }
+        let a = ex * dx + ey * dy;
+        let t = tol * l2;
+        let in_range = a >= -t && a <= l2 + t;
+        if !in_range {
+            // Beyond an end: within `depth_limit` of that vertex?
+            let o = if a < 0.0 { a } else { a - l2 };
+            if o * o + b * b > dl2 {
+                continue;
+            }
+            pr.flags |= OUT;
+            outside += 1;
+        }
+        if pr.flags & ACTIVE != 0 || inside_element(inp, pr.edge, xp, tol) {
+            if in_range {
+                pr.flags |= TOUCH;
+                touching += 1;
+            } else {
+                pr.flags |= OUT_OK;
+            }
+        }
+    }
+    if outside > 1 {
+        // The gap of a reflex vertex: `p` is beyond the end of one edge and before the start
+        // of the next (both crossed); it touches the one(s) whose element it is in (or that
+        // it is in contact with already), the force law clamping the contact point to the
+        // vertex.
+        for k in 0..run.len() {
+            if run[k].flags & OUT_OK != 0 && in_reflex_gap(run, k, inp) {
+                run[k].flags |= TOUCH;
+                touching += 1;
+            }
+        }
+    }
+    if outside > 0 {
+        for pr in run.iter_mut() {
+            pr.flags &= !(OUT | OUT_OK);
         }
     }
     let has_history = |pr: &Pair| pr.flags & (ACTIVE | HANDED) != 0;
     if touching > 0 && run.len() > 1 {
-        // 2. Vertex rule (only new pairs yield).
-        for k in 0..run.len() {
-            if run[k].flags & (TOUCH | ACTIVE) == TOUCH && yields_at_vertex(run, k, inp) {
-                run[k].flags &= !TOUCH;
-            }
-        }
         // 3. Handover: a new pair takes the history of the pair that just slid off the end
         // of the consecutive edge (written into its own history fields).
         for k in 0..run.len() {
@@ -285,31 +339,35 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
                 run[k].f_s = run[m].f_s;
             }
         }
-        // 4. One edge per element: a node inside an element is pushed out through one face
-        // only, the one it is already in contact with, else the nearest.
+        // 2 and 4. One face per element and one of two consecutive edges: greedily, in
+        // priority order (history first, then least penetration, then edge order), a
+        // touching pair is kept unless it conflicts with one kept already.
         if touching > 1 {
-            for k in 0..run.len() {
-                if run[k].flags & TOUCH == 0 {
-                    continue;
+            loop {
+                let mut best: Option<(usize, bool, f64)> = None;
+                for k in 0..run.len() {
+                    if run[k].flags & (TOUCH | KEPT) != TOUCH {
+                        continue;
+                    }
+                    let (h, pen) = (has_history(&run[k]), inp.frame(&run[k]).normal);
+                    let better = match best {
+                        None => true,
+                        Some((_, bh, bp)) => (h && !bh) || (h == bh && pen < bp),
+                    };
+                    if better {
+                        best = Some((k, h, pen));
+                    }
                 }
-                let ek = inp.edge(&run[k]).element;
-                let beaten = (0..run.len()).any(|m| {
-                    let (a, b) = (&run[m], &run[k]);
-                    m != k
-                        && a.flags & TOUCH != 0
-                        && inp.edge(a).element == ek
-                        && match (has_history(a), has_history(b)) {
-                            (true, false) => true,
-                            (false, true) => false,
-                            _ => {
-                                let (pa, pb) = (inp.frame(a).normal, inp.frame(b).normal);
-                                pa < pb || (pa == pb && m < k)
-                            }
-                        }
-                });
-                if beaten {
-                    run[k].flags &= !TOUCH;
+                let Some((k, _, _)) = best else { break };
+                run[k].flags |= KEPT;
+                for m in 0..run.len() {
+                    if run[m].flags & (TOUCH | KEPT) == TOUCH && conflicts(&run[k], &run[m], inp) {
+                        run[m].flags &= !TOUCH;
+                    }
                 }
+            }
+            for pr in run.iter_mut() {
+                pr.flags &= !KEPT;
             }
         }
     }
@@ -329,7 +387,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         let (ei, ej) = (edge.i as usize, edge.j as usize);
         let g = &inp.geom[pr.edge as usize];
         let (lp, c, s) = frame_of(inp.x[p], g);
-        let w = (lp.along / lp.length).clamp(0.0, 1.0);
+        let w = (lp.along * g[5]).clamp(0.0, 1.0);
         let (dui, duj, dup) = (inp.du[ei], inp.du[ej], inp.du[p]);
         let dcx = dup[0] - ((1.0 - w) * dui[0] + w * duj[0]);
         let dcy = dup[1] - ((1.0 - w) * dui[1] + w * duj[1]);
@@ -350,7 +408,14 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         // 7. Coulomb limit.
         let cohesion = if law.cohesion > 0.0 {
             if trib.is_nan() {
-                trib = inp.surface.tributary_length(cand, inp.x);
+                // Half the summed length of the node's exposed edges (as
+                // `Surface::tributary_length`), from the step's edge table.
+                trib = 0.0;
+                for e in inp.surface.node_edge_ids(cand) {
+                    if e != crate::surface::NONE {
+                        trib += 0.5 * inp.geom[e as usize][4];
+                    }
+                }
             }
             law.cohesion * trib
         } else {
@@ -406,24 +471,39 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
     }
 }
 
-/// Step 2: whether new touching pair `k` sits at a vertex it shares with another touching
-/// pair that has priority (one in contact already, or an earlier new one).
-fn yields_at_vertex(run: &[Pair], k: usize, inp: &StepInput) -> bool {
-    let tol = inp.vertex_tolerance;
+/// Whether two pairs of one node may not both carry force (steps 2 and 4): their edges
+/// belong to one element, or are consecutive (the end of one and the start of the other
+/// are one surface vertex: one junction, or coincident).
+fn conflicts(a: &Pair, b: &Pair, inp: &StepInput) -> bool {
+    let (ea, eb) = (inp.edge(a), inp.edge(b));
+    if ea.element == eb.element {
+        return true;
+    }
+    let (la, lb) = (inp.geom[a.edge as usize][4], inp.geom[b.edge as usize][4]);
+    let vt = inp.vertex_tolerance * la.max(lb);
+    inp.same_vertex(ea.j, eb.i, vt) || inp.same_vertex(ea.i, eb.j, vt)
+}
+
+/// Step 1, the gap of a reflex vertex: `run[k]` is `OUT` beyond one end of its edge, and
+/// the consecutive edge at that end is `OUT` beyond its other end (`p` has crossed both
+/// lines and lies in the wedge between their normals at the shared vertex).
+fn in_reflex_gap(run: &[Pair], k: usize, inp: &StepInput) -> bool {
     let lk = inp.frame(&run[k]);
     let ek = inp.edge(&run[k]);
-    let tk = tol * lk.length;
+    let beyond_j = lk.along > 0.5 * lk.length;
+    let tol = inp.vertex_tolerance;
     (0..run.len()).any(|m| {
-        let other = &run[m];
-        if m == k || other.flags & TOUCH == 0 || (other.flags & ACTIVE == 0 && m > k) {
+        if m == k || run[m].flags & OUT == 0 {
             return false;
         }
-        let lm = inp.frame(other);
-        let em = inp.edge(other);
-        let tm = tol * lm.length;
-        let vt = tk.max(tm);
-        (lk.along >= lk.length - tk && lm.along <= tm && inp.same_vertex(ek.j, em.i, vt))
-            || (lk.along <= tk && lm.along >= lm.length - tm && inp.same_vertex(ek.i, em.j, vt))
+        let lm = inp.frame(&run[m]);
+        let em = inp.edge(&run[m]);
+        let vt = tol * lk.length.max(lm.length);
+        if beyond_j {
+            lm.along < 0.5 * lm.length && inp.same_vertex(ek.j, em.i, vt)
+        } else {
+            lm.along > 0.5 * lm.length && inp.same_vertex(ek.i, em.j, vt)
+        }
     })
 }
 

@@ -195,6 +195,11 @@ impl Surface {
         self.edge_material[e as usize]
     }
 
+    /// The (at most two) exposed edges at candidate `c`, `NONE` where absent.
+    pub(crate) fn node_edge_ids(&self, c: u32) -> [u32; 2] {
+        self.node_edges[c as usize]
+    }
+
     /// Tributary length [m] of candidate `c` at positions `x`: half the summed length of
     /// its exposed edges. This is the `l` of the cohesion term `c_j * l` in the Coulomb
     /// limit: the share of the joint length that the node stands for.

@@ -237,7 +237,7 @@ impl ContactSystem {
         }
 
         let edges = self.surface.edges();
-        self.geom.resize(edges.len(), [0.0; 4]);
+        self.geom.resize(edges.len(), [0.0; 6]);
         if parallel && edges.len() >= PAR_MIN_EDGES {
             self.geom
                 .par_chunks_mut(GEOM_CHUNK)
