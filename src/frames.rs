@@ -1,7 +1,7 @@
 //! Writing frames of a running model to the HDF5 output (the observer side of a run).
 
 use flem_core::{Model, SeparationEvent, State};
-use flem_io::output::{Field, FieldValues, FrameData, H5Writer, OutputError};
+use flem_io::output::{AttrScalar, Field, FieldValues, FrameData, H5Writer, OutputError};
 use flem_io::scenario::OutputInterval;
 
 /// Decides when to write and turns the state into output arrays; buffers are reused, so
@@ -20,7 +20,28 @@ pub struct FrameWriter {
     junction_size: Vec<u32>,
     plastic_state: Vec<u8>,
     plastic_strain: Vec<f64>,
+    contacts: ContactTable,
 }
+
+/// The contacts of one step, as output columns, and the contact force per element node.
+#[derive(Default)]
+struct ContactTable {
+    /// The step these are of (`None`: no contact in the model, or none kept).
+    step: Option<u64>,
+    node: Vec<u32>,
+    element: Vec<u32>,
+    local: Vec<u8>,
+    point: Vec<[f64; 2]>,
+    normal_force: Vec<f64>,
+    shear_force: Vec<f64>,
+    sliding: Vec<u8>,
+    /// Sum of the contact forces on each element node [N/m].
+    force: Vec<[f64; 2]>,
+}
+
+/// Up to this many contacts are kept every step (so the stage-end frame has them);
+/// beyond, only at the steps where a regular frame is due.
+const CONTACTS_ALWAYS_KEPT: usize = 1 << 16;
 
 impl FrameWriter {
     /// Writes frames to `writer` at `interval`.
@@ -39,6 +60,64 @@ impl FrameWriter {
             junction_size: Vec::new(),
             plastic_state: Vec::new(),
             plastic_strain: Vec::new(),
+            contacts: ContactTable::default(),
+        }
+    }
+
+    /// Offers the contacts of the current state; kept when a frame may be written at
+    /// this step (see [`CONTACTS_ALWAYS_KEPT`]).
+    pub fn offer_contacts(
+        &mut self,
+        model: &Model,
+        state: &State,
+        records: &[flem_contact::ContactRecord],
+    ) {
+        if records.len() > CONTACTS_ALWAYS_KEPT && !self.due(state) {
+            return;
+        }
+        let t = &mut self.contacts;
+        t.step = Some(state.step);
+        t.node.clear();
+        t.element.clear();
+        t.local.clear();
+        t.point.clear();
+        t.normal_force.clear();
+        t.shear_force.clear();
+        t.sliding.clear();
+        t.force.clear();
+        t.force.resize(model.nodes.len(), [0.0; 2]);
+        for r in records {
+            t.node.push(r.node);
+            t.element.push(r.element);
+            t.local.push(r.local);
+            t.point.push(r.point);
+            t.normal_force.push(r.normal_force);
+            t.shear_force.push(r.shear_force);
+            t.sliding.push(u8::from(r.sliding));
+            // The force on p, and its opposite shared by the edge's ends as eqs. (11)-(12).
+            let tangent = [r.normal[1], -r.normal[0]];
+            let f = [
+                -(r.normal_force * r.normal[0] + r.shear_force * tangent[0]),
+                -(r.normal_force * r.normal[1] + r.shear_force * tangent[1]),
+            ];
+            let (i, j) = (
+                4 * r.element as usize + r.local as usize,
+                4 * r.element as usize + (r.local as usize + 1) % 4,
+            );
+            let (xi, xj) = (
+                state.motion[model.nodes.group[i] as usize].x,
+                state.motion[model.nodes.group[j] as usize].x,
+            );
+            let len2 = (xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2);
+            let w = (((r.point[0] - xi[0]) * (xj[0] - xi[0])
+                + (r.point[1] - xi[1]) * (xj[1] - xi[1]))
+                / len2)
+                .clamp(0.0, 1.0);
+            for d in 0..2 {
+                t.force[r.node as usize][d] += f[d];
+                t.force[i][d] -= (1.0 - w) * f[d];
+                t.force[j][d] -= w * f[d];
+            }
         }
     }
 
@@ -98,7 +177,20 @@ impl FrameWriter {
                 .iter()
                 .map(|p| p.iter().map(|q| q.plastic_shear_strain).sum::<f64>() / 4.0),
         );
-        let fields = [
+        let c = &self.contacts;
+        let with_contacts = c.step == Some(state.step);
+        let n_contacts = [("n_contacts", AttrScalar::U64(c.node.len() as u64))];
+        let contact_fields = [
+            Field::node("contact_force", 2, FieldValues::F64(flat2(&c.force))),
+            Field::other("contact_node", 1, FieldValues::U32(&c.node)),
+            Field::other("contact_element", 1, FieldValues::U32(&c.element)),
+            Field::other("contact_local", 1, FieldValues::U8(&c.local)),
+            Field::other("contact_point", 2, FieldValues::F64(flat2(&c.point))),
+            Field::other("contact_normal_force", 1, FieldValues::F64(&c.normal_force)),
+            Field::other("contact_shear_force", 1, FieldValues::F64(&c.shear_force)),
+            Field::other("contact_sliding", 1, FieldValues::U8(&c.sliding)),
+        ];
+        let base = [
             Field::node("position", 2, FieldValues::F64(flat2(&self.position))),
             Field::node(
                 "displacement",
@@ -112,13 +204,17 @@ impl FrameWriter {
             Field::cell("plastic_state", 1, FieldValues::U8(&self.plastic_state)),
             Field::cell("plastic_strain", 1, FieldValues::F64(&self.plastic_strain)),
         ];
+        let mut fields: Vec<Field<'_>> = base.to_vec();
+        if with_contacts {
+            fields.extend_from_slice(&contact_fields);
+        }
         let frame = FrameData {
             time: state.time,
             step: state.step,
             stage: stage as u32,
             stage_name,
             fields: &fields,
-            attrs: &[],
+            attrs: if with_contacts { &n_contacts } else { &[] },
         };
         let index = self.writer.write_frame(&frame)?;
         self.last_step = Some(state.step);
@@ -142,6 +238,18 @@ impl FrameWriter {
             .append_series("/separation/junction", FieldValues::U32(&junction))?;
         self.writer
             .append_series("/separation/cause", FieldValues::U8(&cause))
+    }
+
+    /// The frame schedule `(next frame time, step of the last frame)`, for a restart
+    /// checkpoint.
+    pub fn schedule(&self) -> (f64, Option<u64>) {
+        (self.next_time, self.last_step)
+    }
+
+    /// Restores a schedule saved by [`schedule`](Self::schedule) (restart).
+    pub fn set_schedule(&mut self, next_time: f64, last_step: Option<u64>) {
+        self.next_time = next_time;
+        self.last_step = last_step;
     }
 
     /// The HDF5 writer, for other series (monitor histories).

@@ -15,6 +15,7 @@ pub use flem_contact as contact;
 pub use flem_core as core;
 pub use flem_io as io;
 
+pub mod checkpoint;
 pub mod error;
 pub mod frames;
 pub mod monitor;
@@ -22,4 +23,4 @@ pub mod progress;
 pub mod run;
 
 pub use error::FlemError;
-pub use run::{check_scenario, run_scenario, RunOptions, RunSummary};
+pub use run::{check_scenario, run_scenario, Interrupted, RunOptions, RunSummary};

@@ -3,8 +3,10 @@
 mod info;
 mod plot;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use clap::{Parser, Subcommand};
 use flem::{check_scenario, run_scenario, FlemError, RunOptions};
@@ -36,6 +38,11 @@ enum Command {
         /// Do not draw the progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Continue an interrupted run from its checkpoint (`<output stem>.ckpt`), with
+        /// the same scenario file and output file; the result is the same, bit for bit,
+        /// as an uninterrupted run.
+        #[arg(long, value_name = "CHECKPOINT")]
+        restart: Option<PathBuf>,
     },
     /// Check a scenario: mesh size, masses, stable time step, stages.
     Check {
@@ -103,15 +110,37 @@ fn main() -> ExitCode {
             output,
             threads,
             quiet,
-        } => set_threads(threads).and_then(|()| {
+            restart,
+        } => match set_threads(threads).and_then(|()| {
+            let interrupt = install_interrupt_handler()?;
             run_scenario(&RunOptions {
-                scenario,
-                output,
+                scenario: scenario.clone(),
+                output: output.clone(),
                 progress: !quiet,
                 par: flem::core::Par::Rayon,
+                restart,
+                interrupt: Some(interrupt),
+                stop_after_step: None,
             })
-            .map(|summary| println!("{summary}"))
-        }),
+        }) {
+            Ok(summary) => {
+                println!("{summary}");
+                if let Some(i) = &summary.interrupted {
+                    eprintln!(
+                        "interrupted: the run stopped after step {} (t = {:e} s) with a final \
+                         frame in {} and a checkpoint in {}\nresume with:\n  {}",
+                        i.step,
+                        i.time,
+                        summary.output.display(),
+                        i.checkpoint.display(),
+                        resume_command(&scenario, output.as_deref(), threads, quiet, &i.checkpoint)
+                    );
+                    return ExitCode::from(130);
+                }
+                Ok(())
+            }
+            Err(e) => Err(e),
+        },
         Command::Check { scenario } => check_scenario(&scenario).map(|s| println!("{s}")),
         Command::Plot {
             file,
@@ -201,6 +230,60 @@ fn file_safe(name: &str) -> String {
             }
         })
         .collect()
+}
+
+/// Makes Ctrl-C, SIGTERM and SIGHUP set a flag the run checks after every step; a
+/// second signal ends the program at once.
+fn install_interrupt_handler() -> Result<Arc<AtomicBool>, FlemError> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            eprintln!("second interrupt: stopping now, without a checkpoint");
+            std::process::exit(130);
+        }
+        eprintln!("interrupt: finishing the step, then writing a frame and a checkpoint (again to quit now)");
+    })
+    .map_err(|e| FlemError::Usage(format!("cannot install the signal handler: {e}")))?;
+    Ok(flag)
+}
+
+/// The command line that resumes an interrupted run.
+fn resume_command(
+    scenario: &Path,
+    output: Option<&Path>,
+    threads: Option<usize>,
+    quiet: bool,
+    checkpoint: &Path,
+) -> String {
+    let mut cmd = format!(
+        "flem run {} --restart {}",
+        shell_quote(scenario),
+        shell_quote(checkpoint)
+    );
+    if let Some(o) = output {
+        cmd.push_str(&format!(" -o {}", shell_quote(o)));
+    }
+    if let Some(n) = threads {
+        cmd.push_str(&format!(" --threads {n}"));
+    }
+    if quiet {
+        cmd.push_str(" --quiet");
+    }
+    cmd
+}
+
+/// A path as a POSIX shell word (single-quoted when it has anything unusual).
+fn shell_quote(p: &Path) -> String {
+    let s = p.display().to_string();
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,".contains(c))
+    {
+        s
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
 }
 
 fn set_threads(threads: Option<usize>) -> Result<(), FlemError> {

@@ -57,6 +57,20 @@ struct Monitor {
     value_path: String,
     csv: Option<(PathBuf, LineWriter<File>)>,
     last: Option<(u64, Origin)>,
+    /// Samples taken since the start of the run.
+    samples: u64,
+}
+
+/// The sampling state of the monitors, as a restart checkpoint keeps it.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct MonitorsSnapshot {
+    /// Separation events since the start of the run.
+    pub separations: u64,
+    /// Per monitor: the step of its last sample and whether that sample was taken
+    /// after a step (`false`: the sample before the first step of the run).
+    pub last: Vec<Option<(u64, bool)>>,
+    /// Per monitor: samples taken (the length of each of its three series).
+    pub samples: Vec<u64>,
 }
 
 /// The monitors of a run.
@@ -156,6 +170,7 @@ impl Monitors {
                 value_path: format!("{base}/value"),
                 csv,
                 last: None,
+                samples: 0,
             });
         }
         Ok(Monitors {
@@ -225,6 +240,98 @@ impl Monitors {
         Ok(())
     }
 
+    /// The sampling state (for a restart checkpoint).
+    pub fn snapshot(&self) -> MonitorsSnapshot {
+        MonitorsSnapshot {
+            separations: self.separations,
+            last: self
+                .items
+                .iter()
+                .map(|m| m.last.map(|(s, o)| (s, o == Origin::Step)))
+                .collect(),
+            samples: self.items.iter().map(|m| m.samples).collect(),
+        }
+    }
+
+    /// The series each monitor writes, with the length `snapshot` says they have.
+    pub fn series_lengths(&self, snapshot: &MonitorsSnapshot) -> Vec<(String, u64)> {
+        let mut out = Vec::new();
+        for (m, &n) in self.items.iter().zip(&snapshot.samples) {
+            for p in [&m.time_path, &m.step_path, &m.value_path] {
+                out.push((p.clone(), n));
+            }
+        }
+        out
+    }
+
+    /// Restores the sampling state of a checkpoint (restart) and rewrites each CSV file
+    /// with the samples the checkpoint had, read from `reader` (the run's output file).
+    ///
+    /// # Errors
+    /// A snapshot of another set of monitors, a history missing from `reader`, or a CSV
+    /// write error.
+    pub fn restore(
+        &mut self,
+        snapshot: &MonitorsSnapshot,
+        reader: &flem_io::output::H5Reader,
+    ) -> Result<(), MonitorError> {
+        let bad = |reason: String| {
+            MonitorError::Output(OutputError::Create {
+                path: reader.path().to_path_buf(),
+                reason,
+            })
+        };
+        if snapshot.last.len() != self.items.len() || snapshot.samples.len() != self.items.len() {
+            return Err(bad(format!(
+                "the checkpoint has {} monitors, the scenario {}",
+                snapshot.samples.len(),
+                self.items.len()
+            )));
+        }
+        self.separations = snapshot.separations;
+        for (i, m) in self.items.iter_mut().enumerate() {
+            m.last = snapshot.last[i].map(|(s, after_step)| {
+                (
+                    s,
+                    if after_step {
+                        Origin::Step
+                    } else {
+                        Origin::Start
+                    },
+                )
+            });
+            m.samples = snapshot.samples[i];
+            if let Some((path, file)) = &mut m.csv {
+                let n = m.samples as usize;
+                let read = |p: &str| {
+                    reader
+                        .series_f64(p)
+                        .map_err(MonitorError::Output)
+                        .and_then(|v| {
+                            if v.len() < n {
+                                Err(bad(format!(
+                                    "{p} has {} samples, the checkpoint {n}",
+                                    v.len()
+                                )))
+                            } else {
+                                Ok(v)
+                            }
+                        })
+                };
+                let (time, step, value) = (
+                    read(&m.time_path)?,
+                    read(&m.step_path)?,
+                    read(&m.value_path)?,
+                );
+                for k in 0..n {
+                    writeln!(file, "{},{:e},{:e}", step[k] as u64, time[k], value[k])
+                        .map_err(|e| csv_error(path, &e))?;
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Counts separation events.
     pub fn separated(&mut self, events: usize) {
         self.separations += events as u64;
@@ -264,6 +371,7 @@ impl Monitors {
                 .map_err(|e| csv_error(path, &e))?;
         }
         m.last = Some((state.step, origin));
+        m.samples += 1;
         self.pending = true;
         Ok(())
     }

@@ -29,15 +29,25 @@ fn paper_example_coarse_runs_and_matches_the_estimates() {
     let run = Command::new(env!("CARGO_BIN_EXE_flem"))
         .args([
             "run",
-            concat!(env!("CARGO_MANIFEST_DIR"), "/data/paper_example/paper_example.toml"),
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/data/paper_example/paper_example.toml"
+            ),
         ])
         .arg("-o")
         .arg(&out)
         .output()
         .unwrap();
     let log = String::from_utf8_lossy(&run.stdout).to_string();
-    assert!(run.status.success(), "{log}{}", String::from_utf8_lossy(&run.stderr));
-    assert!(log.contains("stage `load`") && log.contains(": done"), "{log}");
+    assert!(
+        run.status.success(),
+        "{log}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        log.contains("stage `load`") && log.contains(": done"),
+        "{log}"
+    );
 
     let r = H5Reader::open(&out).unwrap();
     // End of stage 1: the last frame of stage 0. Mean syy of the two element rows next
@@ -68,7 +78,10 @@ fn paper_example_coarse_runs_and_matches_the_estimates() {
     let push = r.series_f64("history/push/value").unwrap();
     let delta = r.series_f64("history/delta/value").unwrap();
     let last_delta = *delta.last().unwrap();
-    assert!((last_delta - 0.01).abs() < 1e-9, "delta at 1 s = {last_delta}");
+    assert!(
+        (last_delta - 0.01).abs() < 1e-9,
+        "delta at 1 s = {last_delta}"
+    );
     let peak = push.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let residual = *push.last().unwrap();
     let phi = 30f64.to_radians();

@@ -12,7 +12,10 @@ fn shipped_slope_runs_to_equilibrium() {
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("slope.h5");
     let run = Command::new(env!("CARGO_BIN_EXE_flem"))
-        .args(["run", concat!(env!("CARGO_MANIFEST_DIR"), "/data/slope/slope.toml")])
+        .args([
+            "run",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/data/slope/slope.toml"),
+        ])
         .arg("-o")
         .arg(&out)
         .arg("--quiet")

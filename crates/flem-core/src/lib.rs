@@ -40,8 +40,8 @@ pub use separation::{
     apply_separation, check_separation, Cause, SeparationEvent, SeparationMode, SeparationParams,
 };
 pub use stage::{
-    run_stage, Control, EquilibriumMethod, StageKind, StageObserver, StageOutcome, StagePlan,
-    StepInfo,
+    resume_stage, run_stage, Control, EquilibriumMethod, StageKind, StageObserver, StageOutcome,
+    StagePlan, StageResume, StepInfo,
 };
 pub use step::{Solver, StepParams, StepReport};
 pub use timestep::{choose_time_step, critical_time_step, TimeStepChoice};

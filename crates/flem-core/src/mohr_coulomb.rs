@@ -298,6 +298,11 @@ pub struct MohrCoulombConstants {
 }
 
 impl MohrCoulombConstants {
+    /// Whether the strength is the same at every plastic strain (no softening).
+    pub fn is_perfectly_plastic(&self) -> bool {
+        self.softening.is_none()
+    }
+
     /// The strength at plastic shear strain `kappa` (one `sin_cos` call only while
     /// `0 < kappa < plastic_strain_residual` with softening on).
     pub fn strength(&self, kappa: f64) -> Strength {

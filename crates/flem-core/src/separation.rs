@@ -242,6 +242,15 @@ fn node_criterion(model: &Model, state: &State, en: usize) -> Option<Criterion> 
         .map(|&t| state.points[e][t].plastic_shear_strain)
         .sum::<f64>()
         / 3.0;
+    Some(criterion_at(&params, mc, kappa))
+}
+
+/// The criterion of a material at plastic shear strain `kappa`.
+fn criterion_at(
+    params: &SeparationParams,
+    mc: &crate::mohr_coulomb::MohrCoulombConstants,
+    kappa: f64,
+) -> Criterion {
     let st = mc.strength(kappa);
     let cohesion = params.cohesion.unwrap_or(st.cohesion);
     let (sin_phi, cos_phi) = params
@@ -258,14 +267,51 @@ fn node_criterion(model: &Model, state: &State, en: usize) -> Option<Criterion> 
         }
         None => st.tension_cutoff,
     };
-    Some(Criterion {
+    Criterion {
         cohesion,
         sin_phi,
         cos_phi,
         tension,
         tolerance: params.tolerance,
         mode: params.mode,
-    })
+    }
+}
+
+/// The criterion of every element node of material `m` when it does not depend on the
+/// plastic strain (a perfectly plastic material), else `None`.
+fn constant_criterion(model: &Model, m: usize) -> Option<Criterion> {
+    let params = model.separation.get(m).copied().flatten()?;
+    let MaterialKernel::MohrCoulomb(mc) = &model.kernels[m] else {
+        return None;
+    };
+    mc.is_perfectly_plastic()
+        .then(|| criterion_at(&params, mc, 0.0))
+}
+
+/// [`group_criterion`], taking the material's constant criterion when every element
+/// node of the group is of one perfectly plastic material (the mean of equal values is
+/// that value; skipping the per-node work halves the cost of the check when most groups
+/// are candidates).
+fn group_criterion_with(
+    model: &Model,
+    state: &State,
+    g: usize,
+    constant: &[Option<Criterion>],
+) -> Option<Criterion> {
+    let members = model.groups.members_of(g);
+    if members.len() < 2 {
+        return None;
+    }
+    let m0 = model.element_material[members[0] as usize / 4];
+    if let Some(Some(cr)) = constant.get(m0 as usize) {
+        if members
+            .iter()
+            .all(|&en| model.element_material[en as usize / 4] == m0)
+        {
+            return Some(*cr);
+        }
+    }
+    group_criterion(model, state, g)
 }
 
 /// The criterion of group `g` (mean over its element nodes), or `None` when it cannot
@@ -414,6 +460,8 @@ pub struct CheckScratch {
     marked: Vec<bool>,
     /// Per element: doubled sub-triangle areas, when most elements are candidates.
     area2: Vec<[f64; 4]>,
+    /// Per material: its criterion when constant (see [`constant_criterion`]).
+    constant: Vec<Option<Criterion>>,
 }
 
 /// Above this fraction of flagged elements the sub-triangle areas of every element are
@@ -436,6 +484,7 @@ pub fn check_separation_with(
         causes,
         marked,
         area2,
+        constant,
     } = scratch;
     out.clear();
     candidates.clear();
@@ -482,6 +531,9 @@ pub fn check_separation_with(
             .collect_into_vec(area2);
     }
     let areas = dense.then_some(area2.as_slice());
+    constant.clear();
+    constant.extend((0..n_mat).map(|m| constant_criterion(model, m)));
+    let constant = constant.as_slice();
     // Candidates in id order; the marks are cleared for the next call as they are read.
     for (g, m) in marked.iter_mut().enumerate() {
         if *m {
@@ -493,7 +545,7 @@ pub fn check_separation_with(
         .par_iter()
         .map(|&g| {
             let g = g as usize;
-            group_criterion(model, state, g)
+            group_criterion_with(model, state, g, constant)
                 .and_then(|cr| trigger(&cr, &group_stress_with(model, state, g, areas)))
                 .map_or(0, |c| c as u8)
         })

@@ -132,6 +132,17 @@ pub trait StageObserver {
     ) -> ObserverResult<()> {
         Ok(())
     }
+    /// After every step of a model with contact (before `step_done`, and once at the
+    /// start of a stage, after the forces are prepared), the contacts of that state. The
+    /// default ignores them.
+    fn contacts(
+        &mut self,
+        _model: &Model,
+        _state: &State,
+        _records: &[flem_contact::ContactRecord],
+    ) -> ObserverResult<()> {
+        Ok(())
+    }
     /// After the last step of a stage. The default does nothing.
     fn stage_finished(
         &mut self,
@@ -190,6 +201,19 @@ impl From<CoreError> for RunError {
 /// depend on how it is built.
 pub type ImplicitSolve = fn(&Model, &mut State) -> Result<()>;
 
+/// Where a stage goes on after a restart from a checkpoint (see [`resume_stage`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageResume {
+    /// Steps of the stage already taken.
+    pub steps_done: u64,
+    /// Time at the start of the stage [s] (a dynamic stage counts its step times from
+    /// it).
+    pub start_time: f64,
+    /// The last unbalanced-force ratio measured in the stage (equilibrium stages;
+    /// infinity when none was yet).
+    pub unbalanced_ratio: f64,
+}
+
 /// Runs one stage to its end.
 pub fn run_stage(
     stage: usize,
@@ -213,10 +237,73 @@ pub fn run_stage(
     }
     solver.resize(model);
     solver.prepare(model, state)?;
+    offer_contacts(solver, model, state, observer)?;
     observer
         .stage_started(stage, plan, model, state)
         .map_err(RunError::Observer)?;
 
+    let start = StageResume {
+        steps_done: 0,
+        start_time: state.time,
+        unbalanced_ratio: f64::INFINITY,
+    };
+    stage_steps(
+        stage, plan, model, state, solver, observer, implicit, &start,
+    )
+}
+
+/// Continues a stage interrupted after `resume.steps_done` of its steps (restart from a
+/// checkpoint), to its end, exactly as [`run_stage`] would have gone on.
+///
+/// The caller has restored everything the uninterrupted run had at that point: the
+/// grouping of `model` (and its reference positions), the whole `state` including its
+/// forces, and the solver's contact history (make the contact stage with
+/// [`Solver::prepare`], put the saved forces back, then
+/// [`ContactStage::set_history`](crate::contact::ContactStage::set_history)). This sets
+/// the stage's loads but neither resets nor prepares the state and does not call
+/// [`StageObserver::stage_started`]; the outcome counts the steps taken before the
+/// restart. An implicit equilibrium stage takes no steps and cannot be resumed.
+pub fn resume_stage(
+    stage: usize,
+    plan: &StagePlan,
+    model: &mut Model,
+    state: &mut State,
+    solver: &mut Solver,
+    observer: &mut dyn StageObserver,
+    resume: &StageResume,
+) -> std::result::Result<StageOutcome, RunError> {
+    if let StageKind::Equilibrium {
+        method: EquilibriumMethod::Implicit,
+        ..
+    } = plan.kind
+    {
+        return Err(CoreError::Implicit(format!(
+            "stage `{}` is an implicit solve, which cannot be resumed part way",
+            plan.name
+        ))
+        .into());
+    }
+    model.set_stage_loads(
+        plan.conditions.clone(),
+        plan.nodal_forces.clone(),
+        plan.pressures.clone(),
+    )?;
+    solver.resize(model);
+    stage_steps(stage, plan, model, state, solver, observer, None, resume)
+}
+
+/// The steps of a stage from `from.steps_done` to its end, and `stage_finished`.
+#[allow(clippy::too_many_arguments)]
+fn stage_steps(
+    stage: usize,
+    plan: &StagePlan,
+    model: &mut Model,
+    state: &mut State,
+    solver: &mut Solver,
+    observer: &mut dyn StageObserver,
+    implicit: Option<ImplicitSolve>,
+    from: &StageResume,
+) -> std::result::Result<StageOutcome, RunError> {
     let params = StepParams {
         dt: plan.dt,
         local_damping: plan.local_damping,
@@ -225,7 +312,7 @@ pub fn run_stage(
     };
     let mut scratch = SeparationScratch::default();
     let mut outcome = StageOutcome {
-        steps: 0,
+        steps: from.steps_done,
         unbalanced_ratio: 0.0,
         converged: true,
         stopped: false,
@@ -251,9 +338,12 @@ pub fn run_stage(
             max_steps,
             ..
         } => {
-            outcome.converged = false;
-            let mut ratio = f64::INFINITY;
-            while outcome.steps < max_steps {
+            let mut ratio = from.unbalanced_ratio;
+            // Resumed right after the step that met the tolerance: the stage is done.
+            outcome.converged = outcome.steps > 0
+                && outcome.steps.is_multiple_of(RATIO_CHECK_EVERY)
+                && ratio <= tolerance;
+            while !outcome.converged && outcome.steps < max_steps {
                 let check = (outcome.steps + 1).is_multiple_of(RATIO_CHECK_EVERY);
                 let p = StepParams {
                     track_unbalanced: check,
@@ -262,6 +352,7 @@ pub fn run_stage(
                 let report = solver.step(model, state, &p)?;
                 outcome.steps += 1;
                 separate(model, state, solver, observer, &mut scratch)?;
+                offer_contacts(solver, model, state, observer)?;
                 if check {
                     ratio = report.unbalanced_ratio;
                 }
@@ -289,9 +380,9 @@ pub fn run_stage(
             outcome.unbalanced_ratio = ratio;
         }
         StageKind::Dynamic { duration } => {
-            let t0 = state.time;
+            let t0 = from.start_time;
             let n_steps = dynamic_step_count(duration, plan.dt);
-            for k in 1..=n_steps {
+            for k in from.steps_done + 1..=n_steps {
                 // The time is t0 + k dt (not a running sum), so the stage ends on its time.
                 let t_target = if k == n_steps {
                     t0 + duration
@@ -306,6 +397,7 @@ pub fn run_stage(
                 state.time = t_target;
                 outcome.steps += 1;
                 separate(model, state, solver, observer, &mut scratch)?;
+                offer_contacts(solver, model, state, observer)?;
                 let info = StepInfo {
                     stage,
                     stage_step: k,
@@ -329,6 +421,21 @@ pub fn run_stage(
         .stage_finished(stage, plan, model, state, &outcome)
         .map_err(RunError::Observer)?;
     Ok(outcome)
+}
+
+/// Shows the observer the contacts of the solver's last step (models with contact only).
+fn offer_contacts(
+    solver: &Solver,
+    model: &Model,
+    state: &State,
+    observer: &mut dyn StageObserver,
+) -> std::result::Result<(), RunError> {
+    match solver.contact() {
+        Some(c) => observer
+            .contacts(model, state, c.contacts())
+            .map_err(RunError::Observer),
+        None => Ok(()),
+    }
 }
 
 /// Number of contacts of the solver's last step.

@@ -769,4 +769,9 @@ pub struct OutputTable {
     pub every_steps: Option<S<u64>>,
     /// Write a frame every this much time \[s\], positive; exclusive with `every_steps`.
     pub every_time: Option<S<f64>>,
+    /// Write a restart checkpoint (`<output stem>.ckpt` beside the output file) every
+    /// this many steps of the run, >= 1 (default: none; a checkpoint is still written
+    /// when the run is interrupted by Ctrl-C or SIGTERM). `flem run SCENARIO --restart
+    /// CHECKPOINT` continues from it.
+    pub checkpoint_every: Option<S<u64>>,
 }

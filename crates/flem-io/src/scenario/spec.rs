@@ -416,6 +416,8 @@ pub struct OutputSpec {
     pub file: PathBuf,
     /// Frame interval; a frame is also written at the start and end of every stage.
     pub every: OutputInterval,
+    /// Steps of the run between restart checkpoints (`None`: only on an interruption).
+    pub checkpoint_every: Option<u64>,
 }
 
 /// How often to write frames.

@@ -1324,3 +1324,25 @@ fn monitor_sets_and_points_are_checked_on_the_mesh() {
     let p = s.monitor_point(&mesh, "m", *at, span).unwrap();
     assert_eq!(mesh.points[p as usize], [0.5, 5.0]);
 }
+
+#[test]
+fn output_checkpoint_every() {
+    assert_eq!(parse(COLUMN).unwrap().output.checkpoint_every, None);
+    let text = mutate(
+        "every_steps = 2000",
+        "every_steps = 2000\ncheckpoint_every = 500",
+    );
+    assert_eq!(parse(&text).unwrap().output.checkpoint_every, Some(500));
+    let zero = mutate(
+        "every_steps = 2000",
+        "every_steps = 2000\ncheckpoint_every = 0",
+    );
+    let e = err(&zero);
+    assert_at(&e, &zero, "checkpoint_every = 0", "output.checkpoint_every");
+    assert_has(&e, &["must be at least 1"]);
+    let negative = mutate(
+        "every_steps = 2000",
+        "every_steps = 2000\ncheckpoint_every = -3",
+    );
+    assert!(parse(&negative).is_err());
+}

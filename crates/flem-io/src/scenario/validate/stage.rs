@@ -195,6 +195,20 @@ impl Checker<'_> {
             (None, Some(t)) => OutputInterval::Time(self.positive(t, " (seconds)")?),
             (None, None) => OutputInterval::Steps(DEFAULT_EVERY_STEPS),
         };
-        Ok(OutputSpec { file, every })
+        let checkpoint_every = match o.and_then(|o| o.checkpoint_every.as_ref()) {
+            Some(s) if *s.get_ref() == 0 => {
+                return Err(self
+                    .src
+                    .invalid(s.span(), "must be at least 1")
+                    .with_help("leave `checkpoint_every` out to write no periodic checkpoints"));
+            }
+            Some(s) => Some(*s.get_ref()),
+            None => None,
+        };
+        Ok(OutputSpec {
+            file,
+            every,
+            checkpoint_every,
+        })
     }
 }
