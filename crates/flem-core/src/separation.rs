@@ -195,9 +195,11 @@ pub fn corner_stress(model: &Model, state: &State, e: usize, k: usize) -> Stress
 fn corner_stress_with(area2: &[f64; 4], stress: &[Stress; 4], k: usize) -> Stress {
     let tris = CORNER_TRIANGLES[k];
     let total: f64 = tris.iter().map(|&t| area2[t]).sum();
+    // One division per corner (the check's worst case evaluates every corner).
+    let inv_total = 1.0 / total;
     let mut s = [0.0; 4];
     for &t in &tris {
-        let w = area2[t] / total;
+        let w = area2[t] * inv_total;
         for (acc, v) in s.iter_mut().zip(stress[t]) {
             *acc += w * v;
         }
