@@ -259,6 +259,9 @@ const OUT_OK: u8 = 128;
 /// Pair flag (transient, reuses `OUT`'s bit once the gap is resolved): kept by step 4.
 const KEPT: u8 = 64;
 
+/// Runs of at most this many pairs keep their penetrations on the stack for step 4.
+const PEN_CACHE: usize = 32;
+
 /// Steps 1-8 of the module doc for the pairs of one node (`run`, all with the same
 /// `node`, in edge order). Writes only into `run`.
 pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut ChunkOut) {
@@ -343,13 +346,29 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         // priority order (history first, then least penetration, then edge order), a
         // touching pair is kept unless it conflicts with one kept already.
         if touching > 1 {
+            // Penetrations of the touching pairs, made once (the greedy loop below reads
+            // them once per kept pair).
+            let mut pens = [0.0f64; PEN_CACHE];
+            let cached = run.len() <= PEN_CACHE;
+            if cached {
+                for (pen, pr) in pens.iter_mut().zip(run.iter()) {
+                    if pr.flags & TOUCH != 0 {
+                        *pen = inp.frame(pr).normal;
+                    }
+                }
+            }
             loop {
                 let mut best: Option<(usize, bool, f64)> = None;
                 for k in 0..run.len() {
                     if run[k].flags & (TOUCH | KEPT) != TOUCH {
                         continue;
                     }
-                    let (h, pen) = (has_history(&run[k]), inp.frame(&run[k]).normal);
+                    let pen = if cached {
+                        pens[k]
+                    } else {
+                        inp.frame(&run[k]).normal
+                    };
+                    let h = has_history(&run[k]);
                     let better = match best {
                         None => true,
                         Some((_, bh, bp)) => (h && !bh) || (h == bh && pen < bp),

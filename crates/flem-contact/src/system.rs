@@ -1,5 +1,7 @@
 //! The contact system: surface, broad phase, pair list with history, and the per-step call.
 
+use std::sync::{Mutex, OnceLock};
+
 use rayon::prelude::*;
 
 use crate::history::{self, HistoryEntry};
@@ -108,7 +110,12 @@ pub struct ContactSystem {
     pairs_stale: bool,
     has_topology: bool,
     refreshes_since_rebuild: u32,
-    records: Vec<ContactRecord>,
+    /// Contacts of the last step: made on demand by [`contacts`](Self::contacts) from the
+    /// chunks' narrow-phase output (most steps nobody reads them).
+    records: OnceLock<Vec<ContactRecord>>,
+    /// The memory of the last step's `records`, kept for the next.
+    spare: Mutex<Vec<ContactRecord>>,
+    n_contacts: usize,
 }
 
 impl ContactSystem {
@@ -142,7 +149,9 @@ impl ContactSystem {
             pairs_stale: true,
             has_topology: false,
             refreshes_since_rebuild: 0,
-            records: Vec::new(),
+            records: OnceLock::new(),
+            spare: Mutex::new(Vec::new()),
+            n_contacts: 0,
         }
     }
 
@@ -186,6 +195,8 @@ impl ContactSystem {
             );
             self.pending_set = true;
         }
+        // The last step's contacts stay readable over the new topology.
+        let _ = self.contacts();
         self.surface = surface;
         self.n_chunks = 0;
         self.n_pairs = 0;
@@ -225,6 +236,10 @@ impl ContactSystem {
         check_len("group", group.len(), n)?;
         check_len("force", force.len(), n)?;
 
+        if let Some(v) = self.records.take() {
+            *self.spare.get_mut().unwrap_or_else(|e| e.into_inner()) = v;
+        }
+        self.n_contacts = 0;
         let half = 0.5 * self.config.margin();
         let parallel = self.config.parallel;
         let drifted = self.broad.max_drift_sq(&self.surface, x, parallel) > half * half;
@@ -280,8 +295,8 @@ impl ContactSystem {
             refreshed,
             ..ContactStats::default()
         };
-        self.records.clear();
-        scatter(chunks, force, &mut self.records, &mut stats);
+        scatter(chunks, force, &mut stats);
+        self.n_contacts = stats.contacts;
         Ok(stats)
     }
 
@@ -364,13 +379,24 @@ impl ContactSystem {
     }
 
     /// The contacts of the last [`compute`](Self::compute), in (node, edge) order.
+    ///
+    /// Made from the narrow phase's output on the first call after a step (so a step that
+    /// nobody asks about pays nothing for them).
     pub fn contacts(&self) -> &[ContactRecord] {
-        &self.records
+        self.records.get_or_init(|| {
+            let mut v = std::mem::take(&mut *self.spare.lock().unwrap_or_else(|e| e.into_inner()));
+            v.clear();
+            v.reserve(self.n_contacts);
+            for ch in &self.chunks[..self.n_chunks] {
+                v.extend(ch.out.contacts.iter().map(|ct| ct.rec));
+            }
+            v
+        })
     }
 
     /// Number of contacts of the last step.
     pub fn contact_count(&self) -> usize {
-        self.records.len()
+        self.n_contacts
     }
 
     /// Candidate (node, edge) pairs of the current list, as (element node, edge index).
@@ -456,13 +482,8 @@ fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), Cont
 }
 
 /// Eqs. (10)-(15): each contact's force into `force`, sequentially in pair order (so the
-/// sums are the same for any number of threads), and its record into `records`.
-fn scatter(
-    chunks: &[Chunk],
-    force: &mut [[f64; 2]],
-    records: &mut Vec<ContactRecord>,
-    stats: &mut ContactStats,
-) {
+/// sums are the same for any number of threads).
+fn scatter(chunks: &[Chunk], force: &mut [[f64; 2]], stats: &mut ContactStats) {
     for ch in chunks {
         stats.broken += ch.out.broken;
         stats.handovers += ch.out.handovers;
@@ -481,7 +502,6 @@ fn scatter(
             }
             stats.sliding += r.sliding as usize;
             stats.max_penetration = stats.max_penetration.max(r.penetration);
-            records.push(*r);
         }
         stats.contacts += ch.out.contacts.len();
     }
