@@ -263,3 +263,56 @@ fn a_checkpoint_that_cannot_be_written_stops_the_run_with_a_readable_file() {
     assert_eq!(r.frame(n - 1).unwrap().step, 100);
     assert!(!dir.join("plate.ckpt.tmp").exists());
 }
+
+/// Killed with SIGKILL mid-run (no chance to flush or close): every frame committed
+/// before the kill reads back whole, with the arrays of a frame of this mesh.
+#[test]
+fn sigkill_keeps_every_committed_frame_readable() {
+    let dir = scratch("signals_kill");
+    let scenario = dir.join("plate.toml");
+    std::fs::write(&scenario, plate(15.0, "")).unwrap();
+    let output = dir.join("plate.h5");
+    let mut child = flem()
+        .arg("run")
+        .arg(&scenario)
+        .arg("--quiet")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    loop {
+        if let Ok(r) = H5Reader::open(&output) {
+            if r.frame_count() >= 4 {
+                break;
+            }
+        }
+        assert!(started.elapsed() < Duration::from_secs(60), "no frames");
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let r = H5Reader::open(&output).unwrap();
+    let n = r.frame_count();
+    assert!(n >= 4, "{n} frames");
+    let mesh = r.mesh().unwrap();
+    let steps = r.frame_steps().unwrap();
+    for i in 0..n {
+        let f = r.frame(i).unwrap();
+        assert_eq!(f.step, steps[i as usize]);
+        for name in ["position", "velocity", "stress", "group"] {
+            let a = f
+                .field(name)
+                .unwrap_or_else(|| panic!("frame {i} lacks {name}"));
+            assert!(a.rows() > 0);
+        }
+        let pos = f.field("position").unwrap().data.to_f64_vec();
+        assert_eq!(pos.len(), 2 * mesh.junction.len());
+        assert!(pos.iter().all(|v| v.is_finite()));
+    }
+    println!(
+        "{n} frames read back after SIGKILL, last at step {}",
+        steps[n as usize - 1]
+    );
+}
