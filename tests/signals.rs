@@ -316,3 +316,41 @@ fn sigkill_keeps_every_committed_frame_readable() {
         steps[n as usize - 1]
     );
 }
+
+/// A disk that fills up during the run (`$FLEM_SMALL_FS`, a small tmpfs; `.ci/run` mounts
+/// one): the run stops with the reason, naming the file, and every frame committed before
+/// reads back.
+#[test]
+#[ignore = "needs a small filesystem in $FLEM_SMALL_FS (.ci/run mounts one)"]
+fn disk_full_stops_the_run_and_keeps_the_file_readable() {
+    let fs = PathBuf::from(std::env::var("FLEM_SMALL_FS").expect("set FLEM_SMALL_FS"));
+    let dir = scratch("signals_disk_full");
+    let scenario = dir.join("plate.toml");
+    std::fs::write(&scenario, plate(15.0, "")).unwrap();
+    let output = fs.join("plate_full.h5");
+    let _ = std::fs::remove_file(&output);
+    let out = flem()
+        .arg("run")
+        .arg(&scenario)
+        .arg("-o")
+        .arg(&output)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stderr}");
+    assert!(!out.status.success(), "the run did not fail: {stderr}");
+    assert!(
+        stderr.contains("No space") || stderr.contains("os error 28"),
+        "no reason given: {stderr}"
+    );
+    assert!(stderr.contains("plate_full.h5"), "file not named: {stderr}");
+    let r = H5Reader::open(&output).unwrap();
+    let n = r.frame_count();
+    assert!(n >= 2, "{n} frames");
+    for i in 0..n {
+        r.frame(i).unwrap();
+    }
+    drop(r);
+    std::fs::remove_file(&output).unwrap();
+}
