@@ -97,35 +97,10 @@ every_steps = 200
 
 /// A Mohr-Coulomb plate pulled apart fast: it yields in tension and separates.
 fn plate(dir: &Path) -> PathBuf {
-    let text = r#"
-[[mesh.region]]
-name = "plate"
-kind = "rectangle"
-origin = [0.0, 0.0]
-size = [20.0, 5.0]
-divisions = [20, 5]
-material = "rock"
-
-[[material]]
-name = "rock"
-model = "mohr-coulomb"
-density = 2000.0
-young = 1.0e8
-poisson = 0.3
-cohesion = 2.0e4
-friction = 30.0
-tension = 5.0e3
-
-[[boundary]]
-nodes = "left"
-velocity = [-0.05, 0.0]
-velocity_components = "x"
-
-[[boundary]]
-nodes = "right"
-velocity = [0.05, 0.02]
-velocity_components = "xy"
-
+    let plate = pulled_plate([20.0, 5.0], [20, 5]);
+    let text = format!(
+        r#"
+{plate}
 [[stage]]
 name = "pull"
 kind = "dynamic"
@@ -134,8 +109,9 @@ duration = 0.5
 [output]
 file = "unused.h5"
 every_time = 0.1
-"#;
-    run_scenario(dir, "plate", text)
+"#
+    );
+    run_scenario(dir, "plate", &text)
 }
 
 /// Decodes the PNG at `path`, checks its size and that it is not one flat colour;

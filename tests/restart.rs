@@ -5,6 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
+mod common;
+use common::pulled_plate;
 use flem::io::output::{ArrayData, H5Reader};
 use flem::{run_scenario, RunOptions, RunSummary};
 
@@ -128,35 +130,10 @@ fn check_restarts(name: &str, text: &str, stop: u64, csv: &[&str]) -> (PathBuf, 
 /// A plate pulled apart fast enough to yield and separate in many places (the
 /// determinism plate of `verification_separation.rs`, smaller), two dynamic stages.
 fn plate() -> String {
-    r#"
-[[mesh.region]]
-name = "plate"
-kind = "rectangle"
-origin = [0.0, 0.0]
-size = [20.0, 5.0]
-divisions = [40, 10]
-material = "rock"
-
-[[material]]
-name = "rock"
-model = "mohr-coulomb"
-density = 2000.0
-young = 1.0e8
-poisson = 0.3
-cohesion = 2.0e4
-friction = 30.0
-tension = 5.0e3
-
-[[boundary]]
-nodes = "left"
-velocity = [-0.05, 0.0]
-velocity_components = "x"
-
-[[boundary]]
-nodes = "right"
-velocity = [0.05, 0.02]
-velocity_components = "xy"
-
+    let plate = pulled_plate([20.0, 5.0], [40, 10]);
+    format!(
+        r#"
+{plate}
 [[stage]]
 name = "pull"
 kind = "dynamic"
@@ -191,7 +168,7 @@ component = "magnitude"
 every_steps = 3
 csv = "corner.csv"
 "#
-    .to_string()
+    )
 }
 
 #[test]

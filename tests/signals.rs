@@ -8,6 +8,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+use common::pulled_plate;
 use flem::io::output::H5Reader;
 
 fn flem() -> Command {
@@ -24,36 +26,10 @@ fn scratch(name: &str) -> PathBuf {
 /// A Mohr-Coulomb plate pulled apart (it yields and separates) for `duration` s,
 /// about 780 steps per second of simulated time.
 fn plate(duration: f64, output: &str) -> String {
+    let plate = pulled_plate([20.0, 5.0], [40, 10]);
     format!(
         r#"
-[[mesh.region]]
-name = "plate"
-kind = "rectangle"
-origin = [0.0, 0.0]
-size = [20.0, 5.0]
-divisions = [40, 10]
-material = "rock"
-
-[[material]]
-name = "rock"
-model = "mohr-coulomb"
-density = 2000.0
-young = 1.0e8
-poisson = 0.3
-cohesion = 2.0e4
-friction = 30.0
-tension = 5.0e3
-
-[[boundary]]
-nodes = "left"
-velocity = [-0.05, 0.0]
-velocity_components = "x"
-
-[[boundary]]
-nodes = "right"
-velocity = [0.05, 0.02]
-velocity_components = "xy"
-
+{plate}
 [[stage]]
 name = "pull"
 kind = "dynamic"

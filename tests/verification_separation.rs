@@ -214,42 +214,18 @@ fn bits(state: &State, model: &Model) -> Vec<u64> {
 /// many element chunks, pulled apart fast enough to yield and separate in many places.
 #[test]
 fn separation_is_deterministic_across_threads() {
-    let text = r#"
-[[mesh.region]]
-name = "plate"
-kind = "rectangle"
-origin = [0.0, 0.0]
-size = [40.0, 10.0]
-divisions = [80, 20]
-material = "rock"
-
-[[material]]
-name = "rock"
-model = "mohr-coulomb"
-density = 2000.0
-young = 1.0e8
-poisson = 0.3
-cohesion = 2.0e4
-friction = 30.0
-tension = 5.0e3
-
-[[boundary]]
-nodes = "left"
-velocity = [-0.05, 0.0]
-velocity_components = "x"
-
-[[boundary]]
-nodes = "right"
-velocity = [0.05, 0.02]
-velocity_components = "xy"
-
+    let plate = pulled_plate([40.0, 10.0], [80, 20]);
+    let text = format!(
+        r#"
+{plate}
 [[stage]]
 name = "pull"
 kind = "dynamic"
 duration = 0.3
-"#;
+"#
+    );
     let run = |par: Par, threads: usize| {
-        let (_, _, mut built) = build(text);
+        let (_, _, mut built) = build(&text);
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()

@@ -136,3 +136,41 @@ fix = "xy"
 pub const M_SOIL: f64 = 1.0e8 * 0.7 / (1.3 * 0.4);
 /// Density of the test soil [kg/m^3].
 pub const RHO_SOIL: f64 = 2000.0;
+
+/// A Mohr-Coulomb plate (c = 20 kPa, phi = 30 deg, cut-off 5 kPa) of `size` [m] and
+/// `divisions` elements, pulled apart fast at its left and right sides: it yields in
+/// tension and separates in many places. Mesh, material and boundaries only; the caller
+/// adds stages and output.
+pub fn pulled_plate(size: [f64; 2], divisions: [u32; 2]) -> String {
+    format!(
+        r#"[[mesh.region]]
+name = "plate"
+kind = "rectangle"
+origin = [0.0, 0.0]
+size = [{:?}, {:?}]
+divisions = [{}, {}]
+material = "rock"
+
+[[material]]
+name = "rock"
+model = "mohr-coulomb"
+density = 2000.0
+young = 1.0e8
+poisson = 0.3
+cohesion = 2.0e4
+friction = 30.0
+tension = 5.0e3
+
+[[boundary]]
+nodes = "left"
+velocity = [-0.05, 0.0]
+velocity_components = "x"
+
+[[boundary]]
+nodes = "right"
+velocity = [0.05, 0.02]
+velocity_components = "xy"
+"#,
+        size[0], size[1], divisions[0], divisions[1]
+    )
+}
