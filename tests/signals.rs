@@ -330,3 +330,46 @@ fn disk_full_stops_the_run_and_keeps_the_file_readable() {
     drop(r);
     std::fs::remove_file(&output).unwrap();
 }
+
+/// The output file removed during the run: the run stops at its next write with the
+/// reason, and the frames committed until then are written back to the path.
+#[test]
+fn output_removed_during_the_run_is_written_back_and_the_run_stops() {
+    let dir = scratch("signals_removed");
+    let scenario = dir.join("plate.toml");
+    std::fs::write(&scenario, plate(15.0, "")).unwrap();
+    let output = dir.join("plate.h5");
+    let child = flem()
+        .arg("run")
+        .arg(&scenario)
+        .arg("--quiet")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let seen = loop {
+        if let Ok(r) = H5Reader::open(&output) {
+            if r.frame_count() >= 3 {
+                break r.frame_count();
+            }
+        }
+        assert!(started.elapsed() < Duration::from_secs(60), "no frames");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::fs::remove_file(&output).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stderr}");
+    assert!(!out.status.success(), "the run went on: {stderr}");
+    assert!(stderr.contains("removed during the run"), "{stderr}");
+    let r = H5Reader::open(&output).expect("the committed frames are written back");
+    assert!(
+        r.frame_count() >= seen,
+        "{} < {seen} frames",
+        r.frame_count()
+    );
+    for i in 0..r.frame_count() {
+        r.frame(i).unwrap();
+    }
+}

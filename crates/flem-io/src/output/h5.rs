@@ -119,6 +119,8 @@ pub struct H5Writer {
     xdmf: xdmf::XdmfDocument,
     /// Set when the session could not be reopened after a failure.
     unusable: Option<String>,
+    /// Notices the file being removed or replaced during the run (see `guard`).
+    guard: Option<super::guard::FileGuard>,
 }
 
 impl H5Writer {
@@ -192,6 +194,7 @@ impl H5Writer {
             }
         })?;
 
+        let guard = super::guard::FileGuard::open(&path).ok();
         let mut groups = BTreeSet::new();
         groups.insert(String::new());
         groups.insert("mesh".to_string());
@@ -212,6 +215,7 @@ impl H5Writer {
             pending: BTreeMap::new(),
             xdmf: xdmf_doc.unwrap_or_else(xdmf::XdmfDocument::disabled),
             unusable: None,
+            guard,
         })
     }
 
@@ -246,6 +250,7 @@ impl H5Writer {
     /// rewritten.
     pub fn write_frame(&mut self, frame: &FrameData<'_>) -> Result<u64, OutputError> {
         self.check_usable()?;
+        self.check_still_there()?;
         let index = self.frames;
         self.check_frame(index, frame)?;
 
@@ -301,6 +306,7 @@ impl H5Writer {
     /// Commits buffered series values now (a no-op when there are none).
     pub fn flush(&mut self) -> Result<(), OutputError> {
         self.check_usable()?;
+        self.check_still_there()?;
         if self.pending.is_empty() {
             return Ok(());
         }
@@ -344,6 +350,21 @@ impl H5Writer {
 
     fn file(&self) -> Result<&File, hdf5_pure::Error> {
         self.file.as_ref().ok_or(hdf5_pure::Error::FileClosed)
+    }
+
+    /// Stops the writer when its file was removed or replaced (see `guard`): the
+    /// committed frames are written back and the writer becomes unusable.
+    fn check_still_there(&mut self) -> Result<(), OutputError> {
+        let Some(guard) = &mut self.guard else {
+            return Ok(());
+        };
+        if let Err(reason) = guard.check(&self.path) {
+            self.guard = None;
+            self.file = None;
+            self.unusable = Some(reason);
+            self.check_usable()?;
+        }
+        Ok(())
     }
 
     fn check_usable(&self) -> Result<(), OutputError> {

@@ -123,6 +123,7 @@
 //! any time.
 
 mod error;
+mod guard;
 pub mod h5;
 pub mod xdmf;
 
