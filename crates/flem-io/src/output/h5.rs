@@ -2176,6 +2176,9 @@ mod tests {
             let fields = f.fields();
             match writer.write_frame(&f.data(&fields)) {
                 Ok(_) => k += 1,
+                // The frame is committed, only the .xdmf index could not be rewritten
+                // (the disk may fill up on either): go on to the first lost frame.
+                Err(OutputError::Xdmf { .. }) => k += 1,
                 Err(e) => break e,
             }
             if k == 3 {
@@ -2218,6 +2221,10 @@ mod tests {
         assert_eq!(reader.frame_count(), k + 1);
         reader.frame(k).unwrap();
         println!("{} frames committed before the disk filled", k);
+        // Leave the small filesystem empty for the next test that fills it.
+        drop(reader);
+        std::fs::remove_file(&path).unwrap();
+        let _ = std::fs::remove_file(xdmf::xdmf_path_for(&path));
     }
 
     /// The child side of [`sigkill_loses_at_most_the_frame_in_progress`]:
