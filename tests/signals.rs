@@ -329,6 +329,7 @@ fn disk_full_stops_the_run_and_keeps_the_file_readable() {
     }
     drop(r);
     std::fs::remove_file(&output).unwrap();
+    let _ = std::fs::remove_file(output.with_extension("xdmf"));
 }
 
 /// The output file removed during the run: the run stops at its next write with the
