@@ -256,3 +256,84 @@ local_damping = 0.8
         "penetration {max_pen:e}"
     );
 }
+
+/// Separation and contact together give the same bits with 1 and 2 threads: the pulled
+/// plate of the separation tests (1600 elements), with contact on, first pulled apart
+/// then pushed back together so that the cracks close.
+#[test]
+fn separation_with_contact_is_deterministic_across_threads() {
+    // The plate's own pull acts in the first stage only.
+    let plate = pulled_plate([40.0, 10.0], [80, 20])
+        .replace(
+            "velocity_components = \"x\"\n",
+            "velocity_components = \"x\"\nstages = [\"pull\"]\n",
+        )
+        .replace(
+            "velocity_components = \"xy\"\n",
+            "velocity_components = \"xy\"\nstages = [\"pull\"]\n",
+        );
+    let text = format!(
+        r#"{plate}
+[contact]
+normal_stiffness = 1.0e8
+shear_stiffness = 1.0e8
+friction = 30.0
+
+[[boundary]]
+nodes = "left"
+velocity = [0.1, 0.0]
+velocity_components = "x"
+stages = ["push"]
+
+[[boundary]]
+nodes = "right"
+velocity = [-0.1, -0.02]
+velocity_components = "xy"
+stages = ["push"]
+
+[[stage]]
+name = "pull"
+kind = "dynamic"
+duration = 0.15
+
+[[stage]]
+name = "push"
+kind = "dynamic"
+duration = 0.15
+"#
+    );
+    let run = |par: Par, threads: usize| {
+        let (_, _, mut built) = build(&text);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut contacts = 0usize;
+        pool.install(|| {
+            run_all(&mut built, par, |_, _, info| contacts += info.contacts);
+        });
+        let (model, state) = (&built.model, &built.state);
+        let mut bits: Vec<u64> = model.nodes.group.iter().map(|&g| g as u64).collect();
+        for m in &state.motion {
+            bits.extend(m.x.iter().chain(&m.v).map(|v| v.to_bits()));
+        }
+        for s in &state.stress {
+            bits.extend(s.iter().flatten().map(|v| v.to_bits()));
+        }
+        bits.extend(state.force.iter().flatten().map(|v| v.to_bits()));
+        (bits, contacts, model.groups.len() - model.n_junctions)
+    };
+    let (seq, c_seq, s_seq) = run(Par::Seq, 1);
+    let (two, c_two, s_two) = run(Par::Rayon, 2);
+    println!("{c_seq} contact-steps, {s_seq} groups added by separation");
+    assert!(
+        c_seq > 1000 && s_seq > 10,
+        "the test exercises neither contact nor separation"
+    );
+    assert_eq!((c_seq, s_seq), (c_two, s_two));
+    let first = seq.iter().zip(&two).position(|(a, b)| a != b);
+    assert!(
+        first.is_none(),
+        "1 and 2 threads differ first at value {first:?}"
+    );
+}
