@@ -503,25 +503,21 @@ pub fn check_separation_with(
             return;
         }
     }
-    let mut flagged = 0usize;
-    for e in 0..model.n_elements() {
+    // An element is flagged when its material separates and it has yielded (or the
+    // material has given bond values, checked everywhere).
+    let is_flagged = |e: usize| {
         let m = model.element_material[e] as usize;
         let (enabled, always) = if small {
             flags[m]
         } else {
             material_flags(model, m)
         };
-        if enabled && (always || state.plastic[e] != [0; 4]) {
-            if marked.len() != model.groups.len() {
-                marked.clear();
-                marked.resize(model.groups.len(), false);
-            }
-            for &g in &model.nodes.group[4 * e..4 * e + 4] {
-                marked[g as usize] = true;
-            }
-            flagged += 1;
-        }
-    }
+        enabled && (always || state.plastic[e] != [0; 4])
+    };
+    let flagged = (0..model.n_elements())
+        .into_par_iter()
+        .filter(|&e| is_flagged(e))
+        .count();
     if flagged == 0 {
         return;
     }
@@ -531,22 +527,44 @@ pub fn check_separation_with(
             .into_par_iter()
             .map(|e| triangle_geometry(&state.corners(model, e)).area2)
             .collect_into_vec(area2);
+        // Most groups are candidates: take them all, each checks its own members in the
+        // parallel pass below (no sequential marking pass).
+        candidates.extend(0..model.groups.len() as u32);
+    } else {
+        if marked.len() != model.groups.len() {
+            marked.clear();
+            marked.resize(model.groups.len(), false);
+        }
+        for e in (0..model.n_elements()).filter(|&e| is_flagged(e)) {
+            for &g in &model.nodes.group[4 * e..4 * e + 4] {
+                marked[g as usize] = true;
+            }
+        }
+        // Candidates in id order; the marks are cleared for the next call as they are read.
+        for (g, m) in marked.iter_mut().enumerate() {
+            if *m {
+                candidates.push(g as u32);
+                *m = false;
+            }
+        }
     }
     let areas = dense.then_some(area2.as_slice());
     constant.clear();
     constant.extend((0..n_mat).map(|m| constant_criterion(model, m)));
     let constant = constant.as_slice();
-    // Candidates in id order; the marks are cleared for the next call as they are read.
-    for (g, m) in marked.iter_mut().enumerate() {
-        if *m {
-            candidates.push(g as u32);
-            *m = false;
-        }
-    }
     candidates
         .par_iter()
         .map(|&g| {
             let g = g as usize;
+            if dense
+                && !model
+                    .groups
+                    .members_of(g)
+                    .iter()
+                    .any(|&en| is_flagged(en as usize / 4))
+            {
+                return 0;
+            }
             group_criterion_with(model, state, g, constant)
                 .and_then(|cr| trigger(&cr, &group_stress_with(model, state, g, areas)))
                 .map_or(0, |c| c as u8)
