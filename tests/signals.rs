@@ -47,9 +47,14 @@ every_steps = 10
     )
 }
 
-#[test]
-fn sigterm_writes_a_frame_and_a_checkpoint_and_the_run_resumes() {
-    let dir = scratch("signals_term");
+/// Starts `flem run` on a 15 s plate in a fresh scratch folder `name` (stdout and stderr
+/// piped) and waits until its output holds `frames` frames. Returns the child, the
+/// folder, the scenario and output paths, and the frame count seen.
+fn start_long_run(
+    name: &str,
+    frames: u64,
+) -> (std::process::Child, PathBuf, PathBuf, PathBuf, u64) {
+    let dir = scratch(name);
     let scenario = dir.join("plate.toml");
     std::fs::write(&scenario, plate(15.0, "")).unwrap();
     let output = dir.join("plate.h5");
@@ -61,21 +66,26 @@ fn sigterm_writes_a_frame_and_a_checkpoint_and_the_run_resumes() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait for the second frame (the first regular one).
     let started = Instant::now();
     loop {
         if let Ok(r) = H5Reader::open(&output) {
-            if r.frame_count() >= 2 {
-                break;
+            if r.frame_count() >= frames {
+                return (child, dir, scenario, output, r.frame_count());
             }
         }
         assert!(
             started.elapsed() < Duration::from_secs(60),
-            "no frame after 60 s"
+            "fewer than {frames} frames after 60 s"
         );
         assert!(child.try_wait().unwrap().is_none(), "the run ended early");
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+#[test]
+fn sigterm_writes_a_frame_and_a_checkpoint_and_the_run_resumes() {
+    // Wait for the second frame (the first regular one).
+    let (child, dir, scenario, output, _) = start_long_run("signals_term", 2);
     let status = Command::new("kill")
         .arg("-TERM")
         .arg(child.id().to_string())
@@ -244,29 +254,7 @@ fn a_checkpoint_that_cannot_be_written_stops_the_run_with_a_readable_file() {
 /// before the kill reads back whole, with the arrays of a frame of this mesh.
 #[test]
 fn sigkill_keeps_every_committed_frame_readable() {
-    let dir = scratch("signals_kill");
-    let scenario = dir.join("plate.toml");
-    std::fs::write(&scenario, plate(15.0, "")).unwrap();
-    let output = dir.join("plate.h5");
-    let mut child = flem()
-        .arg("run")
-        .arg(&scenario)
-        .arg("--quiet")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    loop {
-        if let Ok(r) = H5Reader::open(&output) {
-            if r.frame_count() >= 4 {
-                break;
-            }
-        }
-        assert!(started.elapsed() < Duration::from_secs(60), "no frames");
-        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let (mut child, _, _, output, _) = start_long_run("signals_kill", 4);
     child.kill().unwrap();
     child.wait().unwrap();
     let r = H5Reader::open(&output).unwrap();
@@ -336,28 +324,7 @@ fn disk_full_stops_the_run_and_keeps_the_file_readable() {
 /// reason, and the frames committed until then are written back to the path.
 #[test]
 fn output_removed_during_the_run_is_written_back_and_the_run_stops() {
-    let dir = scratch("signals_removed");
-    let scenario = dir.join("plate.toml");
-    std::fs::write(&scenario, plate(15.0, "")).unwrap();
-    let output = dir.join("plate.h5");
-    let child = flem()
-        .arg("run")
-        .arg(&scenario)
-        .arg("--quiet")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    let seen = loop {
-        if let Ok(r) = H5Reader::open(&output) {
-            if r.frame_count() >= 3 {
-                break r.frame_count();
-            }
-        }
-        assert!(started.elapsed() < Duration::from_secs(60), "no frames");
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let (child, _, _, output, seen) = start_long_run("signals_removed", 3);
     std::fs::remove_file(&output).unwrap();
     let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
