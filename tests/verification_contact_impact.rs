@@ -313,14 +313,7 @@ duration = 0.15
             run_all(&mut built, par, |_, _, info| contacts += info.contacts);
         });
         let (model, state) = (&built.model, &built.state);
-        let mut bits: Vec<u64> = model.nodes.group.iter().map(|&g| g as u64).collect();
-        for m in &state.motion {
-            bits.extend(m.x.iter().chain(&m.v).map(|v| v.to_bits()));
-        }
-        for s in &state.stress {
-            bits.extend(s.iter().flatten().map(|v| v.to_bits()));
-        }
-        bits.extend(state.force.iter().flatten().map(|v| v.to_bits()));
+        let bits = state_bits(model, state);
         (bits, contacts, model.groups.len() - model.n_junctions)
     };
     let (seq, c_seq, s_seq) = run(Par::Seq, 1);

@@ -195,21 +195,6 @@ fn tension_bar_separates_at_the_weak_junction() {
     assert_eq!(n_sep, 8);
 }
 
-fn bits(state: &State, model: &Model) -> Vec<u64> {
-    let mut out: Vec<u64> = model.nodes.group.iter().map(|&g| g as u64).collect();
-    for m in &state.motion {
-        out.extend(m.x.iter().chain(&m.v).map(|v| v.to_bits()));
-    }
-    for s in &state.stress {
-        out.extend(s.iter().flatten().map(|v| v.to_bits()));
-    }
-    for p in &state.points {
-        out.extend(p.iter().map(|q| q.plastic_shear_strain.to_bits()));
-    }
-    out.extend(state.force.iter().flatten().map(|v| v.to_bits()));
-    out
-}
-
 /// Plasticity and separation: 1 and 2 threads give the same bits (test 7). A plate of
 /// many element chunks, pulled apart fast enough to yield and separate in many places.
 #[test]
@@ -231,7 +216,7 @@ duration = 0.3
             .build()
             .unwrap();
         let rec = pool.install(|| run_recorded(&mut built, par));
-        (bits(&built.state, &built.model), rec.events.len())
+        (state_bits(&built.model, &built.state), rec.events.len())
     };
     let (seq, n_seq) = run(Par::Seq, 1);
     let (two, n_two) = run(Par::Rayon, 2);

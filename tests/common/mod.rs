@@ -174,3 +174,20 @@ velocity_components = "xy"
         size[0], size[1], divisions[0], divisions[1]
     )
 }
+
+/// Every number of a state that a run computes, as bits (grouping, motion, stresses,
+/// plastic strains, forces): equal vectors mean bitwise equal runs.
+pub fn state_bits(model: &Model, state: &State) -> Vec<u64> {
+    let mut out: Vec<u64> = model.nodes.group.iter().map(|&g| g as u64).collect();
+    for m in &state.motion {
+        out.extend(m.x.iter().chain(&m.v).map(|v| v.to_bits()));
+    }
+    for s in &state.stress {
+        out.extend(s.iter().flatten().map(|v| v.to_bits()));
+    }
+    for p in &state.points {
+        out.extend(p.iter().map(|q| q.plastic_shear_strain.to_bits()));
+    }
+    out.extend(state.force.iter().flatten().map(|v| v.to_bits()));
+    out
+}
