@@ -71,21 +71,36 @@ fn model_of(n: u32, mat: Material) -> (Model, State, f64) {
     (model, state, 0.8 * dt)
 }
 
+/// A group counting element-steps, 10 samples, longer for the 1M models.
+fn step_group<'a>(
+    c: &'a mut Criterion,
+    name: &str,
+    ne: u64,
+) -> criterion::BenchmarkGroup<'a, criterion::measurement::WallTime> {
+    let mut group = c.benchmark_group(name);
+    group.throughput(Throughput::Elements(ne));
+    group.warm_up_time(Duration::from_secs(1));
+    group.measurement_time(Duration::from_secs(if ne >= 1_000_000 { 6 } else { 3 }));
+    group.sample_size(10);
+    group
+}
+
+/// The step of an equilibrium stage (local damping 0.8).
+fn damped_step(dt: f64) -> StepParams {
+    StepParams {
+        dt,
+        local_damping: 0.8,
+        viscous_alpha: 0.0,
+        track_unbalanced: false,
+    }
+}
+
 fn bench_step(c: &mut Criterion) {
     for n in [100u32, 316, 1000] {
         let (model, fresh, dt) = model(n);
         let ne = model.n_elements() as u64;
-        let mut group = c.benchmark_group(format!("elastic_{ne}"));
-        group.throughput(Throughput::Elements(ne));
-        group.warm_up_time(Duration::from_secs(1));
-        group.measurement_time(Duration::from_secs(if n >= 1000 { 6 } else { 3 }));
-        group.sample_size(10);
-        let params = StepParams {
-            dt,
-            local_damping: 0.8,
-            viscous_alpha: 0.0,
-            track_unbalanced: false,
-        };
+        let mut group = step_group(c, &format!("elastic_{ne}"), ne);
+        let params = damped_step(dt);
         for par in [Par::Seq, Par::Rayon] {
             let mut solver = Solver::new(&model, par);
             // Each measurement starts from the state at rest: the junction pass alone
@@ -121,17 +136,8 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
     for n in [316u32, 1000] {
         let (model, fresh, dt) = mohr_coulomb_model(n);
         let ne = model.n_elements() as u64;
-        let mut group = c.benchmark_group(format!("mohr_coulomb_{ne}"));
-        group.throughput(Throughput::Elements(ne));
-        group.warm_up_time(Duration::from_secs(1));
-        group.measurement_time(Duration::from_secs(if n >= 1000 { 6 } else { 3 }));
-        group.sample_size(10);
-        let params = StepParams {
-            dt,
-            local_damping: 0.8,
-            viscous_alpha: 0.0,
-            track_unbalanced: false,
-        };
+        let mut group = step_group(c, &format!("mohr_coulomb_{ne}"), ne);
+        let params = damped_step(dt);
         let mut solver = Solver::new(&model, Par::Rayon);
         let mut state = fresh.clone();
         solver.prepare(&model, &mut state).unwrap();

@@ -23,11 +23,13 @@ pub struct FrameWriter {
     contacts: ContactTable,
 }
 
-/// The contacts of one step, as output columns, and the contact force per element node.
+/// The contacts of one step (kept when a frame may be written at it), and the output
+/// columns and per-element-node force made from them when the frame is written.
 #[derive(Default)]
 struct ContactTable {
-    /// The step these are of (`None`: no contact in the model, or none kept).
+    /// The step `records` are of (`None`: no contact in the model, or none kept).
     step: Option<u64>,
+    records: Vec<flem_contact::ContactRecord>,
     node: Vec<u32>,
     element: Vec<u32>,
     local: Vec<u8>,
@@ -37,6 +39,55 @@ struct ContactTable {
     sliding: Vec<u8>,
     /// Sum of the contact forces on each element node [N/m].
     force: Vec<[f64; 2]>,
+}
+
+impl ContactTable {
+    /// The columns and the contact force per element node of the kept records, on the
+    /// current configuration (the records are of this very state).
+    fn fill(&mut self, model: &Model, state: &State) {
+        self.node.clear();
+        self.element.clear();
+        self.local.clear();
+        self.point.clear();
+        self.normal_force.clear();
+        self.shear_force.clear();
+        self.sliding.clear();
+        self.force.clear();
+        self.force.resize(model.nodes.len(), [0.0; 2]);
+        for r in &self.records {
+            self.node.push(r.node);
+            self.element.push(r.element);
+            self.local.push(r.local);
+            self.point.push(r.point);
+            self.normal_force.push(r.normal_force);
+            self.shear_force.push(r.shear_force);
+            self.sliding.push(u8::from(r.sliding));
+            // The force on p, and its opposite shared by the edge's ends as eqs. (11)-(12).
+            let tangent = [r.normal[1], -r.normal[0]];
+            let f = [
+                -(r.normal_force * r.normal[0] + r.shear_force * tangent[0]),
+                -(r.normal_force * r.normal[1] + r.shear_force * tangent[1]),
+            ];
+            let (i, j) = (
+                4 * r.element as usize + r.local as usize,
+                4 * r.element as usize + (r.local as usize + 1) % 4,
+            );
+            let (xi, xj) = (
+                state.motion[model.nodes.group[i] as usize].x,
+                state.motion[model.nodes.group[j] as usize].x,
+            );
+            let len2 = (xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2);
+            let w = (((r.point[0] - xi[0]) * (xj[0] - xi[0])
+                + (r.point[1] - xi[1]) * (xj[1] - xi[1]))
+                / len2)
+                .clamp(0.0, 1.0);
+            for d in 0..2 {
+                self.force[r.node as usize][d] += f[d];
+                self.force[i][d] -= (1.0 - w) * f[d];
+                self.force[j][d] -= w * f[d];
+            }
+        }
+    }
 }
 
 /// Up to this many contacts are kept every step (so the stage-end frame has them);
@@ -64,61 +115,18 @@ impl FrameWriter {
         }
     }
 
-    /// Offers the contacts of the current state; kept when a frame may be written at
-    /// this step (see [`CONTACTS_ALWAYS_KEPT`]).
-    pub fn offer_contacts(
-        &mut self,
-        model: &Model,
-        state: &State,
-        records: &[flem_contact::ContactRecord],
-    ) {
-        if records.len() > CONTACTS_ALWAYS_KEPT && !self.due(state) {
-            return;
-        }
-        let t = &mut self.contacts;
-        t.step = Some(state.step);
-        t.node.clear();
-        t.element.clear();
-        t.local.clear();
-        t.point.clear();
-        t.normal_force.clear();
-        t.shear_force.clear();
-        t.sliding.clear();
-        t.force.clear();
-        t.force.resize(model.nodes.len(), [0.0; 2]);
-        for r in records {
-            t.node.push(r.node);
-            t.element.push(r.element);
-            t.local.push(r.local);
-            t.point.push(r.point);
-            t.normal_force.push(r.normal_force);
-            t.shear_force.push(r.shear_force);
-            t.sliding.push(u8::from(r.sliding));
-            // The force on p, and its opposite shared by the edge's ends as eqs. (11)-(12).
-            let tangent = [r.normal[1], -r.normal[0]];
-            let f = [
-                -(r.normal_force * r.normal[0] + r.shear_force * tangent[0]),
-                -(r.normal_force * r.normal[1] + r.shear_force * tangent[1]),
-            ];
-            let (i, j) = (
-                4 * r.element as usize + r.local as usize,
-                4 * r.element as usize + (r.local as usize + 1) % 4,
-            );
-            let (xi, xj) = (
-                state.motion[model.nodes.group[i] as usize].x,
-                state.motion[model.nodes.group[j] as usize].x,
-            );
-            let len2 = (xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2);
-            let w = (((r.point[0] - xi[0]) * (xj[0] - xi[0])
-                + (r.point[1] - xi[1]) * (xj[1] - xi[1]))
-                / len2)
-                .clamp(0.0, 1.0);
-            for d in 0..2 {
-                t.force[r.node as usize][d] += f[d];
-                t.force[i][d] -= (1.0 - w) * f[d];
-                t.force[j][d] -= w * f[d];
-            }
-        }
+    /// Whether the `count` contacts of this state are to be kept: a frame may be written
+    /// at this step (see [`CONTACTS_ALWAYS_KEPT`]).
+    pub fn wants_contacts(&self, state: &State, count: usize) -> bool {
+        count <= CONTACTS_ALWAYS_KEPT || self.due(state)
+    }
+
+    /// Keeps the contacts of the current state for a frame of this step (a copy; the
+    /// columns are made only when the frame is written).
+    pub fn offer_contacts(&mut self, state: &State, records: &[flem_contact::ContactRecord]) {
+        self.contacts.step = Some(state.step);
+        self.contacts.records.clear();
+        self.contacts.records.extend_from_slice(records);
     }
 
     /// Whether the regular interval asks for a frame now.
@@ -177,8 +185,11 @@ impl FrameWriter {
                 .iter()
                 .map(|p| p.iter().map(|q| q.plastic_shear_strain).sum::<f64>() / 4.0),
         );
+        let with_contacts = self.contacts.step == Some(state.step);
+        if with_contacts {
+            self.contacts.fill(model, state);
+        }
         let c = &self.contacts;
-        let with_contacts = c.step == Some(state.step);
         let n_contacts = [("n_contacts", AttrScalar::U64(c.node.len() as u64))];
         let contact_fields = [
             Field::node("contact_force", 2, FieldValues::F64(flat2(&c.force))),

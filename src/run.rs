@@ -909,13 +909,17 @@ impl StageObserver for RunObserver {
         Ok(Control::Continue)
     }
 
+    fn wants_contacts(&self, state: &State, count: usize) -> bool {
+        self.frames.wants_contacts(state, count)
+    }
+
     fn contacts(
         &mut self,
-        model: &Model,
+        _model: &Model,
         state: &State,
         records: &[flem_contact::ContactRecord],
     ) -> flem_core::stage::ObserverResult<()> {
-        self.frames.offer_contacts(model, state, records);
+        self.frames.offer_contacts(state, records);
         Ok(())
     }
 

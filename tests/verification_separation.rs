@@ -6,20 +6,28 @@ use common::*;
 use flem::core::stage::{run_stage, Control, ObserverResult, StageObserver, StepInfo};
 use flem::core::{Cause, Model, Par, SeparationEvent, Solver, State};
 
-/// Records the separation events and the mean `sxx` of the elements after every step.
+/// Records the separation events and, after every step, the time and the element
+/// stresses (the models here are a few elements).
 #[derive(Default)]
 struct Recorder {
     events: Vec<SeparationEvent>,
-    /// `(time, mean sxx, number of groups)` after every step.
-    history: Vec<(f64, f64, usize)>,
+    /// `(time, element stresses)` after every step.
+    history: Vec<(f64, Vec<[f64; 4]>)>,
+}
+
+impl Recorder {
+    /// Mean of stress component `c` over `elements`, after step `i` of the record.
+    fn mean(&self, i: usize, elements: std::ops::Range<usize>, c: usize) -> f64 {
+        let s = &self.history[i].1[elements];
+        s.iter().map(|v| v[c]).sum::<f64>() / s.len() as f64
+    }
 }
 
 impl StageObserver for Recorder {
     fn step_done(&mut self, model: &Model, state: &State, _: &StepInfo) -> ObserverResult<Control> {
         let mut s = Vec::new();
         state.element_stresses(model, &mut s);
-        let mean = s.iter().map(|v| v[0]).sum::<f64>() / s.len() as f64;
-        self.history.push((state.time, mean, model.groups.len()));
+        self.history.push((state.time, s));
         Ok(Control::Continue)
     }
     fn separated(
@@ -144,8 +152,9 @@ fn tension_bar_separates_at_the_weak_junction() {
         .iter()
         .position(|h| h.0 >= t_sep)
         .expect("no step at the separation");
-    let before = rec.history[i - 1].1;
-    let at = rec.history[i].1;
+    let n = built.model.n_elements();
+    let before = rec.mean(i - 1, 0..n, 0);
+    let at = rec.mean(i, 0..n, 0);
     println!("separation at t = {t_sep} s, bar stress {before} Pa before, {at} Pa at the step");
     assert!(
         rel(before, SIGMA_T) < 0.02,
@@ -378,53 +387,7 @@ local_damping = 0.8
 #[test]
 fn shear_row_separates_at_the_coulomb_strength() {
     let (_, _, mut built) = build(&shear_block());
-    // Record the mean stress of the weak elements (rows 2 and 3: elements 2..6) per step.
-    #[derive(Default)]
-    struct ShearRecorder {
-        events: Vec<SeparationEvent>,
-        /// `(time, mean sxy, mean syy)` of the weak elements after every step.
-        history: Vec<(f64, f64, f64)>,
-    }
-    impl StageObserver for ShearRecorder {
-        fn step_done(
-            &mut self,
-            model: &Model,
-            state: &State,
-            _: &StepInfo,
-        ) -> ObserverResult<Control> {
-            let mut s = Vec::new();
-            state.element_stresses(model, &mut s);
-            let weak = &s[2..6];
-            let n = weak.len() as f64;
-            let sxy = weak.iter().map(|v| v[2]).sum::<f64>() / n;
-            let syy = weak.iter().map(|v| v[1]).sum::<f64>() / n;
-            self.history.push((state.time, sxy, syy));
-            Ok(Control::Continue)
-        }
-        fn separated(
-            &mut self,
-            _: &Model,
-            _: &State,
-            events: &[SeparationEvent],
-        ) -> ObserverResult<()> {
-            self.events.extend_from_slice(events);
-            Ok(())
-        }
-    }
-    let mut solver = Solver::new(&built.model, Par::Rayon);
-    let mut rec = ShearRecorder::default();
-    for (i, plan) in built.stages.clone().iter().enumerate() {
-        run_stage(
-            i,
-            plan,
-            &mut built.model,
-            &mut built.state,
-            &mut solver,
-            &mut rec,
-            None,
-        )
-        .unwrap_or_else(|e| panic!("stage {i} failed: {e}"));
-    }
+    let rec = run_recorded(&mut built, Par::Rayon);
     let model = &built.model;
     let mut y_of = vec![f64::NAN; model.n_junctions];
     for (en, &j) in model.nodes.junction.iter().enumerate() {
@@ -443,7 +406,8 @@ fn shear_row_separates_at_the_coulomb_strength() {
     // The shear stress on the row the step before it separated.
     let t_sep = rec.events[0].time;
     let i = rec.history.iter().position(|h| h.0 >= t_sep).unwrap();
-    let (_, tau, syy) = rec.history[i - 1];
+    // The weak elements: rows 2 and 3, elements 2..6.
+    let (tau, syy) = (rec.mean(i - 1, 2..6, 2), rec.mean(i - 1, 2..6, 1));
     let sigma_n = -syy;
     let tau_f = SHEAR_C_WEAK + sigma_n * 30f64.to_radians().tan();
     println!(

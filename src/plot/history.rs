@@ -6,10 +6,11 @@ use std::path::PathBuf;
 use flem::io::output::H5Reader;
 use flem::FlemError;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::colormap::tick_label;
-use super::{check_figure_path, draw_error, figure_size, register_font, Fonts, Size};
+use super::{
+    check_figure_path, draw_error, figure_size, register_font, titled_canvas, Fonts, Size,
+};
 
 /// What `flem plot FILE --history NAME [--versus OTHER]` draws.
 pub(crate) struct HistoryPlot {
@@ -152,19 +153,7 @@ pub(crate) fn plot_history(reader: &H5Reader, opts: &HistoryPlot) -> Result<Stri
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
     let title = format!("{file_name}: {} versus {x_label}", opts.name);
-    let root = BitMapBackend::new(out, (width, height)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| draw_error(out, e))?;
-    let title_h = (fonts.title * 2.2) as u32;
-    let (top, body) = root.split_vertically(title_h);
-    top.draw_text(
-        &title,
-        &("sans-serif", fonts.title)
-            .into_font()
-            .color(&BLACK)
-            .pos(Pos::new(HPos::Center, VPos::Center)),
-        (width as i32 / 2, title_h as i32 / 2),
-    )
-    .map_err(|e| draw_error(out, e))?;
+    let (root, body) = titled_canvas(out, (width, height), &title, &fonts)?;
     let mut chart = ChartBuilder::on(&body)
         .margin((fonts.label * 0.8) as u32)
         .margin_right((fonts.label * 2.0) as u32)

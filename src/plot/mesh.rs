@@ -11,7 +11,8 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use super::colormap::{general, plastic_colour, tick_label, viridis};
 use super::field::{element_values, ElementValues};
 use super::{
-    check_figure_path, draw_error, figure_size, register_font, resolve_frame, Fonts, FrameSel, Size,
+    check_figure_path, draw_error, figure_size, register_font, resolve_frame, titled_canvas, Fonts,
+    FrameSel, Size,
 };
 
 /// What `flem plot FILE [--frame] [--field]` draws.
@@ -118,19 +119,7 @@ pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, 
     }
 
     let out = &opts.output;
-    let root = BitMapBackend::new(out, (width, height)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| draw_error(out, e))?;
-    let title_h = (fonts.title * 2.2) as u32;
-    let (top, body) = root.split_vertically(title_h);
-    top.draw_text(
-        &title,
-        &("sans-serif", fonts.title)
-            .into_font()
-            .color(&BLACK)
-            .pos(Pos::new(HPos::Center, VPos::Center)),
-        (width as i32 / 2, title_h as i32 / 2),
-    )
-    .map_err(|e| draw_error(out, e))?;
+    let (root, body) = titled_canvas(out, (width, height), &title, &fonts)?;
     let panel_w = match &values {
         ElementValues::Scalar { label, .. } => {
             // Room for the longest word of the label (it wraps at spaces).

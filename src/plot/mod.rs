@@ -163,6 +163,36 @@ fn check_figure_path(path: &Path) -> Result<(), FlemError> {
 }
 
 /// A drawing error, naming the figure.
+/// A drawing area of a PNG figure.
+type Canvas<'a> =
+    plotters::drawing::DrawingArea<plotters::backend::BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// A white PNG canvas of `size` with `title` centred in a band at the top; returns the
+/// whole canvas (to present it) and the area below the title.
+fn titled_canvas<'a>(
+    out: &'a Path,
+    (width, height): (u32, u32),
+    title: &str,
+    fonts: &Fonts,
+) -> Result<(Canvas<'a>, Canvas<'a>), FlemError> {
+    use plotters::prelude::*;
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    let root = BitMapBackend::new(out, (width, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_error(out, e))?;
+    let title_h = (fonts.title * 2.2) as u32;
+    let (top, body) = root.split_vertically(title_h);
+    top.draw_text(
+        title,
+        &("sans-serif", fonts.title)
+            .into_font()
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Center, VPos::Center)),
+        (width as i32 / 2, title_h as i32 / 2),
+    )
+    .map_err(|e| draw_error(out, e))?;
+    Ok((root, body))
+}
+
 fn draw_error(path: &Path, e: impl std::fmt::Display) -> FlemError {
     FlemError::Usage(format!("cannot draw {}: {e}", path.display()))
 }

@@ -15,59 +15,11 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use flem_core::{
-    solve_elastic_equilibrium, DofKind, ElasticParams, Material, Model, NodeCondition, State,
-};
+use flem_core::solve_elastic_equilibrium;
 
-fn block(n: usize) -> (Model, State) {
-    let mut points = Vec::with_capacity((n + 1) * (n + 1));
-    for j in 0..=n {
-        for i in 0..=n {
-            points.push([i as f64, j as f64]);
-        }
-    }
-    let p = |i: usize, j: usize| (j * (n + 1) + i) as u32;
-    let mut quads = Vec::with_capacity(n * n);
-    for j in 0..n {
-        for i in 0..n {
-            quads.push([p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1)]);
-        }
-    }
-    let material = Material::Elastic(ElasticParams {
-        density: 2000.0,
-        young: 1e10,
-        poisson: 0.3,
-    });
-    let mut model =
-        Model::new(&points, &quads, vec![0; quads.len()], vec![material]).expect("valid block");
-    model.gravity = [0.0, -9.81];
-    let w = n as f64;
-    let conditions = model
-        .nodes
-        .reference
-        .iter()
-        .enumerate()
-        .filter(|(_, x)| x[1] == 0.0 || x[0] == 0.0 || x[0] == w)
-        .map(|(en, x)| NodeCondition {
-            node: en as u32,
-            kind: [
-                DofKind::Fixed,
-                if x[1] == 0.0 {
-                    DofKind::Fixed
-                } else {
-                    DofKind::Free
-                },
-            ],
-            velocity: [0.0; 2],
-            curve: None,
-        })
-        .collect();
-    model
-        .set_stage_loads(conditions, vec![], vec![])
-        .expect("consistent conditions");
-    let state = State::at_rest(&model);
-    (model, state)
-}
+#[path = "../examples/support/block.rs"]
+mod block;
+use block::block;
 
 fn implicit(c: &mut Criterion) {
     let mut sizes = vec![316];
@@ -83,7 +35,7 @@ fn implicit(c: &mut Criterion) {
     for n in sizes {
         // Ten samples of one solve each fit: ~1.2 s at 100k, ~42 s at 1M (2 cores).
         group.measurement_time(Duration::from_secs(if n >= 1000 { 450 } else { 20 }));
-        let (model, at_rest) = block(n);
+        let (model, at_rest) = block(n, 1e10);
         group.bench_function(BenchmarkId::from_parameter(n * n), |b| {
             b.iter_custom(|iters| {
                 let mut total = Duration::ZERO;

@@ -118,7 +118,13 @@ impl ContactStage {
         self.stats
     }
 
-    /// The contacts of the last step, in (node, edge) order.
+    /// Number of contacts of the last step (cheap: the records are not built).
+    pub fn contact_count(&self) -> usize {
+        self.system.contact_count()
+    }
+
+    /// The contacts of the last step, in (node, edge) order (built on the first call
+    /// after a step).
     pub fn contacts(&self) -> &[ContactRecord] {
         self.system.contacts()
     }

@@ -132,8 +132,15 @@ pub trait StageObserver {
     ) -> ObserverResult<()> {
         Ok(())
     }
+    /// Whether the observer wants the `count` contacts of this state (then
+    /// [`contacts`](Self::contacts) is called with them). The default: no (building the
+    /// contact records costs a pass over the contacts).
+    fn wants_contacts(&self, _state: &State, _count: usize) -> bool {
+        false
+    }
     /// After every step of a model with contact (before `step_done`, and once at the
-    /// start of a stage, after the forces are prepared), the contacts of that state. The
+    /// start of a stage, after the forces are prepared) where
+    /// [`wants_contacts`](Self::wants_contacts) says so, the contacts of that state. The
     /// default ignores them.
     fn contacts(
         &mut self,
@@ -431,16 +438,17 @@ fn offer_contacts(
     observer: &mut dyn StageObserver,
 ) -> std::result::Result<(), RunError> {
     match solver.contact() {
-        Some(c) => observer
+        // The records are built only for an observer that wants them now.
+        Some(c) if observer.wants_contacts(state, c.contact_count()) => observer
             .contacts(model, state, c.contacts())
             .map_err(RunError::Observer),
-        None => Ok(()),
+        _ => Ok(()),
     }
 }
 
 /// Number of contacts of the solver's last step.
 fn contact_count(solver: &Solver) -> usize {
-    solver.contact().map_or(0, |c| c.contacts().len())
+    solver.contact().map_or(0, |c| c.contact_count())
 }
 
 /// Buffers of the separation check, kept for a stage.
