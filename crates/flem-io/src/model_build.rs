@@ -118,6 +118,7 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
         })
         .collect::<Result<_, _>>()?;
 
+    apply_splits(scenario, mesh, &mut model)?;
     let nodes_at = JunctionIndex::new(&model);
     let mut state = State::at_rest(&model);
     for s in &scenario.initial_stresses {
@@ -255,6 +256,46 @@ fn stage_plan(
         nodal_forces,
         pressures,
     }
+}
+
+/// `[[mesh.split]]`: at every point a split covers, the corners on each side (see
+/// [`Scenario::split_side`]) other than the first element node's become a group of their
+/// own. The junction ids stay those of the mesh points, so the output shows the point as
+/// separated.
+fn apply_splits(scenario: &Scenario, mesh: &Mesh, model: &mut Model) -> Result<(), CoreError> {
+    if scenario.mesh.splits.is_empty() {
+        return Ok(());
+    }
+    let mut points: Vec<u32> = scenario
+        .mesh
+        .splits
+        .iter()
+        .flat_map(|s| mesh.node_sets[&s.nodes.name].iter().copied())
+        .collect();
+    points.sort_unstable();
+    points.dedup();
+    let index = JunctionIndex::new(model);
+    let mut next = model.groups.len() as u32;
+    let mut sides: Vec<(u64, u32)> = Vec::new();
+    for p in points {
+        sides.clear();
+        for &en in index.of(p) {
+            let side = scenario.split_side(mesh, p, en / 4);
+            let group = match sides.iter().find(|(s, _)| *s == side) {
+                Some(&(_, g)) => g,
+                None if sides.is_empty() => model.nodes.group[en as usize],
+                None => {
+                    next += 1;
+                    next - 1
+                }
+            };
+            if sides.iter().all(|(s, _)| *s != side) {
+                sides.push((side, group));
+            }
+            model.nodes.group[en as usize] = group;
+        }
+    }
+    model.rebuild_groups()
 }
 
 /// Element nodes at each mesh point, in id order.

@@ -99,7 +99,49 @@ impl Scenario {
         src.error(span, err.to_string())
     }
 
+    /// The side of the `[[mesh.split]]`s that element `e` is on at mesh point `p`: bit
+    /// `i` set when split `i` covers `p` and `e` is in its element set. The corners at `p`
+    /// of elements on the same side stay joined; each other side is its own point.
+    pub fn split_side(&self, mesh: &Mesh, p: u32, e: u32) -> u64 {
+        let mut side = 0;
+        for (i, s) in self.mesh.splits.iter().enumerate() {
+            if mesh.node_sets[&s.nodes.name].binary_search(&p).is_ok()
+                && mesh.element_sets[&s.elements.name]
+                    .binary_search(&e)
+                    .is_ok()
+            {
+                side |= 1 << i;
+            }
+        }
+        side
+    }
+
     fn check_references(&self, src: &Src<'_>, mesh: &Mesh) -> Result<(), ScenarioError> {
+        let at_point = PointElements::new(mesh);
+        for s in &self.mesh.splits {
+            let nodes = require(src, &mesh.node_sets, SetKind::Node, &s.nodes)?;
+            let els = require(src, &mesh.element_sets, SetKind::Element, &s.elements)?;
+            let splits_some = nodes.iter().any(|&p| {
+                let inside = |e: &u32| els.binary_search(e).is_ok();
+                let of = at_point.of(p);
+                of.iter().any(inside) && !of.iter().all(inside)
+            });
+            if !splits_some {
+                let ctx = src.at(&s.elements.span).context;
+                return Err(src
+                    .error(
+                        s.elements.span.clone(),
+                        format!(
+                            "{ctx} splits nothing: at no point of node set `{}` do elements of \
+                             `{}` meet elements outside it",
+                            s.nodes.name, s.elements.name
+                        ),
+                    )
+                    .with_help(
+                        "choose points where the element set's boundary runs inside the mesh",
+                    ));
+            }
+        }
         for b in &self.boundaries {
             let nodes = require(src, &mesh.node_sets, SetKind::Node, &b.nodes)?;
             if let Some(elements) = &b.elements {
@@ -122,6 +164,7 @@ impl Scenario {
                         )
                         .with_help("choose elements that touch the node set"));
                 }
+                self.check_one_sided(src, mesh, &at_point, b, nodes, els)?;
             }
         }
         for p in &self.pressures {
@@ -151,6 +194,90 @@ impl Scenario {
             }
         }
         Ok(())
+    }
+}
+
+impl Scenario {
+    /// A condition restricted to some elements' corners must not reach the corners of other
+    /// elements: a condition moves a whole joined point, so corners it names that are joined
+    /// to corners of elements outside the set would drag those along.
+    fn check_one_sided(
+        &self,
+        src: &Src<'_>,
+        mesh: &Mesh,
+        at_point: &PointElements,
+        b: &super::spec::BoundarySpec,
+        nodes: &[u32],
+        els: &[u32],
+    ) -> Result<(), ScenarioError> {
+        let Some(elements) = &b.elements else {
+            return Ok(());
+        };
+        for &p in nodes {
+            let of = at_point.of(p);
+            let named = |e: &&u32| els.binary_search(e).is_ok();
+            for &e in of.iter().filter(named) {
+                let side = self.split_side(mesh, p, e);
+                let Some(&other) = of
+                    .iter()
+                    .find(|&o| !named(&o) && self.split_side(mesh, p, *o) == side)
+                else {
+                    continue;
+                };
+                let [x, y] = mesh.points[p as usize];
+                let ctx = src.at(&elements.span).context;
+                return Err(src
+                    .error(
+                        elements.span.clone(),
+                        format!(
+                            "{ctx} acts on the corners of elements of `{}` only, but at point \
+                             {p} ({x}, {y}) of node set `{}` element {e} (in the set) is joined \
+                             to element {other} (not in it): the condition would move both",
+                            elements.name, b.nodes.name
+                        ),
+                    )
+                    .with_help(format!(
+                        "detach the set's corners there first: [[mesh.split]] with nodes = \
+                         \"{}\" (or a node set of those points) and elements = \"{}\"; or drop \
+                         `elements` to act on the whole point",
+                        b.nodes.name, elements.name
+                    )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The elements with a corner at each mesh point, in id order.
+pub(crate) struct PointElements {
+    start: Vec<u32>,
+    elements: Vec<u32>,
+}
+
+impl PointElements {
+    pub(crate) fn new(mesh: &Mesh) -> Self {
+        let mut start = vec![0u32; mesh.points.len() + 1];
+        for el in &mesh.elements {
+            for &p in el {
+                start[p as usize + 1] += 1;
+            }
+        }
+        for p in 0..mesh.points.len() {
+            start[p + 1] += start[p];
+        }
+        let mut fill = start.clone();
+        let mut elements = vec![0; start[mesh.points.len()] as usize];
+        for (e, el) in mesh.elements.iter().enumerate() {
+            for &p in el {
+                elements[fill[p as usize] as usize] = e as u32;
+                fill[p as usize] += 1;
+            }
+        }
+        PointElements { start, elements }
+    }
+
+    pub(crate) fn of(&self, p: u32) -> &[u32] {
+        &self.elements[self.start[p as usize] as usize..self.start[p as usize + 1] as usize]
     }
 }
 

@@ -341,6 +341,29 @@ pub struct MeshTable {
     /// `[[mesh.element_set]]`: user element sets, evaluated in file order.
     #[serde(default)]
     pub element_set: Vec<S<ElementSetTable>>,
+    /// `[[mesh.split]]`: points detached at the start (after the sets are evaluated).
+    #[serde(default)]
+    pub split: Vec<S<SplitTable>>,
+}
+
+/// `[[mesh.split]]`: at each point of `nodes`, the corners of the elements of `elements`
+/// are detached from the corners of the other elements there, as if the point had
+/// separated before the run (a crack tip, the end of a pre-existing joint, or a point
+/// where a condition must act on one side only). The two sides then interact through
+/// `[contact]` like separated parts.
+///
+/// ```toml
+/// [[mesh.split]]
+/// nodes = "c"          # a node set
+/// elements = "upper"   # the elements whose corners there form their own point
+/// ```
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplitTable {
+    /// Node set: the points split.
+    pub nodes: S<String>,
+    /// Element set: the side detached from the rest at those points.
+    pub elements: S<String>,
 }
 
 /// `[[mesh.surface]]`: the material of the elements of a physical surface of `file`.

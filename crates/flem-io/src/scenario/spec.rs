@@ -73,6 +73,21 @@ pub struct MeshSpec {
     pub edge_sets: Vec<EdgeSetSpec>,
     /// User element sets, evaluated in order.
     pub element_sets: Vec<ElementSetSpec>,
+    /// Points detached at the start (`[[mesh.split]]`), in file order.
+    pub splits: Vec<SplitSpec>,
+}
+
+/// At most this many `[[mesh.split]]` sections (a point's sides are a bit mask).
+pub const MAX_SPLITS: usize = 64;
+
+/// `[[mesh.split]]`: at the points of `nodes`, the corners of the elements of `elements`
+/// are detached from the other elements' corners.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SplitSpec {
+    /// Node set: the points split.
+    pub nodes: SetRef,
+    /// Element set: the side detached.
+    pub elements: SetRef,
 }
 
 /// `[mesh] file = "..."`: a Gmsh `.msh` 4.1 mesh, with its materials.

@@ -5,11 +5,12 @@ use std::path::{Path, PathBuf};
 use super::{line_column, set_ref, Checker, Names, Result};
 use crate::mesh::{EdgeSelector, ElementSelector, NodeSelector, Shape, GLOBAL_SET_NAMES};
 use crate::scenario::schema::{
-    EdgeSetTable, ElementSetTable, Fixed, MeshTable, NodeSetTable, RegionKind, RegionTable, S,
+    EdgeSetTable, ElementSetTable, Fixed, MeshTable, NodeSetTable, RegionKind, RegionTable,
+    SplitTable, S,
 };
 use crate::scenario::spec::{
     EdgeSetSpec, ElementSetSpec, MeshFileSpec, MeshSpec, NodeSetSpec, RegionSpec, SetRef, SetSpans,
-    SetSpec, SurfaceSpec,
+    SetSpec, SplitSpec, SurfaceSpec, MAX_SPLITS,
 };
 
 impl Checker<'_> {
@@ -55,7 +56,32 @@ impl Checker<'_> {
                 .iter()
                 .map(|s| self.element_set(s))
                 .collect::<Result<_>>()?,
+            splits: self.splits(&m.split)?,
         })
+    }
+
+    /// `[[mesh.split]]`: at most [`MAX_SPLITS`] (each point's sides are told apart by a
+    /// bit per split).
+    fn splits(&self, splits: &[S<SplitTable>]) -> Result<Vec<SplitSpec>> {
+        if let Some(s) = splits.get(MAX_SPLITS) {
+            return Err(self
+                .src
+                .error(
+                    s.span(),
+                    format!("more than {MAX_SPLITS} [[mesh.split]] sections"),
+                )
+                .with_help("unite the node sets of splits with the same element set"));
+        }
+        Ok(splits
+            .iter()
+            .map(|s| {
+                let s = s.get_ref();
+                SplitSpec {
+                    nodes: set_ref(&s.nodes),
+                    elements: set_ref(&s.elements),
+                }
+            })
+            .collect())
     }
 
     /// `file`, `material` and `[[mesh.surface]]`: a mesh read from a Gmsh file.
