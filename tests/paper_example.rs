@@ -3,12 +3,14 @@
 //! the forced displacement of the upper half's left face with separation and contact.
 //!
 //! Checked against the estimates of the issue: the vertical stress on the plane y = 10 cm
-//! (`q + rho g h`, 2%), the forced displacement (1 cm to 1e-9), separations present, the
+//! (`q + rho g h`, 2%), the forced displacement (1 cm to 1e-9), node `c` moving apart from
+//! the lower element's corner it is detached from, the plane's junctions at failure, the
 //! peak push near `(c + sigma_n tan(phi)) W` (20%), contact forces never pulling and
 //! penetrations within the penalty range. The residual after the peak is *not* the
-//! frictional `sigma_n tan(phi_j) W` in this model (see the README of the example: the
-//! continuum yields through the upper half before the plane separates), so that estimate
-//! is reported, not asserted.
+//! frictional `sigma_n tan(phi_j) W` in this model, and the coarse plane does not separate
+//! (see the README of the example: the continuum yields through the upper half before a
+//! joint forms), so those are reported, not asserted. The refined model (second test)
+//! separates points, which then move individually.
 
 use std::path::Path;
 use std::process::Command;
@@ -95,10 +97,56 @@ fn paper_example_coarse_runs_and_matches_the_estimates() {
     );
     assert!((peak / peak_estimate - 1.0).abs() < 0.2);
 
-    // Separations happened, in shear or tension, and were recorded.
-    let n_sep = r.series_f64("separation/time").unwrap().len();
+    // Node c (upper element's corner at (0, 10 cm), driven) and the lower element's corner
+    // there (held in x) are detached from the start: they move individually.
+    let last = r.frame(frames - 1).unwrap();
+    let mesh = r.mesh().unwrap();
+    let disp = last.field("displacement").unwrap().data.to_f64_vec();
+    let at_c: Vec<usize> = (0..mesh.junction.len())
+        .filter(|&en| {
+            let p = &mesh.reference_position[2 * en..2 * en + 2];
+            p[0].abs() < 1e-9 && (p[1] - 0.1).abs() < 1e-9
+        })
+        .collect();
+    assert_eq!(at_c.len(), 2);
+    let (upper, lower) = if at_c[0] / 4 >= 16 {
+        (at_c[0], at_c[1])
+    } else {
+        (at_c[1], at_c[0])
+    };
+    println!(
+        "c moved ({}, {}) m, the lower corner ({}, {}) m",
+        disp[2 * upper],
+        disp[2 * upper + 1],
+        disp[2 * lower],
+        disp[2 * lower + 1]
+    );
+    assert!((disp[2 * upper] - 0.01).abs() < 1e-9);
+    assert!(disp[2 * lower].abs() < 1e-12);
+
+    // The plane is at failure: the interior junctions of y = 10 cm away from the ends carry
+    // over 90% of their Mohr-Coulomb strength (element-mean stresses of the four elements
+    // around each, as the README's table); separation needs 99.9% of it at the corners.
+    let stress = last.field("stress").unwrap().data.to_f64_vec();
+    let (c, sin_phi, cos_phi) = (9806.65, phi.sin(), phi.cos());
+    let strength_used = |jx: usize| {
+        let mut m = [0.0; 4];
+        for e in [8 + jx - 1, 8 + jx, 16 + jx - 1, 16 + jx] {
+            for k in 0..4 {
+                m[k] += 0.25 * stress[4 * e + k];
+            }
+        }
+        let (sm, tm) = (
+            0.5 * (m[0] + m[1]),
+            (0.25 * (m[0] - m[1]).powi(2) + m[2] * m[2]).sqrt(),
+        );
+        tm / (c * cos_phi - sm * sin_phi)
+    };
+    let used: Vec<f64> = (2..=5).map(strength_used).collect();
+    println!("strength used on the plane at x = 10..25 cm: {used:?}");
+    assert!(used.iter().all(|&u| u > 0.9 && u < 1.0), "{used:?}");
+    let n_sep = r.series_f64("separation/time").map_or(0, |t| t.len());
     println!("{n_sep} separations");
-    assert!(n_sep > 0);
 
     // Contacts never pull; penetrations stay within what k_n allows for the largest
     // contact force (no tunnelling): y' <= f_n / k_n to round-off.
@@ -110,6 +158,65 @@ fn paper_example_coarse_runs_and_matches_the_estimates() {
         let fnorm = fnorm.data.to_f64_vec();
         assert!(fnorm.iter().all(|&x| x >= 0.0));
         let max_f = fnorm.iter().copied().fold(0.0, f64::max);
-        assert!(max_f / 1.614e6 < 0.01, "penetration {} m", max_f / 1.614e6);
+        // Within the quarter of the depth limit (1.25 cm) that a contact may go deeper
+        // than a conflicting one before it switches (the node-c corner, README).
+        assert!(max_f / 1.614e6 < 0.004, "penetration {} m", max_f / 1.614e6);
     }
+}
+
+/// The refined model (32 x 16): points separate in the shear zone, and the element nodes
+/// of a separated point then move individually (their displacements differ).
+#[test]
+fn paper_example_fine_separates_points_that_then_move_individually() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper_example_fine");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("paper_example_fine.h5");
+    let run = Command::new(env!("CARGO_BIN_EXE_flem"))
+        .args([
+            "run",
+            "--quiet",
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/data/paper_example/paper_example_fine.toml"
+            ),
+        ])
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let r = H5Reader::open(&out).unwrap();
+    let junctions = r.series("separation/junction").unwrap().data.to_f64_vec();
+    println!("{} separations", junctions.len());
+    assert!(!junctions.is_empty());
+    let push = r.series_f64("history/push/value").unwrap();
+    let peak = push.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let sigma_n = Q + RHO * G * 0.1;
+    let peak_estimate = (9806.65 + sigma_n * 30f64.to_radians().tan()) * W;
+    println!("peak {peak} N/m = {} x estimate", peak / peak_estimate);
+    assert!((peak / peak_estimate - 1.0).abs() < 0.2);
+    // At t = 1 s, the element nodes of every separated point: the largest spread of their
+    // displacements is well above round-off.
+    let mesh = r.mesh().unwrap();
+    let last = r.frame(r.frame_count() - 1).unwrap();
+    let disp = last.field("displacement").unwrap().data.to_f64_vec();
+    let mut spread = 0.0f64;
+    for &j in &junctions {
+        let members: Vec<usize> = (0..mesh.junction.len())
+            .filter(|&en| mesh.junction[en] == j as u32)
+            .collect();
+        for &a in &members {
+            for &b in &members {
+                let d = (disp[2 * a] - disp[2 * b]).hypot(disp[2 * a + 1] - disp[2 * b + 1]);
+                spread = spread.max(d);
+            }
+        }
+    }
+    println!("largest spread of a separated point's element nodes: {spread} m");
+    assert!(spread > 1e-5, "{spread}");
 }

@@ -35,7 +35,14 @@
 //!    then least penetration `y'`; then edge order) and each is kept unless its edge is of
 //!    the same element as, or consecutive to, the edge of a pair kept already. Different
 //!    elements that are not consecutive each keep their own contact (a node in a concave
-//!    corner between two bodies is pushed by both).
+//!    corner between two bodies is pushed by both). History outranks depth only by a
+//!    quarter of the depth limit: a pair with history is ranked by `y' - depth_limit/4`.
+//!    History first keeps a node sliding along a face on it as it nears a corner where a
+//!    flush (separated) neighbour covers the element's other face, which is then nearer;
+//!    the allowance ends it for a node driven deep *along* one face after it entered
+//!    through the other at a corner (the paper's node `c`, pushed into the lower
+//!    element's side just below its top corner, went 1 cm deep through that side with
+//!    plain history first): it is then pushed out through the nearer face.
 //! 5. *Law*: `du_c = du_p - ((1 - w) du_i + w du_j)` with `w = x'/L` (eqs. 7-8), turned to
 //!    the frame; `f_n += k_n du_n`, `f_s += k_s du_s` (eq. 9). A pair seen for the first
 //!    time (no history, none handed over) starts from `f_n = k_n y'`, `f_s = 0`: for a node
@@ -259,6 +266,10 @@ const OUT_OK: u8 = 128;
 /// Pair flag (transient, reuses `OUT`'s bit once the gap is resolved): kept by step 4.
 const KEPT: u8 = 64;
 
+/// A pair with history keeps priority over a conflicting pair (step 4) until it is deeper
+/// than that one by more than this fraction of the depth limit.
+const SWITCH_DEPTH: f64 = 0.25;
+
 /// Runs of at most this many pairs keep their penetrations on the stack for step 4.
 const PEN_CACHE: usize = 32;
 
@@ -350,6 +361,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
             // them once per kept pair).
             let mut pens = [0.0f64; PEN_CACHE];
             let cached = run.len() <= PEN_CACHE;
+            let switch = SWITCH_DEPTH * inp.depth_limit;
             if cached {
                 for (pen, pr) in pens.iter_mut().zip(run.iter()) {
                     if pr.flags & TOUCH != 0 {
@@ -369,12 +381,15 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
                         inp.frame(&run[k]).normal
                     };
                     let h = has_history(&run[k]);
+                    // History first, within `SWITCH_DEPTH` (see the module docs, step 4):
+                    // compared by penetration less that allowance for a pair with history.
+                    let key = if h { pen - switch } else { pen };
                     let better = match best {
                         None => true,
-                        Some((_, bh, bp)) => (h && !bh) || (h == bh && pen < bp),
+                        Some((_, bh, bk)) => key < bk || (key == bk && h && !bh),
                     };
                     if better {
-                        best = Some((k, h, pen));
+                        best = Some((k, h, key));
                     }
                 }
                 let Some((k, _, _)) = best else { break };

@@ -479,3 +479,80 @@ fn results_are_bitwise_identical_for_any_thread_count() {
     assert_eq!(seq, run(2, true, &mut mesh));
     assert_eq!(seq, run(4, true, &mut mesh));
 }
+
+/// A node that entered an element at a corner through one face and is then driven along
+/// the other face (the paper's node `c`, pushed into the lower element's side just below
+/// its top corner) stays on the face it entered through only until it is deeper through
+/// it than through the other by a quarter of the depth limit; it is then pushed out
+/// through the nearer face. With plain history first its penetration grew with its
+/// travel (1 cm deep in the paper's example).
+#[test]
+fn a_node_driven_away_from_the_corner_it_entered_at_moves_to_the_nearer_face() {
+    let depth = 1e-3;
+    let depth_limit = 0.1; // `cfg`
+    let allowance = 0.25 * depth_limit;
+    let dx = 1e-4;
+    let mut m = Mesh::default();
+    let a = m.rect(0.0, 0.0, 1.0, 1.0);
+    // A diamond whose bottom vertex `p` is just inside `a`'s top-left corner, entered
+    // through the left face: nearer it (1e-5) than the top face (1e-3).
+    let (px, py) = (1e-5, 1.0 - depth);
+    let d = m.quad([
+        [px, py],
+        [px + 0.2, py + 0.2],
+        [px, py + 0.4],
+        [px - 0.2, py + 0.2],
+    ]);
+    let p = m.node(d, 0);
+    let mut sys = m.system(cfg(0.0, 0.0));
+    let mut force = Vec::new();
+    let mut du = vec![[0.0; 2]; m.n()];
+    step(&mut sys, &m, &du, &mut force);
+    let of_p = |sys: &ContactSystem| -> Vec<_> {
+        sys.contacts()
+            .iter()
+            .filter(|r| r.node == p)
+            .copied()
+            .collect()
+    };
+    let first = of_p(&sys);
+    assert_eq!(first.len(), 1, "{first:?}");
+    assert_eq!(
+        (first[0].element, first[0].local),
+        (a, 3),
+        "left face first"
+    );
+    let mut switched_at = None;
+    // Driven right along the top face at constant depth, to x = 0.05.
+    for s in 1..=500 {
+        du.iter_mut().for_each(|v| *v = [0.0; 2]);
+        m.translate(d, [dx, 0.0], &mut du);
+        step(&mut sys, &m, &du, &mut force);
+        let c = of_p(&sys);
+        assert_eq!(c.len(), 1, "step {s}: {c:?}");
+        let x = m.x[p as usize][0];
+        match (c[0].local, switched_at) {
+            (3, None) => {
+                // The left face, incrementally: k_n times the depth through it.
+                assert!(close(c[0].normal_force, K_N * x, 1e-9), "step {s}");
+                assert!(
+                    x <= depth + allowance + dx,
+                    "step {s}: still on the left at {x}"
+                );
+            }
+            (2, _) => {
+                switched_at.get_or_insert(x);
+                // The top face: k_n times its depth, pushed straight up.
+                assert!(close(c[0].normal_force, K_N * depth, 1e-9), "step {s}");
+                assert!(close(force[p as usize][1], K_N * depth, 1e-9));
+                assert!(force[p as usize][0].abs() < 1e-9 * K_N * depth);
+            }
+            other => panic!("step {s} at x = {x}: {other:?} {c:?}"),
+        }
+    }
+    let x = switched_at.expect("moved to the top face");
+    assert!(
+        x > depth + allowance - dx && x <= depth + allowance + dx,
+        "at {x}"
+    );
+}
