@@ -12,9 +12,9 @@
 //! joint forms), so those are reported, not asserted. The refined model (second test)
 //! separates points, which then move individually.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
 
+use common::run_shipped;
 use flem::io::output::H5Reader;
 
 const Q: f64 = 25987.6;
@@ -24,27 +24,10 @@ const W: f64 = 0.4;
 
 #[test]
 fn paper_example_coarse_runs_and_matches_the_estimates() {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper_example");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = dir.join("paper_example.h5");
-    let run = Command::new(env!("CARGO_BIN_EXE_flem"))
-        .args([
-            "run",
-            concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/data/paper_example/paper_example.toml"
-            ),
-        ])
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
-    let log = String::from_utf8_lossy(&run.stdout).to_string();
-    assert!(
-        run.status.success(),
-        "{log}{}",
-        String::from_utf8_lossy(&run.stderr)
+    let (out, log) = run_shipped(
+        "data/paper_example/paper_example.toml",
+        "paper_example",
+        &[],
     );
     assert!(
         log.contains("stage `load`") && log.contains(": done"),
@@ -168,27 +151,10 @@ fn paper_example_coarse_runs_and_matches_the_estimates() {
 /// of a separated point then move individually (their displacements differ).
 #[test]
 fn paper_example_fine_separates_points_that_then_move_individually() {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paper_example_fine");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = dir.join("paper_example_fine.h5");
-    let run = Command::new(env!("CARGO_BIN_EXE_flem"))
-        .args([
-            "run",
-            "--quiet",
-            concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/data/paper_example/paper_example_fine.toml"
-            ),
-        ])
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    let (out, _) = run_shipped(
+        "data/paper_example/paper_example_fine.toml",
+        "paper_example_fine",
+        &["--quiet"],
     );
     let r = H5Reader::open(&out).unwrap();
     let junctions = r.series("separation/junction").unwrap().data.to_f64_vec();

@@ -2,30 +2,13 @@
 //! equilibrium with the self-weight stress: at the foot of the right side, under the
 //! 15 m of soil of the crest, `syy` is close to `-rho g d` of the deepest element.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
+
+use common::run_shipped;
 
 #[test]
 fn shipped_slope_runs_to_equilibrium() {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("shipped_slope");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = dir.join("slope.h5");
-    let run = Command::new(env!("CARGO_BIN_EXE_flem"))
-        .args([
-            "run",
-            concat!(env!("CARGO_MANIFEST_DIR"), "/data/slope/slope.toml"),
-        ])
-        .arg("-o")
-        .arg(&out)
-        .arg("--quiet")
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let (out, _) = run_shipped("data/slope/slope.toml", "shipped_slope", &["--quiet"]);
     let reader = flem::io::output::H5Reader::open(&out).unwrap();
     let last = reader.frame(reader.frame_count() - 1).unwrap();
     let stress = last.field("stress").unwrap().data.to_f64_vec();

@@ -191,3 +191,29 @@ pub fn state_bits(model: &Model, state: &State) -> Vec<u64> {
     out.extend(state.force.iter().flatten().map(|v| v.to_bits()));
     out
 }
+
+/// Runs a shipped scenario (`data/...`, relative to the repository) through the program
+/// into a fresh folder `name` of the test temporary directory, with `extra` arguments;
+/// panics with its error output unless it succeeds. Returns the output file and the log.
+pub fn run_shipped(scenario: &str, name: &str, extra: &[&str]) -> (std::path::PathBuf, String) {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = Path::new(scenario).file_stem().unwrap().to_string_lossy();
+    let out = dir.join(format!("{file}.h5"));
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_flem"))
+        .arg("run")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join(scenario))
+        .arg("-o")
+        .arg(&out)
+        .args(extra)
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&run.stdout).to_string();
+    assert!(
+        run.status.success(),
+        "{log}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    (out, log)
+}
