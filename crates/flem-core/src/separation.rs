@@ -186,12 +186,15 @@ struct Criterion {
 
 /// Stress of element `e` at its corner `k` (area-weighted mean of the three
 /// sub-triangles that contain the corner), on the current configuration.
+#[inline]
 pub fn corner_stress(model: &Model, state: &State, e: usize, k: usize) -> Stress {
     let area2 = triangle_geometry(&state.corners(model, e)).area2;
     corner_stress_with(&area2, &state.stress[e], k)
 }
 
-/// [`corner_stress`] from the element's (doubled) sub-triangle areas.
+/// [`corner_stress`] from the element's (doubled) sub-triangle areas (inlined into the
+/// dense check's element pass, which evaluates every corner).
+#[inline(always)]
 fn corner_stress_with(area2: &[f64; 4], stress: &[Stress; 4], k: usize) -> Stress {
     let tris = CORNER_TRIANGLES[k];
     let total: f64 = tris.iter().map(|&t| area2[t]).sum();
@@ -208,21 +211,12 @@ fn corner_stress_with(area2: &[f64; 4], stress: &[Stress; 4], k: usize) -> Stres
 }
 
 /// Stress of node group `g`: the mean of its element nodes' corner stresses (eq. 4).
+#[inline]
 pub fn group_stress(model: &Model, state: &State, g: usize) -> Stress {
-    group_stress_with(model, state, g, None)
-}
-
-/// [`group_stress`], with the sub-triangle areas of every element precomputed (`area2`)
-/// or computed here (`None`).
-fn group_stress_with(model: &Model, state: &State, g: usize, area2: Option<&[[f64; 4]]>) -> Stress {
     let members = model.groups.members_of(g);
     let mut s = [0.0; 4];
     for &en in members {
-        let (e, k) = (en as usize / 4, en as usize % 4);
-        let c = match area2 {
-            Some(a) => corner_stress_with(&a[e], &state.stress[e], k),
-            None => corner_stress(model, state, e, k),
-        };
+        let c = corner_stress(model, state, en as usize / 4, en as usize % 4);
         for (acc, v) in s.iter_mut().zip(c) {
             *acc += v;
         }
@@ -460,17 +454,25 @@ pub struct CheckScratch {
     causes: Vec<u8>,
     /// Per group: whether it is a candidate (marks instead of a sort of the corners).
     marked: Vec<bool>,
-    /// Per element: doubled sub-triangle areas, when most elements are candidates.
-    area2: Vec<[f64; 4]>,
+    /// Per element node of a band's elements (dense check): its corner stress.
+    corner: Vec<Stress>,
+    /// Per element of a band (dense check): whether it is flagged.
+    flagged: Vec<bool>,
     /// Per material: its criterion when constant (see [`constant_criterion`]).
     constant: Vec<Option<Criterion>>,
 }
 
-/// Above this fraction of flagged elements the sub-triangle areas of every element are
-/// computed once, in parallel, before the groups are evaluated: each element's geometry
-/// is then gathered once instead of once per corner (4 times). Below it the few
-/// candidates compute their own (a pass over every element would cost more than they).
+/// Above this fraction of flagged elements every group is a candidate and the corner
+/// stresses of every element are computed once, in element order, before the groups sum
+/// them (see the dense branch of [`check_separation_with`]). Below it the few candidates
+/// compute their own (a pass over every element would cost more than they).
 const DENSE_FRACTION: f64 = 0.125;
+
+/// Groups per band of the dense check: the band's corner stresses (about 128 bytes per
+/// element, some 2 MB at this size) stay in cache from the element pass to the group pass,
+/// while a mesh row (1000 elements at 1M) computed twice at each band's edge costs a few
+/// per cent.
+const DENSE_BAND: usize = 16384;
 
 /// [`check_separation`] with reusable buffers. The criterion of every candidate is
 /// evaluated in parallel (each writes only its own slot); the events are then collected
@@ -485,7 +487,8 @@ pub fn check_separation_with(
         candidates,
         causes,
         marked,
-        area2,
+        corner,
+        flagged: flag,
         constant,
     } = scratch;
     out.clear();
@@ -522,14 +525,77 @@ pub fn check_separation_with(
         return;
     }
     let dense = flagged as f64 > DENSE_FRACTION * model.n_elements() as f64;
+    constant.clear();
+    constant.extend((0..n_mat).map(|m| constant_criterion(model, m)));
+    let constant = constant.as_slice();
     if dense {
-        (0..model.n_elements())
-            .into_par_iter()
-            .map(|e| triangle_geometry(&state.corners(model, e)).area2)
-            .collect_into_vec(area2);
-        // Most groups are candidates: take them all, each checks its own members in the
-        // parallel pass below (no sequential marking pass).
-        candidates.extend(0..model.groups.len() as u32);
+        // Most groups are candidates: take them all, each checks its own members, in
+        // bands of consecutive groups. Per band, one parallel pass in element order writes
+        // the corner stress of every element node of the band's elements (each element's
+        // geometry and stresses read once, in memory order, instead of once per corner in
+        // group order), then the band's groups sum 32 bytes per element node. The band
+        // keeps those corner stresses in cache between the two passes (a whole-mesh array
+        // of them, 128 bytes per element, would go to memory and back: the check is bound
+        // by memory traffic at 1M elements). Elements shared by two bands are computed
+        // twice (the same values); a mesh numbered without locality makes a band's element
+        // range large, which costs time and scratch, never correctness.
+        let ng = model.groups.len();
+        causes.clear();
+        causes.resize(ng, 0);
+        let gs = &model.groups;
+        for (b, band) in causes.chunks_mut(DENSE_BAND).enumerate() {
+            let g0 = b * DENSE_BAND;
+            let ms = &gs.members[gs.start[g0] as usize..gs.start[g0 + band.len()] as usize];
+            let (lo, hi) = ms.iter().fold((u32::MAX, 0), |(lo, hi), &en| {
+                (lo.min(en / 4), hi.max(en / 4))
+            });
+            if lo > hi {
+                continue; // no members (the causes stay 0)
+            }
+            let (lo, n) = (lo as usize, (hi - lo) as usize + 1);
+            // Grown to the largest band, then reused: no allocation once grown.
+            if corner.len() < 4 * n {
+                corner.resize(4 * n, [0.0; 4]);
+                flag.resize(n, false);
+            }
+            corner[..4 * n]
+                .par_chunks_mut(4)
+                .zip(flag[..n].par_iter_mut())
+                .enumerate()
+                .with_min_len(256)
+                .for_each(|(i, (c, f))| {
+                    let e = lo + i;
+                    *f = is_flagged(e);
+                    let area2 = triangle_geometry(&state.corners(model, e)).area2;
+                    for (k, ck) in c.iter_mut().enumerate() {
+                        *ck = corner_stress_with(&area2, &state.stress[e], k);
+                    }
+                });
+            let (corner, flag) = (&corner[..4 * n], &flag[..n]);
+            band.par_iter_mut()
+                .enumerate()
+                .with_min_len(256)
+                .for_each(|(i, cause)| {
+                    let g = g0 + i;
+                    let members = gs.members_of(g);
+                    *cause = 0;
+                    if !members.iter().any(|&en| flag[en as usize / 4 - lo]) {
+                        return;
+                    }
+                    let Some(cr) = group_criterion_with(model, state, g, constant) else {
+                        return;
+                    };
+                    // The sum of [`group_stress`], in the same order (same result).
+                    let mut s = [0.0; 4];
+                    for &en in members {
+                        for (acc, v) in s.iter_mut().zip(corner[en as usize - 4 * lo]) {
+                            *acc += v;
+                        }
+                    }
+                    let m = members.len() as f64;
+                    *cause = trigger(&cr, &s.map(|v| v / m)).map_or(0, |c| c as u8);
+                });
+        }
     } else {
         if marked.len() != model.groups.len() {
             marked.clear();
@@ -547,34 +613,22 @@ pub fn check_separation_with(
                 *m = false;
             }
         }
+        candidates
+            .par_iter()
+            .map(|&g| {
+                let g = g as usize;
+                group_criterion_with(model, state, g, constant)
+                    .and_then(|cr| trigger(&cr, &group_stress(model, state, g)))
+                    .map_or(0, |c| c as u8)
+            })
+            .collect_into_vec(causes);
     }
-    let areas = dense.then_some(area2.as_slice());
-    constant.clear();
-    constant.extend((0..n_mat).map(|m| constant_criterion(model, m)));
-    let constant = constant.as_slice();
-    candidates
-        .par_iter()
-        .map(|&g| {
-            let g = g as usize;
-            if dense
-                && !model
-                    .groups
-                    .members_of(g)
-                    .iter()
-                    .any(|&en| is_flagged(en as usize / 4))
-            {
-                return 0;
-            }
-            group_criterion_with(model, state, g, constant)
-                .and_then(|cr| trigger(&cr, &group_stress_with(model, state, g, areas)))
-                .map_or(0, |c| c as u8)
-        })
-        .collect_into_vec(causes);
-    for (&g, &code) in candidates.iter().zip(causes.iter()) {
+    // `causes` is per group (dense) or per candidate, in id order either way.
+    for (i, &code) in causes.iter().enumerate() {
         if code == 0 {
             continue;
         }
-        let g = g as usize;
+        let g = if dense { i } else { candidates[i] as usize };
         // Only the (rare) groups that separate are evaluated again, for the plane.
         let Some(cr) = group_criterion(model, state, g) else {
             continue;
@@ -817,6 +871,69 @@ mod tests {
         below[1] = s_m + shrink * (stress[1] - s_m);
         below[2] *= shrink;
         assert!(separate(&mut model, &mut state, below).is_empty());
+    }
+
+    /// The dense check (bands of groups, corner stresses computed per band) finds exactly
+    /// the groups that [`group_trigger`] finds one by one, across several bands, with
+    /// stresses near the cut-off (some groups separate, most do not) and distorted
+    /// elements (unequal sub-triangle areas).
+    #[test]
+    fn dense_check_matches_the_group_by_group_trigger() {
+        let (nx, ny) = (200u32, 100u32);
+        let mut points = Vec::new();
+        for j in 0..=ny {
+            for i in 0..=nx {
+                let shift = 0.2 * (((i * 7 + j * 13) % 5) as f64 / 5.0 - 0.4);
+                points.push([i as f64 + shift, j as f64 - shift]);
+            }
+        }
+        let mut elements = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                let p = j * (nx + 1) + i;
+                elements.push([p, p + 1, p + nx + 2, p + nx + 1]);
+            }
+        }
+        let mc = Material::MohrCoulomb(MohrCoulombParams {
+            elastic: ElasticParams {
+                density: 2000.0,
+                young: 1e8,
+                poisson: 0.3,
+            },
+            cohesion: 1e4,
+            friction_angle: 30f64.to_radians(),
+            dilation_angle: 0.0,
+            tension_cutoff: Some(5e3),
+            softening: None,
+        });
+        let ne = elements.len();
+        let model = Model::new(&points, &elements, vec![0; ne], vec![mc]).unwrap();
+        assert!(model.groups.len() > 16384, "several bands");
+        let mut state = State::at_rest(&model);
+        for (e, (s, p)) in state.stress.iter_mut().zip(&mut state.plastic).enumerate() {
+            for (t, st) in s.iter_mut().enumerate() {
+                let f = 0.994 + 0.01 * (((e * 31 + t * 17) % 11) as f64 / 10.0);
+                *st = [5e3 * f, 0.0, 0.0, 1.5e3];
+            }
+            *p = if e % 7 == 0 { [0; 4] } else { [1; 4] };
+        }
+        let mut events = Vec::new();
+        check_separation(&model, &state, &mut events);
+        let expected: Vec<(u32, Cause)> = (0..model.groups.len())
+            .filter_map(|g| {
+                let any = model
+                    .groups
+                    .members_of(g)
+                    .iter()
+                    .any(|&en| state.plastic[en as usize / 4] != [0; 4]);
+                let cause = group_trigger(&model, &state, g)?;
+                any.then_some((g as u32, cause))
+            })
+            .collect();
+        let got: Vec<(u32, Cause)> = events.iter().map(|e| (e.group, e.cause)).collect();
+        let n = expected.len();
+        assert!(n > 50 && n < model.groups.len() / 2, "{n}");
+        assert_eq!(got, expected);
     }
 
     #[test]
