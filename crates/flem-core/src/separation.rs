@@ -210,6 +210,25 @@ fn corner_stress_with(area2: &[f64; 4], stress: &[Stress; 4], k: usize) -> Stres
     s
 }
 
+/// The four corner stresses of an element, each with exactly the arithmetic of
+/// [`corner_stress_with`] (same operations, same order: the same bits); the four
+/// reciprocals are taken together, which lets them share vector divisions.
+#[inline(always)]
+fn corner_stresses(area2: &[f64; 4], stress: &[Stress; 4]) -> [Stress; 4] {
+    let total = CORNER_TRIANGLES.map(|tris| tris.iter().map(|&t| area2[t]).sum::<f64>());
+    let inv_total = total.map(|t| 1.0 / t);
+    let mut out = [[0.0; 4]; 4];
+    for ((s, tris), inv) in out.iter_mut().zip(CORNER_TRIANGLES).zip(inv_total) {
+        for t in tris {
+            let w = area2[t] * inv;
+            for (acc, v) in s.iter_mut().zip(stress[t]) {
+                *acc += w * v;
+            }
+        }
+    }
+    out
+}
+
 /// Stress of node group `g`: the mean of its element nodes' corner stresses (eq. 4).
 #[inline]
 pub fn group_stress(model: &Model, state: &State, g: usize) -> Stress {
@@ -468,11 +487,15 @@ pub struct CheckScratch {
 /// compute their own (a pass over every element would cost more than they).
 const DENSE_FRACTION: f64 = 0.125;
 
-/// Groups per band of the dense check: the band's corner stresses (about 128 bytes per
-/// element, some 2 MB at this size) stay in cache from the element pass to the group pass,
-/// while a mesh row (1000 elements at 1M) computed twice at each band's edge costs a few
-/// per cent.
-const DENSE_BAND: usize = 16384;
+/// Groups per band of the dense check. Each band costs two parallel passes, each ending
+/// in a join that waits for the slowest thread; on a shared 2-core machine those waits
+/// outweighed keeping the corner stresses in cache (1M elements, all flagged, separate
+/// criterion runs under like load: 48 ms with bands of 16384 groups, about 2 MB of corner
+/// stresses; 74 ms with 2048; 39 ms with 65536; 37 ms with 262144). So few large bands:
+/// the scratch (128 bytes per element of a band, 34 MB here) is about the size of the
+/// per-element areas it replaces at 1M, and a mesh row computed twice at each band's edge
+/// costs well under 1%.
+const DENSE_BAND: usize = 262144;
 
 /// [`check_separation`] with reusable buffers. The criterion of every candidate is
 /// evaluated in parallel (each writes only its own slot); the events are then collected
@@ -533,10 +556,8 @@ pub fn check_separation_with(
         // bands of consecutive groups. Per band, one parallel pass in element order writes
         // the corner stress of every element node of the band's elements (each element's
         // geometry and stresses read once, in memory order, instead of once per corner in
-        // group order), then the band's groups sum 32 bytes per element node. The band
-        // keeps those corner stresses in cache between the two passes (a whole-mesh array
-        // of them, 128 bytes per element, would go to memory and back: the check is bound
-        // by memory traffic at 1M elements). Elements shared by two bands are computed
+        // group order), then the band's groups sum 32 bytes per element node. Bands bound
+        // the scratch (see [`DENSE_BAND`]). Elements shared by two bands are computed
         // twice (the same values); a mesh numbered without locality makes a band's element
         // range large, which costs time and scratch, never correctness.
         let ng = model.groups.len();
@@ -567,9 +588,7 @@ pub fn check_separation_with(
                     let e = lo + i;
                     *f = is_flagged(e);
                     let area2 = triangle_geometry(&state.corners(model, e)).area2;
-                    for (k, ck) in c.iter_mut().enumerate() {
-                        *ck = corner_stress_with(&area2, &state.stress[e], k);
-                    }
+                    c.copy_from_slice(&corner_stresses(&area2, &state.stress[e]));
                 });
             let (corner, flag) = (&corner[..4 * n], &flag[..n]);
             band.par_iter_mut()
@@ -871,6 +890,22 @@ mod tests {
         below[1] = s_m + shrink * (stress[1] - s_m);
         below[2] *= shrink;
         assert!(separate(&mut model, &mut state, below).is_empty());
+    }
+
+    #[test]
+    fn corner_stresses_are_those_of_each_corner() {
+        let area2 = [0.7, 1.3, 0.9, 1.1];
+        let stress = [
+            [1.1e3, -2.3e3, 0.7e3, 0.3],
+            [-4.1e3, 2.9e3, -1.7e3, 5.5],
+            [3.3e3, 1.9e3, 2.1e3, -0.1],
+            [0.9e3, -0.2e3, -3.7e3, 1e-3],
+        ];
+        let all = corner_stresses(&area2, &stress);
+        for (k, c) in all.iter().enumerate() {
+            let one = corner_stress_with(&area2, &stress, k);
+            assert_eq!(c.map(f64::to_bits), one.map(f64::to_bits), "corner {k}");
+        }
     }
 
     /// The dense check (bands of groups, corner stresses computed per band) finds exactly
