@@ -914,7 +914,8 @@ mod tests {
     /// elements (unequal sub-triangle areas).
     #[test]
     fn dense_check_matches_the_group_by_group_trigger() {
-        let (nx, ny) = (200u32, 100u32);
+        // More groups than one band holds: the band boundaries are crossed.
+        let (nx, ny) = (600u32, 450u32);
         let mut points = Vec::new();
         for j in 0..=ny {
             for i in 0..=nx {
@@ -943,7 +944,7 @@ mod tests {
         });
         let ne = elements.len();
         let model = Model::new(&points, &elements, vec![0; ne], vec![mc]).unwrap();
-        assert!(model.groups.len() > 16384, "several bands");
+        assert!(model.groups.len() > DENSE_BAND, "two bands");
         let mut state = State::at_rest(&model);
         for (e, (s, p)) in state.stress.iter_mut().zip(&mut state.plastic).enumerate() {
             for (t, st) in s.iter_mut().enumerate() {
