@@ -12,7 +12,8 @@ use flem_core::stage::{
 use flem_core::{Model, Par, Solver, State};
 use flem_io::model_build::{build_model, BuiltModel};
 use flem_io::output::{
-    ArrayData, Field, FieldValues, FileHeader, FrameData, H5Reader, H5Writer, MeshData, OutputError,
+    ArrayData, Field, FieldArray, FieldValues, FileHeader, FrameData, H5Reader, H5Writer, MeshData,
+    OutputError,
 };
 use flem_io::scenario::Scenario;
 
@@ -305,16 +306,7 @@ fn reopen_output(
     let copy = || -> Result<H5Writer, OutputError> {
         let old = H5Reader::open(&backup)?;
         let mesh = old.mesh()?;
-        let extra: Vec<Field<'_>> = mesh
-            .extra
-            .values()
-            .map(|f| Field {
-                name: &f.name,
-                center: f.center,
-                components: f.components(),
-                values: f.data.as_values(),
-            })
-            .collect();
+        let extra: Vec<Field<'_>> = mesh.extra.values().map(FieldArray::as_field).collect();
         let mut data = mesh.as_data();
         data.extra = &extra;
         let mut writer = H5Writer::create(
@@ -327,16 +319,7 @@ fn reopen_output(
         )?;
         for i in 0..ck.frames {
             let frame = old.frame(i)?;
-            let fields: Vec<Field<'_>> = frame
-                .fields
-                .values()
-                .map(|f| Field {
-                    name: &f.name,
-                    center: f.center,
-                    components: f.components(),
-                    values: f.data.as_values(),
-                })
-                .collect();
+            let fields: Vec<Field<'_>> = frame.fields.values().map(FieldArray::as_field).collect();
             let attrs: Vec<(&str, _)> = frame
                 .attrs
                 .iter()

@@ -283,15 +283,18 @@ fn apply_splits(scenario: &Scenario, mesh: &Mesh, model: &mut Model) -> Result<(
             let side = scenario.split_side(mesh, p, en / 4);
             let group = match sides.iter().find(|(s, _)| *s == side) {
                 Some(&(_, g)) => g,
-                None if sides.is_empty() => model.nodes.group[en as usize],
                 None => {
-                    next += 1;
-                    next - 1
+                    // The first side keeps the point's group; each further one a new id.
+                    let g = if sides.is_empty() {
+                        model.nodes.group[en as usize]
+                    } else {
+                        next += 1;
+                        next - 1
+                    };
+                    sides.push((side, g));
+                    g
                 }
             };
-            if sides.iter().all(|(s, _)| *s != side) {
-                sides.push((side, group));
-            }
             model.nodes.group[en as usize] = group;
         }
     }

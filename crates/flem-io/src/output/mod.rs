@@ -517,6 +517,16 @@ impl FieldArray {
             .get(1..)
             .map_or(1, |d| d.iter().product::<u64>() as usize)
     }
+
+    /// The array as a [`Field`] to write again (copying a file).
+    pub fn as_field(&self) -> Field<'_> {
+        Field {
+            name: &self.name,
+            center: self.center,
+            components: self.components(),
+            values: self.data.as_values(),
+        }
+    }
 }
 
 /// The root attributes of a file, read back.

@@ -102,7 +102,7 @@ impl Scenario {
     /// The side of the `[[mesh.split]]`s that element `e` is on at mesh point `p`: bit
     /// `i` set when split `i` covers `p` and `e` is in its element set. The corners at `p`
     /// of elements on the same side stay joined; each other side is its own point.
-    pub fn split_side(&self, mesh: &Mesh, p: u32, e: u32) -> u64 {
+    pub(crate) fn split_side(&self, mesh: &Mesh, p: u32, e: u32) -> u64 {
         let mut side = 0;
         for (i, s) in self.mesh.splits.iter().enumerate() {
             if mesh.node_sets[&s.nodes.name].binary_search(&p).is_ok()
