@@ -3,7 +3,8 @@
 //! (`Par::Seq`) and parallel (`Par::Rayon` on the global pool; set RAYON_NUM_THREADS).
 //!
 //! Criterion's throughput is in elements, so "elem/s" reads as element-steps per second.
-//! Also the Mohr-Coulomb step and the separation check at 100k and 1M elements.
+//! Also the Mohr-Coulomb step and the separation check at 100k and 1M elements, at rest
+//! and with every element yielding (`mohr_coulomb_sheared_*`).
 //! Run: `cargo bench --bench step` (add `-- 1000000` style filters to pick a size).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
@@ -162,7 +163,70 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
             })
         });
         group.finish();
+
+        // The worst case measured on a state that is really in it: every sub-triangle
+        // yielding in shear now, so the step runs the return mapping everywhere (the step
+        // at rest above takes the elastic branch) and the check evaluates every group.
+        let (model, mut state, dt) = sheared_model(n);
+        let mut group = step_group(c, &format!("mohr_coulomb_sheared_{ne}"), ne);
+        let params = StepParams {
+            local_damping: 0.0,
+            ..damped_step(dt)
+        };
+        let mut solver = Solver::new(&model, Par::Rayon);
+        solver.prepare(&model, &mut state).unwrap();
+        let shear_now = |state: &State| {
+            state.plastic.iter().flatten().filter(|&&p| p == 1).count() as f64
+                / (4 * state.plastic.len()) as f64
+        };
+        while shear_now(&state) < 1.0 {
+            solver.step(&model, &mut state, &params).unwrap();
+        }
+        group.bench_function("step/Rayon", |b| {
+            b.iter(|| solver.step(&model, &mut state, &params).unwrap())
+        });
+        assert_eq!(shear_now(&state), 1.0, "every sub-triangle yields now");
+        group.bench_function("separation_check", |b| {
+            b.iter(|| {
+                check_separation_with(&model, &state, &mut scratch, &mut events);
+                assert!(events.is_empty());
+            })
+        });
+        group.finish();
     }
+}
+
+/// The Mohr-Coulomb rectangle with every node driven in pure shear along axes at
+/// 11.25 degrees to the mesh (no gravity), so that every sub-triangle reaches the yield
+/// surface within about a hundred steps and then yields at every step (perfect
+/// plasticity). The bond is given 1.02 times the element's cohesion: every group is
+/// evaluated (given bond values are checked everywhere), each within 2 % of its bond, so
+/// none is cleared by the check's bound without the square root (the inclined axes make
+/// that bound its loosest) and none separates, however long the bench runs.
+fn sheared_model(n: u32) -> (Model, State, f64) {
+    let (mut model, state, dt) = mohr_coulomb_model(n);
+    model.gravity = [0.0, 0.0];
+    for p in model.separation.iter_mut().flatten() {
+        p.cohesion = Some(1.02e4);
+    }
+    // Yield (tau = c cos(phi) = 8.7 kPa at E = 1e8) needs a shear strain of about 2e-4:
+    // 2e-6 per step reaches it in about a hundred steps. Velocity gradient
+    // r [[cos 2a, sin 2a], [sin 2a, -cos 2a]]: pure shear, principal axes at a.
+    let rate = 2e-6 / dt;
+    let (s2, c2) = (2.0 * 11.25f64.to_radians()).sin_cos();
+    let conditions = (0..model.nodes.len())
+        .map(|en| {
+            let [x, y] = model.nodes.reference[en];
+            NodeCondition {
+                node: en as u32,
+                kind: [DofKind::Velocity; 2],
+                velocity: [rate * (c2 * x + s2 * y), rate * (s2 * x - c2 * y)],
+                curve: None,
+            }
+        })
+        .collect();
+    model.set_stage_loads(conditions, vec![], vec![]).unwrap();
+    (model, state, dt)
 }
 
 criterion_group!(benches, bench_step, bench_mohr_coulomb);

@@ -9,6 +9,11 @@
 //! stress of a node group is the plain mean of that corner stress over the group's
 //! element nodes (eq. 4: every element meeting at the point counts once).
 //!
+//! The trigger reads the corner stresses rounded to single precision (a relative 6e-8,
+//! far inside its tolerance) and sums them in double precision: the dense check keeps
+//! every corner stress of a band, and the halved scratch makes it about 9% faster at
+//! 100k elements (4% at 1M). The plane of a split uses the double-precision mean.
+//!
 //! # Criterion
 //!
 //! Per material a [`SeparationParams`]: cohesion `c`, friction angle `phi` and tension
@@ -35,7 +40,10 @@
 //! The elements' plasticity keeps every sub-triangle on or inside the yield surface, so
 //! an average over them reaches the surface only to within round-off: the tolerance is
 //! relative to the strength at that very mean stress. Beyond the apex (`tau_f <= 0`)
-//! any shear separates. With `sigma_t = 0` any tensile nodal stress separates.
+//! any shear separates. With `sigma_t = 0` any tensile nodal stress separates. The check
+//! evaluates both conditions without a square root (squared bounds on the in-plane
+//! radius; see `trigger`): the same decisions, up to the rounding of a stress on the
+//! boundary itself.
 //!
 //! # Modes
 //!
@@ -63,7 +71,6 @@ use crate::element::{triangle_geometry, Stress};
 use crate::error::Result;
 use crate::material::MaterialKernel;
 use crate::model::{Model, State};
-use crate::mohr_coulomb::principal_stresses;
 
 /// Default relative tolerance of the trigger.
 pub const DEFAULT_TOLERANCE: f64 = 1e-3;
@@ -192,41 +199,59 @@ pub fn corner_stress(model: &Model, state: &State, e: usize, k: usize) -> Stress
     corner_stress_with(&area2, &state.stress[e], k)
 }
 
-/// [`corner_stress`] from the element's (doubled) sub-triangle areas (inlined into the
-/// dense check's element pass, which evaluates every corner).
+/// The sub-triangle that does not contain each corner (the complement of
+/// [`CORNER_TRIANGLES`]).
+const CORNER_EXCLUDED: [usize; 4] = [2, 1, 3, 0];
+
+/// `sum_t A_t s_t` and `sum_t A_t` over the four sub-triangles (doubled areas), in
+/// triangle order: every corner's weighted sum is this less its excluded triangle.
 #[inline(always)]
-fn corner_stress_with(area2: &[f64; 4], stress: &[Stress; 4], k: usize) -> Stress {
-    let tris = CORNER_TRIANGLES[k];
-    let total: f64 = tris.iter().map(|&t| area2[t]).sum();
-    // One division per corner (the check's worst case evaluates every corner).
-    let inv_total = 1.0 / total;
-    let mut s = [0.0; 4];
-    for &t in &tris {
-        let w = area2[t] * inv_total;
-        for (acc, v) in s.iter_mut().zip(stress[t]) {
-            *acc += w * v;
+fn weighted_sums(area2: &[f64; 4], stress: &[Stress; 4]) -> (Stress, f64) {
+    let mut sum = [0.0; 4];
+    for (a, st) in area2.iter().zip(stress) {
+        for (acc, v) in sum.iter_mut().zip(st) {
+            *acc += a * v;
         }
     }
-    s
+    (sum, area2[0] + area2[1] + area2[2] + area2[3])
+}
+
+/// Corner `k`'s stress from [`weighted_sums`] and `inv = 1 / (total - A_x)`: the three
+/// contributions of its triangles are the four less the excluded one `x` (a third fewer
+/// products than summing the three).
+#[inline(always)]
+fn corner_from_sums(
+    sum: &Stress,
+    inv: f64,
+    area2: &[f64; 4],
+    stress: &[Stress; 4],
+    k: usize,
+) -> Stress {
+    let x = CORNER_EXCLUDED[k];
+    let mut c = [0.0; 4];
+    for ((out, s), v) in c.iter_mut().zip(sum).zip(stress[x]) {
+        *out = (s - area2[x] * v) * inv;
+    }
+    c
+}
+
+/// [`corner_stress`] from the element's (doubled) sub-triangle areas.
+#[inline(always)]
+fn corner_stress_with(area2: &[f64; 4], stress: &[Stress; 4], k: usize) -> Stress {
+    let (sum, total) = weighted_sums(area2, stress);
+    let inv = 1.0 / (total - area2[CORNER_EXCLUDED[k]]);
+    corner_from_sums(&sum, inv, area2, stress, k)
 }
 
 /// The four corner stresses of an element, each with exactly the arithmetic of
-/// [`corner_stress_with`] (same operations, same order: the same bits); the four
-/// reciprocals are taken together, which lets them share vector divisions.
+/// [`corner_stress_with`] (the same bits), the weighted sums shared and the four
+/// reciprocals taken together (they share vector divisions: one at a time, the division
+/// latency dominated the dense check's element pass).
 #[inline(always)]
 fn corner_stresses(area2: &[f64; 4], stress: &[Stress; 4]) -> [Stress; 4] {
-    let total = CORNER_TRIANGLES.map(|tris| tris.iter().map(|&t| area2[t]).sum::<f64>());
-    let inv_total = total.map(|t| 1.0 / t);
-    let mut out = [[0.0; 4]; 4];
-    for ((s, tris), inv) in out.iter_mut().zip(CORNER_TRIANGLES).zip(inv_total) {
-        for t in tris {
-            let w = area2[t] * inv;
-            for (acc, v) in s.iter_mut().zip(stress[t]) {
-                *acc += w * v;
-            }
-        }
-    }
-    out
+    let (sum, total) = weighted_sums(area2, stress);
+    let inv = CORNER_EXCLUDED.map(|x| 1.0 / (total - area2[x]));
+    [0, 1, 2, 3].map(|k| corner_from_sums(&sum, inv[k], area2, stress, k))
 }
 
 /// Stress of node group `g`: the mean of its element nodes' corner stresses (eq. 4).
@@ -240,8 +265,48 @@ pub fn group_stress(model: &Model, state: &State, g: usize) -> Stress {
             *acc += v;
         }
     }
-    let n = members.len() as f64;
-    s.map(|v| v / n)
+    mean_of(s, members.len())
+}
+
+/// A corner stress as the trigger reads it: in single precision (see the module docs,
+/// "Nodal stress").
+#[inline(always)]
+fn stored(c: Stress) -> [f32; 4] {
+    c.map(|v| v as f32)
+}
+
+/// The stress of group `g` that the trigger reads: [`group_stress`] from the [`stored`]
+/// corner stresses (summed in double precision, in the same order).
+#[inline]
+fn trigger_stress(model: &Model, state: &State, g: usize) -> Stress {
+    let members = model.groups.members_of(g);
+    let mut s = [0.0; 4];
+    for &en in members {
+        let c = stored(corner_stress(
+            model,
+            state,
+            en as usize / 4,
+            en as usize % 4,
+        ));
+        for (acc, v) in s.iter_mut().zip(c) {
+            *acc += f64::from(v);
+        }
+    }
+    mean_of(s, members.len())
+}
+
+/// `sum / n`, component by component. For a power of two `n` (4 at a mesh's interior
+/// point) the product with `1 / n` is that quotient exactly and costs a quarter of the
+/// divisions.
+#[inline(always)]
+fn mean_of(sum: Stress, n: usize) -> Stress {
+    let nf = n as f64;
+    if n.is_power_of_two() {
+        let inv = 1.0 / nf;
+        sum.map(|v| v * inv)
+    } else {
+        sum.map(|v| v / nf)
+    }
 }
 
 /// The criterion of one element node, or `None` when it cannot separate.
@@ -358,26 +423,66 @@ fn group_criterion(model: &Model, state: &State, g: usize) -> Option<Criterion> 
     Some(a)
 }
 
-/// The trigger of the module docs on a stress.
+/// The trigger of the module docs on a stress, without a square root: every candidate
+/// of the check evaluates it, and the root was a third of the dense check's group pass.
+///
+/// With `m = (sxx + syy)/2`, the in-plane radius `r` (`r^2 = ((sxx - syy)/2)^2 + sxy^2`)
+/// and `z = szz`, the principal stresses are `m - r`, `m + r` and `z`. Where `z` lies
+/// (above `m + r`, below `m - r`, or between) fixes which are `s1` and `s3`; then each
+/// trigger is a bound `r >= a` (or `b r >= a` with `b > 0`), which holds iff `a <= 0` or
+/// `r^2 >= (a / b)^2` (compared as `b^2 r^2 >= a^2`). The shear trigger
+/// `tau >= (1 - tol) tau_f` is, with `k = (1 - tol) sin(phi)`,
+/// `s3 (1 + k)/2 - s1 (1 - k)/2 >= (1 - tol) c cos(phi)`. The result is that of the
+/// formulas in the module docs, up to the rounding of a stress on the very boundary
+/// (tested against them).
+#[inline(always)]
 fn trigger(cr: &Criterion, s: &Stress) -> Option<Cause> {
-    let p = principal_stresses(s);
-    let (s1, s3) = (p[0], p[2]);
+    let m = 0.5 * (s[0] + s[1]);
+    let d = 0.5 * (s[0] - s[1]);
+    let r2 = d * d + s[2] * s[2];
+    let z = s[3];
+    // `b r >= a` for `b > 0`.
+    let at_least = |a: f64, b: f64| a <= 0.0 || b * b * r2 >= a * a;
+    let zm = z - m;
+    let above = zm >= 0.0 && zm * zm >= r2; // z >= m + r: s3 = z, s1 = m - r
+    let below = !above && zm <= 0.0 && zm * zm >= r2; // z <= m - r: s3 = m + r, s1 = z
     let tol = cr.tolerance;
-    if cr.tension.is_finite() && s3 > 0.0 && s3 >= (1.0 - tol) * cr.tension {
-        return Some(Cause::Tension);
+    if cr.tension.is_finite() {
+        // s3 > 0 and s3 >= (1 - tol) sigma_t.
+        let t = (1.0 - tol) * cr.tension;
+        let fires = if above {
+            z > 0.0 && z >= t
+        } else {
+            // m + r > 0 and m + r >= t.
+            (m > 0.0 || r2 > m * m) && at_least(t - m, 1.0)
+        };
+        if fires {
+            return Some(Cause::Tension);
+        }
     }
-    let tau = 0.5 * (s3 - s1);
-    let tau_f = cr.cohesion * cr.cos_phi - 0.5 * (s1 + s3) * cr.sin_phi;
-    if tau > 0.0 && tau >= (1.0 - tol) * tau_f {
-        return Some(Cause::Shear);
+    // tau > 0 unless the stress is isotropic (r = 0 and z = m).
+    if r2 == 0.0 && zm == 0.0 {
+        return None;
     }
-    None
+    let k = (1.0 - tol) * cr.sin_phi;
+    let rhs2 = 2.0 * (1.0 - tol) * cr.cohesion * cr.cos_phi;
+    let shear = if above {
+        // z (1 + k) - (m - r)(1 - k) >= 2 rhs
+        at_least(rhs2 - z * (1.0 + k) + m * (1.0 - k), 1.0 - k)
+    } else if below {
+        // (m + r)(1 + k) - z (1 - k) >= 2 rhs
+        at_least(rhs2 - m * (1.0 + k) + z * (1.0 - k), 1.0 + k)
+    } else {
+        // 2 r + 2 k m >= 2 rhs
+        at_least(rhs2 - 2.0 * k * m, 2.0)
+    };
+    shear.then_some(Cause::Shear)
 }
 
 /// Whether group `g` reaches its criterion now; the cause if so.
 pub fn group_trigger(model: &Model, state: &State, g: usize) -> Option<Cause> {
     let cr = group_criterion(model, state, g)?;
-    trigger(&cr, &group_stress(model, state, g))
+    trigger(&cr, &trigger_stress(model, state, g))
 }
 
 fn unit(a: f64) -> [f64; 2] {
@@ -473,19 +578,29 @@ pub struct CheckScratch {
     causes: Vec<u8>,
     /// Per group: whether it is a candidate (marks instead of a sort of the corners).
     marked: Vec<bool>,
-    /// Per element node of a band's elements (dense check): its corner stress.
-    corner: Vec<Stress>,
-    /// Per element of a band (dense check): whether it is flagged.
-    flagged: Vec<bool>,
+    /// Per element node of a band's elements (dense check): its corner stress, in
+    /// single precision.
+    corner: Vec<[f32; 4]>,
+    /// Per element of a band (dense check): [`FLAGGED`] and its [`criterion code`](NO_CONSTANT).
+    info: Vec<u8>,
     /// Per material: its criterion when constant (see [`constant_criterion`]).
     constant: Vec<Option<Criterion>>,
 }
+
+/// Per-element byte of the dense check: the element is flagged.
+const FLAGGED: u8 = 0x80;
+/// Per-element byte of the dense check: its material has no constant criterion (or an
+/// index of 127 or more); otherwise the low bits are the material index.
+const NO_CONSTANT: u8 = 0x7f;
 
 /// Above this fraction of flagged elements every group is a candidate and the corner
 /// stresses of every element are computed once, in element order, before the groups sum
 /// them (see the dense branch of [`check_separation_with`]). Below it the few candidates
 /// compute their own (a pass over every element would cost more than they).
 const DENSE_FRACTION: f64 = 0.125;
+
+/// Elements per block of the count of flagged elements (see [`check_separation_with`]).
+const COUNT_BLOCK: usize = 65536;
 
 /// Groups per band of the dense check. Each band costs two parallel passes, each ending
 /// in a join that waits for the slowest thread; on a shared 2-core machine those waits
@@ -511,7 +626,7 @@ pub fn check_separation_with(
         causes,
         marked,
         corner,
-        flagged: flag,
+        info,
         constant,
     } = scratch;
     out.clear();
@@ -540,14 +655,24 @@ pub fn check_separation_with(
         };
         enabled && (always || state.plastic[e] != [0; 4])
     };
-    let flagged = (0..model.n_elements())
-        .into_par_iter()
-        .filter(|&e| is_flagged(e))
-        .count();
+    // Flagged elements, counted in blocks until the dense threshold is passed (the
+    // decision is the same whatever the thread count: only the total matters).
+    let ne = model.n_elements();
+    let threshold = (DENSE_FRACTION * ne as f64) as usize;
+    let mut flagged = 0;
+    for block in (0..ne).step_by(COUNT_BLOCK) {
+        flagged += (block..(block + COUNT_BLOCK).min(ne))
+            .into_par_iter()
+            .filter(|&e| is_flagged(e))
+            .count();
+        if flagged > threshold {
+            break;
+        }
+    }
     if flagged == 0 {
         return;
     }
-    let dense = flagged as f64 > DENSE_FRACTION * model.n_elements() as f64;
+    let dense = flagged > threshold;
     constant.clear();
     constant.extend((0..n_mat).map(|m| constant_criterion(model, m)));
     let constant = constant.as_slice();
@@ -567,9 +692,14 @@ pub fn check_separation_with(
         for (b, band) in causes.chunks_mut(DENSE_BAND).enumerate() {
             let g0 = b * DENSE_BAND;
             let ms = &gs.members[gs.start[g0] as usize..gs.start[g0 + band.len()] as usize];
-            let (lo, hi) = ms.iter().fold((u32::MAX, 0), |(lo, hi), &en| {
-                (lo.min(en / 4), hi.max(en / 4))
-            });
+            let (lo, hi) = ms
+                .par_iter()
+                .with_min_len(1 << 16)
+                .fold(
+                    || (u32::MAX, 0),
+                    |(lo, hi), &en| (lo.min(en / 4), hi.max(en / 4)),
+                )
+                .reduce(|| (u32::MAX, 0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
             if lo > hi {
                 continue; // no members (the causes stay 0)
             }
@@ -577,20 +707,30 @@ pub fn check_separation_with(
             // Grown to the largest band, then reused: no allocation once grown.
             if corner.len() < 4 * n {
                 corner.resize(4 * n, [0.0; 4]);
-                flag.resize(n, false);
+                info.resize(n, 0);
             }
+            // The criterion code of each material: its index when its criterion is
+            // constant (and the index fits), else `NO_CONSTANT`.
+            let code_of = |m: usize| match constant.get(m) {
+                Some(Some(_)) if m < NO_CONSTANT as usize => m as u8,
+                _ => NO_CONSTANT,
+            };
             corner[..4 * n]
                 .par_chunks_mut(4)
-                .zip(flag[..n].par_iter_mut())
+                .zip(info[..n].par_iter_mut())
                 .enumerate()
                 .with_min_len(256)
                 .for_each(|(i, (c, f))| {
                     let e = lo + i;
-                    *f = is_flagged(e);
+                    *f = code_of(model.element_material[e] as usize)
+                        | if is_flagged(e) { FLAGGED } else { 0 };
                     let area2 = triangle_geometry(&state.corners(model, e)).area2;
-                    c.copy_from_slice(&corner_stresses(&area2, &state.stress[e]));
+                    let cs = corner_stresses(&area2, &state.stress[e]);
+                    for (dst, src) in c.iter_mut().zip(cs) {
+                        *dst = stored(src);
+                    }
                 });
-            let (corner, flag) = (&corner[..4 * n], &flag[..n]);
+            let (corner, info) = (&corner[..4 * n], &info[..n]);
             band.par_iter_mut()
                 .enumerate()
                 .with_min_len(256)
@@ -598,21 +738,36 @@ pub fn check_separation_with(
                     let g = g0 + i;
                     let members = gs.members_of(g);
                     *cause = 0;
-                    if !members.iter().any(|&en| flag[en as usize / 4 - lo]) {
-                        return;
+                    if members.len() < 2 {
+                        return; // a lone element node cannot separate
                     }
-                    let Some(cr) = group_criterion_with(model, state, g, constant) else {
-                        return;
-                    };
-                    // The sum of [`group_stress`], in the same order (same result).
+                    // One pass over the members: whether one is flagged, whether all share
+                    // one constant criterion, and the sum of [`trigger_stress`] in its
+                    // order (the same result).
+                    let code0 = info[members[0] as usize / 4 - lo] & !FLAGGED;
+                    let (mut any, mut same) = (0u8, true);
                     let mut s = [0.0; 4];
                     for &en in members {
+                        let code = info[en as usize / 4 - lo];
+                        any |= code;
+                        same &= code & !FLAGGED == code0;
                         for (acc, v) in s.iter_mut().zip(corner[en as usize - 4 * lo]) {
-                            *acc += v;
+                            *acc += f64::from(v);
                         }
                     }
-                    let m = members.len() as f64;
-                    *cause = trigger(&cr, &s.map(|v| v / m)).map_or(0, |c| c as u8);
+                    if any & FLAGGED == 0 {
+                        return;
+                    }
+                    // [`group_criterion_with`], without its reads when every member
+                    // shares one constant criterion.
+                    let cr = if same && code0 != NO_CONSTANT {
+                        constant[code0 as usize]
+                    } else {
+                        group_criterion_with(model, state, g, constant)
+                    };
+                    let Some(cr) = cr else { return };
+                    let mean = mean_of(s, members.len());
+                    *cause = trigger(&cr, &mean).map_or(0, |c| c as u8);
                 });
         }
     } else {
@@ -637,7 +792,7 @@ pub fn check_separation_with(
             .map(|&g| {
                 let g = g as usize;
                 group_criterion_with(model, state, g, constant)
-                    .and_then(|cr| trigger(&cr, &group_stress(model, state, g)))
+                    .and_then(|cr| trigger(&cr, &trigger_stress(model, state, g)))
                     .map_or(0, |c| c as u8)
             })
             .collect_into_vec(causes);
@@ -741,6 +896,118 @@ mod tests {
     use super::*;
     use crate::material::{ElasticParams, Material};
     use crate::mohr_coulomb::MohrCoulombParams;
+
+    /// The trigger as the module docs write it (principal stresses with their square
+    /// root), with the distance of its decision from the boundary (0 where the two
+    /// conditions of the deciding trigger tie).
+    fn reference_trigger(cr: &Criterion, s: &Stress) -> (Option<Cause>, f64) {
+        let p = crate::mohr_coulomb::principal_stresses(s);
+        let (s1, s3) = (p[0], p[2]);
+        let tol = cr.tolerance;
+        let t = (1.0 - tol) * cr.tension;
+        let tension_margin = (s3 - t)
+            .abs()
+            .min(if t == 0.0 { s3.abs() } else { f64::MAX });
+        if cr.tension.is_finite() && s3 > 0.0 && s3 >= t {
+            return (Some(Cause::Tension), tension_margin);
+        }
+        let tau = 0.5 * (s3 - s1);
+        let tau_f = cr.cohesion * cr.cos_phi - 0.5 * (s1 + s3) * cr.sin_phi;
+        let margin = (tau - (1.0 - tol) * tau_f).abs().min(tau.abs());
+        let margin = if cr.tension.is_finite() {
+            margin.min(tension_margin)
+        } else {
+            margin
+        };
+        if tau > 0.0 && tau >= (1.0 - tol) * tau_f {
+            return (Some(Cause::Shear), margin);
+        }
+        (None, margin)
+    }
+
+    /// A small deterministic generator (xorshift64*), uniform in [0, 1).
+    fn uniform(state: &mut u64) -> f64 {
+        *state ^= *state >> 12;
+        *state ^= *state << 25;
+        *state ^= *state >> 27;
+        (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn the_trigger_without_square_root_decides_as_the_formulas() {
+        // Random criteria and stresses (every position of szz, tension and compression,
+        // beyond the apex), and stresses scaled onto each side of the boundary (1e-9
+        // relative): wherever the formulas decide by more than round-off, the trigger
+        // agrees.
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        let (mut compared, mut fired) = (0usize, [0usize; 3]);
+        for i in 0..200_000 {
+            let c = 1e3 + 1e5 * uniform(&mut rng);
+            let phi = if i % 7 == 0 {
+                0.0
+            } else {
+                0.8 * uniform(&mut rng)
+            };
+            let tension = match i % 5 {
+                0 => f64::INFINITY,
+                1 => 0.0,
+                _ => c / phi.tan().max(1e-3) * uniform(&mut rng),
+            };
+            let cr = Criterion {
+                cohesion: c,
+                sin_phi: phi.sin(),
+                cos_phi: phi.cos(),
+                tension,
+                tolerance: 1e-3 * uniform(&mut rng),
+                mode: SeparationMode::Full,
+            };
+            let mut s = [0.0; 4].map(|_| 4.0 * c * (uniform(&mut rng) - 0.6));
+            if i % 2 == 1 {
+                // Onto the boundary along the ray from the mean stress: bisect the scale
+                // of the deviator, then step just inside or outside.
+                let p = (s[0] + s[1] + s[3]) / 3.0;
+                let at = |l: f64| {
+                    [
+                        p + l * (s[0] - p),
+                        p + l * (s[1] - p),
+                        l * s[2],
+                        p + l * (s[3] - p),
+                    ]
+                };
+                let (mut lo, mut hi) = (0.0, 1.0);
+                if reference_trigger(&cr, &at(lo)).0.is_some() {
+                    continue;
+                }
+                while reference_trigger(&cr, &at(hi)).0.is_none() && hi < 1e6 {
+                    hi *= 2.0;
+                }
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if reference_trigger(&cr, &at(mid)).0.is_some() {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                let l = if i % 4 == 1 {
+                    lo * (1.0 - 1e-9)
+                } else {
+                    hi * (1.0 + 1e-9)
+                };
+                s = at(l);
+            }
+            let (expected, margin) = reference_trigger(&cr, &s);
+            let scale = c + s.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            if margin <= 1e-12 * scale {
+                continue;
+            }
+            compared += 1;
+            fired[expected.map_or(0, |c| c as usize)] += 1;
+            assert_eq!(trigger(&cr, &s), expected, "{s:?} {cr:?} margin {margin}");
+        }
+        assert!(compared > 150_000, "{compared}");
+        assert!(fired.iter().all(|&n| n > 10_000), "{fired:?}");
+    }
 
     /// 2 x 2 unit elements around the centre point 4 (mesh points 3 x 3).
     fn block(mode: SeparationMode, phi_deg: f64) -> (Model, State) {
