@@ -606,8 +606,8 @@ const COUNT_BLOCK: usize = 65536;
 /// in a join that waits for the slowest thread; on a shared 2-core machine those waits
 /// outweighed keeping the corner stresses in cache (1M elements, all flagged, separate
 /// criterion runs under like load, double-precision corners: 48 ms with bands of 16384
-/// groups; 74 ms with 2048; 39 ms with 65536; 37 ms with 262144; 36 ms with all 1M in
-/// one band, with the current check). So few large bands:
+/// groups; 74 ms with 2048; 39 ms with 65536; 37 ms with 262144; all 1M in one band was
+/// then within 1% of 262144). So few large bands:
 /// the scratch (64 bytes per element of a band, 17 MB here) is less than the
 /// per-element areas it replaces at 1M, and a mesh row computed twice at each band's edge
 /// costs well under 1%.
