@@ -153,6 +153,20 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
         group.bench_function("separation_check_elastic", |b| {
             b.iter(|| check_separation_with(&model, &state, &mut scratch, &mut events))
         });
+        // Part of the model yielding: a band of whole rows (yielding zones are
+        // contiguous), a quarter and a half of the elements.
+        for percent in [25usize, 50] {
+            let yielding = model.n_elements() * percent / 100;
+            for (e, p) in state.plastic.iter_mut().enumerate() {
+                *p = if e < yielding { [1; 4] } else { [0; 4] };
+            }
+            group.bench_function(format!("separation_check_{percent}pct_yielding"), |b| {
+                b.iter(|| {
+                    check_separation_with(&model, &state, &mut scratch, &mut events);
+                    assert!(events.is_empty());
+                })
+            });
+        }
         for p in &mut state.plastic {
             *p = [1; 4];
         }

@@ -603,15 +603,15 @@ const DENSE_FRACTION: f64 = 0.125;
 const COUNT_BLOCK: usize = 65536;
 
 /// Groups per band of the dense check. Each band costs two parallel passes, each ending
-/// in a join that waits for the slowest thread; on a shared 2-core machine those waits
-/// outweighed keeping the corner stresses in cache (1M elements, all flagged, separate
-/// criterion runs under like load, double-precision corners: 48 ms with bands of 16384
-/// groups; 74 ms with 2048; 39 ms with 65536; 37 ms with 262144; all 1M in one band was
-/// then within 1% of 262144). So few large bands:
-/// the scratch (64 bytes per element of a band, 17 MB here) is less than the
-/// per-element areas it replaces at 1M, and a mesh row computed twice at each band's edge
-/// costs well under 1%.
-const DENSE_BAND: usize = 262144;
+/// in a join that waits for the slowest thread, and a band without a flagged element is
+/// skipped. Measured at 1M elements, every element flagged, this project's shared 2-core
+/// machine: with double-precision corners, 74 ms with bands of 2048 groups, 48 with
+/// 16384, 39 with 65536, 37 with 262144 (the joins outweighed the cache); with the
+/// current check (single-precision corners, about 4 MB of scratch per band here), 27.7 ms
+/// with 65536 against 30.9 ms with 262144, and a quarter of the model yielding costs
+/// 10.5 ms instead of all 27.7 (100k elements: 1.9 against 3.0 ms). A mesh row computed
+/// twice at each band's edge costs about 1%.
+const DENSE_BAND: usize = 65536;
 
 /// [`check_separation`] with reusable buffers. The criterion of every candidate is
 /// evaluated in parallel (each writes only its own slot); the events are then collected
@@ -705,6 +705,11 @@ pub fn check_separation_with(
                 continue; // no members (the causes stay 0)
             }
             let (lo, n) = (lo as usize, (hi - lo) as usize + 1);
+            // A band whose elements have none flagged has no candidate (its causes stay
+            // 0): a yielding zone that fills some bands costs only those.
+            if !(lo..lo + n).into_par_iter().any(is_flagged) {
+                continue;
+            }
             // Grown to the largest band, then reused: no allocation once grown.
             if corner.len() < 4 * n {
                 corner.resize(4 * n, [0.0; 4]);
@@ -1182,7 +1187,8 @@ mod tests {
     /// elements (unequal sub-triangle areas).
     #[test]
     fn dense_check_matches_the_group_by_group_trigger() {
-        // More groups than one band holds: the band boundaries are crossed.
+        // More groups than one band holds: the band boundaries are crossed, and bands
+        // without a flagged element are skipped.
         let (nx, ny) = (600u32, 450u32);
         let mut points = Vec::new();
         for j in 0..=ny {
@@ -1219,7 +1225,13 @@ mod tests {
                 let f = 0.994 + 0.01 * (((e * 31 + t * 17) % 11) as f64 / 10.0);
                 *st = [5e3 * f, 0.0, 0.0, 1.5e3];
             }
-            *p = if e % 7 == 0 { [0; 4] } else { [1; 4] };
+            // Flagged only below row 140: the bands above have none (skipped), yet more
+            // than the dense fraction of the model is flagged.
+            *p = if e % 7 == 0 || e >= 140 * nx as usize {
+                [0; 4]
+            } else {
+                [1; 4]
+            };
         }
         let mut events = Vec::new();
         check_separation(&model, &state, &mut events);
