@@ -257,15 +257,7 @@ fn corner_stresses(area2: &[f64; 4], stress: &[Stress; 4]) -> [Stress; 4] {
 /// Stress of node group `g`: the mean of its element nodes' corner stresses (eq. 4).
 #[inline]
 pub fn group_stress(model: &Model, state: &State, g: usize) -> Stress {
-    let members = model.groups.members_of(g);
-    let mut s = [0.0; 4];
-    for &en in members {
-        let c = corner_stress(model, state, en as usize / 4, en as usize % 4);
-        for (acc, v) in s.iter_mut().zip(c) {
-            *acc += v;
-        }
-    }
-    mean_of(s, members.len())
+    corner_mean(model, state, g, |c| c)
 }
 
 /// A corner stress as the trigger reads it: in single precision (see the module docs,
@@ -279,17 +271,24 @@ fn stored(c: Stress) -> [f32; 4] {
 /// corner stresses (summed in double precision, in the same order).
 #[inline]
 fn trigger_stress(model: &Model, state: &State, g: usize) -> Stress {
+    corner_mean(model, state, g, |c| stored(c).map(f64::from))
+}
+
+/// The mean over group `g`'s element nodes, in member order, of their corner stresses
+/// as `read` gives them.
+#[inline(always)]
+fn corner_mean(model: &Model, state: &State, g: usize, read: impl Fn(Stress) -> Stress) -> Stress {
     let members = model.groups.members_of(g);
     let mut s = [0.0; 4];
     for &en in members {
-        let c = stored(corner_stress(
+        let c = read(corner_stress(
             model,
             state,
             en as usize / 4,
             en as usize % 4,
         ));
         for (acc, v) in s.iter_mut().zip(c) {
-            *acc += f64::from(v);
+            *acc += v;
         }
     }
     mean_of(s, members.len())
