@@ -3,8 +3,9 @@
 //! (`Par::Seq`) and parallel (`Par::Rayon` on the global pool; set RAYON_NUM_THREADS).
 //!
 //! Criterion's throughput is in elements, so "elem/s" reads as element-steps per second.
-//! Also the Mohr-Coulomb step and the separation check at 100k and 1M elements, at rest
-//! and with every element yielding (`mohr_coulomb_sheared_*`).
+//! Also the Mohr-Coulomb step and the separation check at 100k and 1M elements, at rest,
+//! with every element yielding (`mohr_coulomb_sheared_*`) and with a scattered quarter
+//! of them yielding (`mohr_coulomb_scattered_*`).
 //! Run: `cargo bench --bench step` (add `-- 1000000` style filters to pick a size).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
@@ -30,32 +31,38 @@ fn model(n: u32) -> (Model, State, f64) {
 
 /// The same rectangle of a Mohr-Coulomb material (separation on by default).
 fn mohr_coulomb_model(n: u32) -> (Model, State, f64) {
-    model_of(
-        n,
-        Material::MohrCoulomb(MohrCoulombParams {
-            elastic: ElasticParams {
-                density: 2000.0,
-                young: 1e8,
-                poisson: 0.3,
-            },
-            cohesion: 1e4,
-            friction_angle: 30f64.to_radians(),
-            dilation_angle: 0.0,
-            tension_cutoff: None,
-            softening: None,
-        }),
-    )
+    model_of(n, mohr_coulomb(1e4))
+}
+
+/// A Mohr-Coulomb material of cohesion `c` (E = 1e8, phi = 30 degrees, perfectly plastic).
+fn mohr_coulomb(c: f64) -> Material {
+    Material::MohrCoulomb(MohrCoulombParams {
+        elastic: ElasticParams {
+            density: 2000.0,
+            young: 1e8,
+            poisson: 0.3,
+        },
+        cohesion: c,
+        friction_angle: 30f64.to_radians(),
+        dilation_angle: 0.0,
+        tension_cutoff: None,
+        softening: None,
+    })
 }
 
 fn model_of(n: u32, mat: Material) -> (Model, State, f64) {
+    model_of_materials(n, vec![mat], |_| 0)
+}
+
+/// The rectangle with element `e` of material `material_of(e)`.
+fn model_of_materials(
+    n: u32,
+    materials: Vec<Material>,
+    material_of: impl Fn(usize) -> u32,
+) -> (Model, State, f64) {
     let mesh = flem::io::mesh::rectangle("bench", [0.0, 0.0], [n as f64, n as f64], n, n).unwrap();
-    let mut model = Model::new(
-        &mesh.points,
-        &mesh.elements,
-        vec![0; mesh.elements.len()],
-        vec![mat],
-    )
-    .unwrap();
+    let ids = (0..mesh.elements.len()).map(material_of).collect();
+    let mut model = Model::new(&mesh.points, &mesh.elements, ids, materials).unwrap();
     model.gravity = [0.0, -9.81];
     let base = (0..model.nodes.len())
         .filter(|&en| model.nodes.reference[en][1] == 0.0)
@@ -181,32 +188,42 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
         // The worst case measured on a state that is really in it: every sub-triangle
         // yielding in shear now, so the step runs the return mapping everywhere (the step
         // at rest above takes the elastic branch) and the check evaluates every group.
-        let (model, mut state, dt) = sheared_model(n);
-        let mut group = step_group(c, &format!("mohr_coulomb_sheared_{ne}"), ne);
-        let params = StepParams {
-            local_damping: 0.0,
-            ..damped_step(dt)
-        };
-        let mut solver = Solver::new(&model, Par::Rayon);
-        solver.prepare(&model, &mut state).unwrap();
-        let shear_now = |state: &State| {
-            state.plastic.iter().flatten().filter(|&&p| p == 1).count() as f64
-                / (4 * state.plastic.len()) as f64
-        };
-        while shear_now(&state) < 1.0 {
-            solver.step(&model, &mut state, &params).unwrap();
+        // And on a random strength field (`scattered_model`): a quarter of the elements
+        // yielding, scattered over the whole model.
+        for (name, (model, mut state, dt)) in [
+            ("sheared", sheared_model(n)),
+            ("scattered", scattered_model(n)),
+        ] {
+            let mut group = step_group(c, &format!("mohr_coulomb_{name}_{ne}"), ne);
+            let params = StepParams {
+                local_damping: 0.0,
+                ..damped_step(dt)
+            };
+            let mut solver = Solver::new(&model, Par::Rayon);
+            solver.prepare(&model, &mut state).unwrap();
+            // Sub-triangles yielding in shear now, and those of the weak material.
+            let shear_now =
+                |state: &State| state.plastic.iter().flatten().filter(|&&p| p == 1).count();
+            let weak = 4 * model.element_material.iter().filter(|&&m| m == 0).count();
+            while shear_now(&state) < weak {
+                solver.step(&model, &mut state, &params).unwrap();
+            }
+            group.bench_function("step/Rayon", |b| {
+                b.iter(|| solver.step(&model, &mut state, &params).unwrap())
+            });
+            assert_eq!(
+                shear_now(&state),
+                weak,
+                "the weak sub-triangles yield, only they"
+            );
+            group.bench_function("separation_check", |b| {
+                b.iter(|| {
+                    check_separation_with(&model, &state, &mut scratch, &mut events);
+                    assert!(events.is_empty());
+                })
+            });
+            group.finish();
         }
-        group.bench_function("step/Rayon", |b| {
-            b.iter(|| solver.step(&model, &mut state, &params).unwrap())
-        });
-        assert_eq!(shear_now(&state), 1.0, "every sub-triangle yields now");
-        group.bench_function("separation_check", |b| {
-            b.iter(|| {
-                check_separation_with(&model, &state, &mut scratch, &mut events);
-                assert!(events.is_empty());
-            })
-        });
-        group.finish();
     }
 }
 
@@ -219,10 +236,43 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
 /// that bound its loosest) and none separates, however long the bench runs.
 fn sheared_model(n: u32) -> (Model, State, f64) {
     let (mut model, state, dt) = mohr_coulomb_model(n);
-    model.gravity = [0.0, 0.0];
     for p in model.separation.iter_mut().flatten() {
         p.cohesion = Some(1.02e4);
     }
+    drive_in_shear(&mut model, dt);
+    (model, state, dt)
+}
+
+/// A random strength field: a quarter of the elements, scattered by a hash, of the weak
+/// material of [`sheared_model`] (bond 1.02 c) and the rest a hundred times stronger
+/// (bond their own c), driven in the same pure shear. The weak elements yield at every
+/// step after about a hundred; the strong stay elastic for some ten thousand steps. Most
+/// points join both materials (their criterion is the mean of the two) and about two
+/// thirds have a yielding element, so nearly every group is evaluated while the step
+/// runs the return mapping in only a quarter of the elements: the check's dearest case
+/// relative to the step.
+fn scattered_model(n: u32) -> (Model, State, f64) {
+    let weak = |e: usize| ((e as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 40).is_multiple_of(4);
+    let (mut model, state, dt) =
+        model_of_materials(n, vec![mohr_coulomb(1e4), mohr_coulomb(1e6)], |e| {
+            if weak(e) {
+                0
+            } else {
+                1
+            }
+        });
+    for (m, p) in model.separation.iter_mut().enumerate() {
+        if let Some(p) = p {
+            p.cohesion = Some(if m == 0 { 1.02e4 } else { 1e6 });
+        }
+    }
+    drive_in_shear(&mut model, dt);
+    (model, state, dt)
+}
+
+/// Drives every node of `model` in the pure shear of [`sheared_model`], without gravity.
+fn drive_in_shear(model: &mut Model, dt: f64) {
+    model.gravity = [0.0, 0.0];
     // Yield (tau = c cos(phi) = 8.7 kPa at E = 1e8) needs a shear strain of about 2e-4:
     // 2e-6 per step reaches it in about a hundred steps. Velocity gradient
     // r [[cos 2a, sin 2a], [sin 2a, -cos 2a]]: pure shear, principal axes at a.
@@ -240,7 +290,6 @@ fn sheared_model(n: u32) -> (Model, State, f64) {
         })
         .collect();
     model.set_stage_loads(conditions, vec![], vec![]).unwrap();
-    (model, state, dt)
 }
 
 criterion_group!(benches, bench_step, bench_mohr_coulomb);

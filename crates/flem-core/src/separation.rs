@@ -191,6 +191,26 @@ struct Criterion {
     mode: SeparationMode,
 }
 
+impl Criterion {
+    /// The values a group averages: `[cohesion, sin_phi, cos_phi, tension]`.
+    #[inline(always)]
+    fn strength(&self) -> [f64; 4] {
+        [self.cohesion, self.sin_phi, self.cos_phi, self.tension]
+    }
+
+    /// This criterion with the values of [`Criterion::strength`] replaced.
+    #[inline(always)]
+    fn with_strength(self, [cohesion, sin_phi, cos_phi, tension]: [f64; 4]) -> Criterion {
+        Criterion {
+            cohesion,
+            sin_phi,
+            cos_phi,
+            tension,
+            ..self
+        }
+    }
+}
+
 /// Stress of element `e` at its corner `k` (area-weighted mean of the three
 /// sub-triangles that contain the corner), on the current configuration.
 #[inline]
@@ -367,10 +387,13 @@ fn constant_criterion(model: &Model, m: usize) -> Option<Criterion> {
         .then(|| criterion_at(&params, mc, 0.0))
 }
 
-/// [`group_criterion`], taking the material's constant criterion when every element
-/// node of the group is of one perfectly plastic material (the mean of equal values is
-/// that value; skipping the per-node work halves the cost of the check when most groups
-/// are candidates).
+/// [`group_criterion`], taking the materials' constant criteria where every element node
+/// of the group is of a perfectly plastic material: the constant itself when they share
+/// one material (the mean of equal values is that value), else the mean of the members'
+/// constants with the arithmetic of [`group_criterion`] (the same bits). Skipping the
+/// per-node work halves the cost of the check when most groups are candidates; the mean
+/// of constants keeps the points between materials (a layered or a randomly varying
+/// strength) as cheap.
 fn group_criterion_with(
     model: &Model,
     state: &State,
@@ -381,16 +404,36 @@ fn group_criterion_with(
     if members.len() < 2 {
         return None;
     }
-    let m0 = model.element_material[members[0] as usize / 4];
-    if let Some(Some(cr)) = constant.get(m0 as usize) {
-        if members
-            .iter()
-            .all(|&en| model.element_material[en as usize / 4] == m0)
-        {
+    let of = |en: u32| model.element_material[en as usize / 4] as usize;
+    let m0 = of(members[0]);
+    if let Some(Some(cr)) = constant.get(m0) {
+        if members.iter().all(|&en| of(en) == m0) {
             return Some(*cr);
+        }
+        let each = members
+            .iter()
+            .map(|&en| constant.get(of(en)).copied().flatten());
+        if let Some(cr) = mean_criterion(each, members.len()) {
+            return Some(cr);
         }
     }
     group_criterion(model, state, g)
+}
+
+/// The mean of `n` criteria (`None` if any is): the strength values summed in order, then
+/// [`mean_of`]; the tolerance and the mode are the first one's.
+#[inline]
+fn mean_criterion(each: impl Iterator<Item = Option<Criterion>>, n: usize) -> Option<Criterion> {
+    let mut first: Option<Criterion> = None;
+    let mut sum = [0.0; 4];
+    for c in each {
+        let c = c?;
+        first.get_or_insert(c);
+        for (acc, v) in sum.iter_mut().zip(c.strength()) {
+            *acc += v;
+        }
+    }
+    Some(first?.with_strength(mean_of(sum, n)))
 }
 
 /// The criterion of group `g` (mean over its element nodes), or `None` when it cannot
@@ -400,26 +443,10 @@ fn group_criterion(model: &Model, state: &State, g: usize) -> Option<Criterion> 
     if members.len() < 2 {
         return None;
     }
-    let mut acc: Option<Criterion> = None;
-    for &en in members {
-        let c = node_criterion(model, state, en as usize)?;
-        match &mut acc {
-            None => acc = Some(c),
-            Some(a) => {
-                a.cohesion += c.cohesion;
-                a.sin_phi += c.sin_phi;
-                a.cos_phi += c.cos_phi;
-                a.tension += c.tension;
-            }
-        }
-    }
-    let mut a = acc?;
-    let n = members.len() as f64;
-    a.cohesion /= n;
-    a.sin_phi /= n;
-    a.cos_phi /= n;
-    a.tension /= n;
-    Some(a)
+    let each = members
+        .iter()
+        .map(|&en| node_criterion(model, state, en as usize));
+    mean_criterion(each, members.len())
 }
 
 /// The trigger of the module docs on a stress, without a square root: every candidate
@@ -561,6 +588,30 @@ fn material_flags(model: &Model, m: usize) -> (bool, bool) {
     }
 }
 
+/// The mean of the constant criteria of `members` (each of the material its code names),
+/// as [`mean_criterion`] forms it (the same bits), or `None` if one has no constant
+/// criterion. Not inlined: it serves the points between materials, and inlined into the
+/// dense check's group pass it slowed the pass of a single material by about 4%.
+#[inline(never)]
+fn constant_mean(
+    members: &[u32],
+    code_of: impl Fn(u32) -> u8,
+    constant: &[Option<Criterion>],
+    strength: &[[f64; 4]],
+) -> Option<Criterion> {
+    let mut sum = [0.0; 4];
+    for &en in members {
+        let code = code_of(en);
+        if code == NO_CONSTANT {
+            return None;
+        }
+        for (acc, v) in sum.iter_mut().zip(strength[code as usize]) {
+            *acc += v;
+        }
+    }
+    constant[code_of(members[0]) as usize].map(|c| c.with_strength(mean_of(sum, members.len())))
+}
+
 /// Finds the groups that separate now, in id order (see the module docs). `out` is
 /// cleared first.
 pub fn check_separation(model: &Model, state: &State, out: &mut Vec<SeparationEvent>) {
@@ -584,6 +635,8 @@ pub struct CheckScratch {
     info: Vec<u8>,
     /// Per material: its criterion when constant (see [`constant_criterion`]).
     constant: Vec<Option<Criterion>>,
+    /// Per material: the [`Criterion::strength`] of its constant criterion (NaN if none).
+    strength: Vec<[f64; 4]>,
 }
 
 /// Per-element byte of the dense check: the element is flagged.
@@ -628,6 +681,7 @@ pub fn check_separation_with(
         corner,
         info,
         constant,
+        strength,
     } = scratch;
     out.clear();
     candidates.clear();
@@ -676,6 +730,13 @@ pub fn check_separation_with(
     constant.clear();
     constant.extend((0..n_mat).map(|m| constant_criterion(model, m)));
     let constant = constant.as_slice();
+    strength.clear();
+    strength.extend(
+        constant
+            .iter()
+            .map(|c| c.map_or([f64::NAN; 4], |c| c.strength())),
+    );
+    let strength = strength.as_slice();
     if dense {
         // Most groups are candidates: take them all, each checks its own members, in
         // bands of consecutive groups. Per band, one parallel pass in element order writes
@@ -749,7 +810,8 @@ pub fn check_separation_with(
                     // One pass over the members: whether one is flagged, whether all share
                     // one constant criterion, and the sum of [`trigger_stress`] in its
                     // order (the same result).
-                    let code0 = info[members[0] as usize / 4 - lo] & !FLAGGED;
+                    let code_of = |en: u32| info[en as usize / 4 - lo] & !FLAGGED;
+                    let code0 = code_of(members[0]);
                     let (mut any, mut same) = (0u8, true);
                     let mut s = [0.0; 4];
                     for &en in members {
@@ -768,7 +830,10 @@ pub fn check_separation_with(
                     let cr = if same && code0 != NO_CONSTANT {
                         constant[code0 as usize]
                     } else {
-                        group_criterion_with(model, state, g, constant)
+                        // A point between materials: the mean of their constant criteria,
+                        // else the criterion per element node.
+                        constant_mean(members, code_of, constant, strength)
+                            .or_else(|| group_criterion_with(model, state, g, constant))
                     };
                     let Some(cr) = cr else { return };
                     let mean = mean_of(s, members.len());
@@ -900,7 +965,7 @@ pub fn apply_separation(
 mod tests {
     use super::*;
     use crate::material::{ElasticParams, Material};
-    use crate::mohr_coulomb::MohrCoulombParams;
+    use crate::mohr_coulomb::{MohrCoulombParams, Softening};
 
     /// The trigger as the module docs write it (principal stresses with their square
     /// root), with the distance of its decision from the boundary (0 where the two
@@ -1187,7 +1252,9 @@ mod tests {
     #[test]
     fn dense_check_matches_the_group_by_group_trigger() {
         // More groups than one band holds: the band boundaries are crossed, and bands
-        // without a flagged element are skipped.
+        // without a flagged element are skipped. Three materials in a pattern, so that
+        // points join one material, two or three with constant criteria (their mean is
+        // taken from the constants), or one that softens (criterion per element node).
         let (nx, ny) = (600u32, 450u32);
         let mut points = Vec::new();
         for j in 0..=ny {
@@ -1203,22 +1270,44 @@ mod tests {
                 elements.push([p, p + 1, p + nx + 2, p + nx + 1]);
             }
         }
-        let mc = Material::MohrCoulomb(MohrCoulombParams {
-            elastic: ElasticParams {
-                density: 2000.0,
-                young: 1e8,
-                poisson: 0.3,
-            },
-            cohesion: 1e4,
-            friction_angle: 30f64.to_radians(),
-            dilation_angle: 0.0,
-            tension_cutoff: Some(5e3),
-            softening: None,
-        });
+        let mc = |cohesion: f64, cutoff: f64, softening: Option<Softening>| {
+            Material::MohrCoulomb(MohrCoulombParams {
+                elastic: ElasticParams {
+                    density: 2000.0,
+                    young: 1e8,
+                    poisson: 0.3,
+                },
+                cohesion,
+                friction_angle: 30f64.to_radians(),
+                dilation_angle: 0.0,
+                tension_cutoff: Some(cutoff),
+                softening,
+            })
+        };
+        let softening = Softening {
+            cohesion_residual: 5e3,
+            friction_angle_residual: 25f64.to_radians(),
+            tension_cutoff_residual: Some(4.9e3),
+            plastic_strain_residual: 0.01,
+        };
+        let materials = vec![
+            mc(1e4, 5e3, None),
+            mc(1.1e4, 4.998e3, None),
+            mc(1e4, 5e3, Some(softening)),
+        ];
         let ne = elements.len();
-        let model = Model::new(&points, &elements, vec![0; ne], vec![mc]).unwrap();
+        // Mostly material 0; every 5th element material 1, every 23rd material 2.
+        let of = |e: usize| match (e % 23, e % 5) {
+            (0, _) => 2,
+            (_, 0) => 1,
+            _ => 0,
+        };
+        let model = Model::new(&points, &elements, (0..ne).map(of).collect(), materials).unwrap();
         assert!(model.groups.len() > DENSE_BAND, "two bands");
         let mut state = State::at_rest(&model);
+        for point in state.points.iter_mut().flatten() {
+            point.plastic_shear_strain = 1e-4;
+        }
         for (e, (s, p)) in state.stress.iter_mut().zip(&mut state.plastic).enumerate() {
             for (t, st) in s.iter_mut().enumerate() {
                 let f = 0.994 + 0.01 * (((e * 31 + t * 17) % 11) as f64 / 10.0);
@@ -1248,6 +1337,24 @@ mod tests {
         let got: Vec<(u32, Cause)> = events.iter().map(|e| (e.group, e.cause)).collect();
         let n = expected.len();
         assert!(n > 50 && n < model.groups.len() / 2, "{n}");
+        // Points of materials 0 and 1 (the mean of constants), and points with material 2
+        // (per element node), decide both ways, so their criteria are exercised.
+        let kinds = |g: u32| {
+            let ms = model.groups.members_of(g as usize);
+            let m: Vec<u32> = ms.iter().map(|&en| of(en as usize / 4)).collect();
+            (m.iter().any(|&k| k != m[0]), m.contains(&2))
+        };
+        for softening in [false, true] {
+            let of_kind = |g: &u32| kinds(*g) == (true, softening);
+            let fired = expected.iter().filter(|(g, _)| of_kind(g)).count();
+            let flagged = (0..model.groups.len() as u32)
+                .filter(|g| of_kind(g) && (*g as usize) < 130 * nx as usize)
+                .count();
+            assert!(
+                fired > 1000 && fired < flagged,
+                "softening {softening}: {fired} of about {flagged}"
+            );
+        }
         assert_eq!(got, expected);
     }
 
