@@ -211,6 +211,17 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
             group.bench_function("step/Rayon", |b| {
                 b.iter(|| solver.step(&model, &mut state, &params).unwrap())
             });
+            if name == "sheared" {
+                // The element force pass alone on one thread, every sub-triangle yielding:
+                // the pass a fully separated (hence Mohr-Coulomb) model runs beside its
+                // contact stage (`cargo bench -p flem-contact`, per element and thread).
+                let mut seq = Solver::new(&model, Par::Seq);
+                let mut copy = state.clone();
+                seq.prepare(&model, &mut copy).unwrap();
+                group.bench_function("element_pass/Seq", |b| {
+                    b.iter(|| seq.update_elements(&model, &mut copy, dt).unwrap())
+                });
+            }
             assert_eq!(
                 shear_now(&state),
                 weak,
