@@ -357,51 +357,25 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         // priority order (history first, then least penetration, then edge order), a
         // touching pair is kept unless it conflicts with one kept already.
         if touching > 1 {
-            // Penetrations of the touching pairs, made once (the greedy loop below reads
-            // them once per kept pair).
-            let mut pens = [0.0f64; PEN_CACHE];
-            let cached = run.len() <= PEN_CACHE;
-            let switch = SWITCH_DEPTH * inp.depth_limit;
-            if cached {
-                for (pen, pr) in pens.iter_mut().zip(run.iter()) {
-                    if pr.flags & TOUCH != 0 {
-                        *pen = inp.frame(pr).normal;
-                    }
+            if touching <= CONFLICT_CACHE {
+                // Builds with debug assertions (the tests) check it against the general
+                // path on every node (a copy of the run: allocates, in those builds only).
+                #[cfg(debug_assertions)]
+                let mut general = run.to_vec();
+                keep_one_face_cached(run, inp);
+                #[cfg(debug_assertions)]
+                {
+                    keep_one_face(&mut general, inp);
+                    debug_assert!(
+                        general
+                            .iter()
+                            .zip(run.iter())
+                            .all(|(a, b)| a.flags == b.flags),
+                        "the cached conflict resolution departs from the general one"
+                    );
                 }
-            }
-            loop {
-                let mut best: Option<(usize, bool, f64)> = None;
-                for k in 0..run.len() {
-                    if run[k].flags & (TOUCH | KEPT) != TOUCH {
-                        continue;
-                    }
-                    let pen = if cached {
-                        pens[k]
-                    } else {
-                        inp.frame(&run[k]).normal
-                    };
-                    let h = has_history(&run[k]);
-                    // History first, within `SWITCH_DEPTH` (see the module docs, step 4):
-                    // compared by penetration less that allowance for a pair with history.
-                    let key = if h { pen - switch } else { pen };
-                    let better = match best {
-                        None => true,
-                        Some((_, bh, bk)) => key < bk || (key == bk && h && !bh),
-                    };
-                    if better {
-                        best = Some((k, h, key));
-                    }
-                }
-                let Some((k, _, _)) = best else { break };
-                run[k].flags |= KEPT;
-                for m in 0..run.len() {
-                    if run[m].flags & (TOUCH | KEPT) == TOUCH && conflicts(&run[k], &run[m], inp) {
-                        run[m].flags &= !TOUCH;
-                    }
-                }
-            }
-            for pr in run.iter_mut() {
-                pr.flags &= !KEPT;
+            } else {
+                keep_one_face(run, inp);
             }
         }
     }
@@ -501,6 +475,158 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
             pr.flags &= !ACTIVE;
             pr.f_n = 0.0;
             pr.f_s = 0.0;
+        }
+    }
+}
+
+/// Steps 2 and 4 for a run with more than [`CONFLICT_CACHE`] touching pairs (see
+/// [`keep_one_face_cached`], which decides the same).
+fn keep_one_face(run: &mut [Pair], inp: &StepInput) {
+    let has_history = |pr: &Pair| pr.flags & (ACTIVE | HANDED) != 0;
+    // Penetrations of the touching pairs, made once (the greedy loop below reads
+    // them once per kept pair).
+    let mut pens = [0.0f64; PEN_CACHE];
+    let cached = run.len() <= PEN_CACHE;
+    let switch = SWITCH_DEPTH * inp.depth_limit;
+    if cached {
+        for (pen, pr) in pens.iter_mut().zip(run.iter()) {
+            if pr.flags & TOUCH != 0 {
+                *pen = inp.frame(pr).normal;
+            }
+        }
+    }
+    loop {
+        let mut best: Option<(usize, bool, f64)> = None;
+        for k in 0..run.len() {
+            if run[k].flags & (TOUCH | KEPT) != TOUCH {
+                continue;
+            }
+            let pen = if cached {
+                pens[k]
+            } else {
+                inp.frame(&run[k]).normal
+            };
+            let h = has_history(&run[k]);
+            // History first, within `SWITCH_DEPTH` (see the module docs, step 4):
+            // compared by penetration less that allowance for a pair with history.
+            let key = if h { pen - switch } else { pen };
+            let better = match best {
+                None => true,
+                Some((_, bh, bk)) => key < bk || (key == bk && h && !bh),
+            };
+            if better {
+                best = Some((k, h, key));
+            }
+        }
+        let Some((k, _, _)) = best else { break };
+        run[k].flags |= KEPT;
+        for m in 0..run.len() {
+            if run[m].flags & (TOUCH | KEPT) == TOUCH && conflicts(&run[k], &run[m], inp) {
+                run[m].flags &= !TOUCH;
+            }
+        }
+    }
+    for pr in run.iter_mut() {
+        pr.flags &= !KEPT;
+    }
+}
+
+/// At most this many touching pairs of a node are resolved from a table of their edges'
+/// ends (nearly every node: a node of a fully separated mesh touches about four).
+const CONFLICT_CACHE: usize = 8;
+
+/// What [`conflicts`] reads of a touching pair's edge, gathered once per pair: the greedy
+/// loop of steps 2 and 4 compares every kept pair with every other touching one, and the
+/// scattered reads of edges, groups and positions were about a third of the narrow phase.
+#[derive(Debug, Clone, Copy, Default)]
+struct EdgeEnds {
+    element: u32,
+    group_i: u32,
+    group_j: u32,
+    x_i: [f64; 2],
+    x_j: [f64; 2],
+    length: f64,
+}
+
+impl EdgeEnds {
+    #[inline]
+    fn of(pr: &Pair, inp: &StepInput) -> EdgeEnds {
+        let e = inp.edge(pr);
+        let (i, j) = (e.i as usize, e.j as usize);
+        EdgeEnds {
+            element: e.element,
+            group_i: inp.group[i],
+            group_j: inp.group[j],
+            x_i: inp.x[i],
+            x_j: inp.x[j],
+            length: inp.geom[pr.edge as usize][4],
+        }
+    }
+
+    /// [`conflicts`] from the gathered ends (the same decision).
+    #[inline]
+    fn conflicts(&self, other: &EdgeEnds, tol: f64) -> bool {
+        if self.element == other.element {
+            return true;
+        }
+        let vt = tol * self.length.max(other.length);
+        let same = |ga: u32, pa: [f64; 2], gb: u32, pb: [f64; 2]| {
+            ga == gb || ((pa[0] - pb[0]).abs() <= vt && (pa[1] - pb[1]).abs() <= vt)
+        };
+        same(self.group_j, self.x_j, other.group_i, other.x_i)
+            || same(self.group_i, self.x_i, other.group_j, other.x_j)
+    }
+}
+
+/// Steps 2 and 4 (one face per element, one of two consecutive edges) for a run of at
+/// most [`CONFLICT_CACHE`] touching pairs: greedily, in priority order (history first,
+/// within [`SWITCH_DEPTH`], then least penetration, then edge order), a touching pair
+/// is kept unless it conflicts with one kept already. The same arithmetic and order as
+/// [`keep_one_face`], on a table of the touching pairs.
+fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
+    let switch = SWITCH_DEPTH * inp.depth_limit;
+    let tol = inp.vertex_tolerance;
+    // Per touching pair, in run order: its index, its ranking key, whether it has
+    // history, its edge's ends, and whether it is still in play.
+    let mut index = [0usize; CONFLICT_CACHE];
+    let mut key = [0.0f64; CONFLICT_CACHE];
+    let mut history = [false; CONFLICT_CACHE];
+    let mut ends = [EdgeEnds::default(); CONFLICT_CACHE];
+    let mut n = 0;
+    for (k, pr) in run.iter().enumerate() {
+        if pr.flags & TOUCH == 0 {
+            continue;
+        }
+        let pen = inp.frame(pr).normal;
+        let h = pr.flags & (ACTIVE | HANDED) != 0;
+        index[n] = k;
+        key[n] = if h { pen - switch } else { pen };
+        history[n] = h;
+        ends[n] = EdgeEnds::of(pr, inp);
+        n += 1;
+    }
+    let mut open = (1u32 << n) - 1;
+    while open != 0 {
+        let mut best: Option<usize> = None;
+        for t in 0..n {
+            if open & (1 << t) == 0 {
+                continue;
+            }
+            let better = match best {
+                None => true,
+                Some(b) => key[t] < key[b] || (key[t] == key[b] && history[t] && !history[b]),
+            };
+            if better {
+                best = Some(t);
+            }
+        }
+        let Some(b) = best else { break };
+        open &= !(1 << b);
+        for t in 0..n {
+            if open & (1 << t) != 0 && ends[b].conflicts(&ends[t], tol) {
+                open &= !(1 << t);
+                run[index[t]].flags &= !TOUCH;
+            }
         }
     }
 }
