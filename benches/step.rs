@@ -190,10 +190,12 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
         // at rest above takes the elastic branch) and the check evaluates every group.
         // And on a random strength field (`scattered_model`): a quarter of the elements
         // yielding, scattered over the whole model.
-        for (name, (model, mut state, dt)) in [
-            ("sheared", sheared_model(n)),
-            ("scattered", scattered_model(n)),
-        ] {
+        // (Built one at a time: at 1M each model holds about half a gigabyte.)
+        for name in ["sheared", "scattered"] {
+            let (model, mut state, dt) = match name {
+                "sheared" => sheared_model(n),
+                _ => scattered_model(n),
+            };
             let mut group = step_group(c, &format!("mohr_coulomb_{name}_{ne}"), ne);
             let params = StepParams {
                 local_damping: 0.0,

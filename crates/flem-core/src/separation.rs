@@ -588,28 +588,21 @@ fn material_flags(model: &Model, m: usize) -> (bool, bool) {
     }
 }
 
-/// The mean of the constant criteria of `members` (each of the material its code names),
-/// as [`mean_criterion`] forms it (the same bits), or `None` if one has no constant
-/// criterion. Not inlined: it serves the points between materials, and inlined into the
-/// dense check's group pass it slowed the pass of a single material by about 4%.
+/// [`mean_criterion`] of the constant criteria of `members` (each of the material its
+/// code names), or `None` if one has no constant criterion. Not inlined: it serves the
+/// points between materials, and inlined into the dense check's group pass it slowed the
+/// pass of a single material by about 4%.
 #[inline(never)]
 fn constant_mean(
     members: &[u32],
     code_of: impl Fn(u32) -> u8,
     constant: &[Option<Criterion>],
-    strength: &[[f64; 4]],
 ) -> Option<Criterion> {
-    let mut sum = [0.0; 4];
-    for &en in members {
-        let code = code_of(en);
-        if code == NO_CONSTANT {
-            return None;
-        }
-        for (acc, v) in sum.iter_mut().zip(strength[code as usize]) {
-            *acc += v;
-        }
-    }
-    constant[code_of(members[0]) as usize].map(|c| c.with_strength(mean_of(sum, members.len())))
+    let each = members.iter().map(|&en| match code_of(en) {
+        NO_CONSTANT => None,
+        code => constant[code as usize],
+    });
+    mean_criterion(each, members.len())
 }
 
 /// Finds the groups that separate now, in id order (see the module docs). `out` is
@@ -635,8 +628,6 @@ pub struct CheckScratch {
     info: Vec<u8>,
     /// Per material: its criterion when constant (see [`constant_criterion`]).
     constant: Vec<Option<Criterion>>,
-    /// Per material: the [`Criterion::strength`] of its constant criterion (NaN if none).
-    strength: Vec<[f64; 4]>,
 }
 
 /// Per-element byte of the dense check: the element is flagged.
@@ -681,7 +672,6 @@ pub fn check_separation_with(
         corner,
         info,
         constant,
-        strength,
     } = scratch;
     out.clear();
     candidates.clear();
@@ -730,13 +720,6 @@ pub fn check_separation_with(
     constant.clear();
     constant.extend((0..n_mat).map(|m| constant_criterion(model, m)));
     let constant = constant.as_slice();
-    strength.clear();
-    strength.extend(
-        constant
-            .iter()
-            .map(|c| c.map_or([f64::NAN; 4], |c| c.strength())),
-    );
-    let strength = strength.as_slice();
     if dense {
         // Most groups are candidates: take them all, each checks its own members, in
         // bands of consecutive groups. Per band, one parallel pass in element order writes
@@ -777,7 +760,7 @@ pub fn check_separation_with(
             }
             // The criterion code of each material: its index when its criterion is
             // constant (and the index fits), else `NO_CONSTANT`.
-            let code_of = |m: usize| match constant.get(m) {
+            let material_code = |m: usize| match constant.get(m) {
                 Some(Some(_)) if m < NO_CONSTANT as usize => m as u8,
                 _ => NO_CONSTANT,
             };
@@ -788,7 +771,7 @@ pub fn check_separation_with(
                 .with_min_len(256)
                 .for_each(|(i, (c, f))| {
                     let e = lo + i;
-                    *f = code_of(model.element_material[e] as usize)
+                    *f = material_code(model.element_material[e] as usize)
                         | if is_flagged(e) { FLAGGED } else { 0 };
                     let area2 = triangle_geometry(&state.corners(model, e)).area2;
                     let cs = corner_stresses(&area2, &state.stress[e]);
@@ -832,7 +815,7 @@ pub fn check_separation_with(
                     } else {
                         // A point between materials: the mean of their constant criteria,
                         // else the criterion per element node.
-                        constant_mean(members, code_of, constant, strength)
+                        constant_mean(members, code_of, constant)
                             .or_else(|| group_criterion_with(model, state, g, constant))
                     };
                     let Some(cr) = cr else { return };
