@@ -158,7 +158,7 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
         let mut scratch = CheckScratch::default();
         let mut events = Vec::new();
         group.bench_function("separation_check_elastic", |b| {
-            b.iter(|| check_separation_with(&model, &state, &mut scratch, &mut events))
+            b.iter(|| check_separation_with(&model, &state, &mut scratch, None, &mut events))
         });
         // Part of the model yielding: a band of whole rows (yielding zones are
         // contiguous), a quarter and a half of the elements.
@@ -169,7 +169,7 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
             }
             group.bench_function(format!("separation_check_{percent}pct_yielding"), |b| {
                 b.iter(|| {
-                    check_separation_with(&model, &state, &mut scratch, &mut events);
+                    check_separation_with(&model, &state, &mut scratch, None, &mut events);
                     assert!(events.is_empty());
                 })
             });
@@ -179,7 +179,7 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
         }
         group.bench_function("separation_check_all_yielding", |b| {
             b.iter(|| {
-                check_separation_with(&model, &state, &mut scratch, &mut events);
+                check_separation_with(&model, &state, &mut scratch, None, &mut events);
                 assert!(events.is_empty());
             })
         });
@@ -229,10 +229,29 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
                 weak,
                 "the weak sub-triangles yield, only they"
             );
+            // Every group evaluated (no clock: every budget spent), the worst case.
             group.bench_function("separation_check", |b| {
                 b.iter(|| {
-                    check_separation_with(&model, &state, &mut scratch, &mut events);
+                    check_separation_with(&model, &state, &mut scratch, None, &mut events);
                     assert!(events.is_empty());
+                })
+            });
+            // As a run checks, after each step with the solver's clock: only the groups
+            // that the stress changes since their last evaluation could have brought to
+            // their trigger are evaluated. The steps are not timed.
+            let mut scratch = CheckScratch::default();
+            group.bench_function("separation_check_in_run", |b| {
+                b.iter_custom(|iters| {
+                    let mut spent = std::time::Duration::ZERO;
+                    for _ in 0..iters {
+                        solver.step(&model, &mut state, &params).unwrap();
+                        let clock = Some(solver.stress_clock());
+                        let start = std::time::Instant::now();
+                        check_separation_with(&model, &state, &mut scratch, clock, &mut events);
+                        spent += start.elapsed();
+                        assert!(events.is_empty());
+                    }
+                    spent
                 })
             });
             group.finish();

@@ -162,6 +162,46 @@ pub fn update_element(
     plastic: &mut [u8; 4],
     material: &MaterialKernel,
 ) -> Result<[[f64; 2]; 4], Inverted> {
+    update::<false>(x, v, dt, stress, points, plastic, material).map(|(f, _)| f)
+}
+
+/// [`update_element`], and a bound on how much any of the element's corner stresses
+/// (see [`crate::separation`], "Nodal stress") changed in this step: the largest change
+/// of a component `[sxx, syy, sxy, szz]`, infinite if a stress is not finite. The
+/// separation check uses the bound to skip the points that cannot have reached their
+/// trigger since it last evaluated them.
+///
+/// A corner stress is `sum_t w_t s_t` over three sub-triangles, with `w_t` their area
+/// fractions. With the new values `w'_t`, `s'_t = s_t + d_t`, its change is
+/// `sum_t w'_t d_t + sum_t (w'_t - w_t) (s_t - m)` for any `m` (the `w'_t - w_t` sum to
+/// zero), so at most `max |d_t| + (sum_t |w'_t - w_t|) range / 2` with `m` the midrange
+/// of the old `s_t`. With `r_t = A'_t / A_t`, `w'_t = w_t r_t / r_mean`, so
+/// `sum_t |w'_t - w_t| <= (r_max - r_min) / r_min`, taken over all four triangles (it
+/// then holds for every corner).
+#[inline(always)]
+pub fn update_element_with_drift(
+    x: &[[f64; 2]; 4],
+    v: &[[f64; 2]; 4],
+    dt: f64,
+    stress: &mut [Stress; 4],
+    points: &mut [PointState; 4],
+    plastic: &mut [u8; 4],
+    material: &MaterialKernel,
+) -> Result<([[f64; 2]; 4], f64), Inverted> {
+    update::<true>(x, v, dt, stress, points, plastic, material)
+}
+
+#[inline(always)]
+fn update<const DRIFT: bool>(
+    x: &[[f64; 2]; 4],
+    v: &[[f64; 2]; 4],
+    dt: f64,
+    stress: &mut [Stress; 4],
+    points: &mut [PointState; 4],
+    plastic: &mut [u8; 4],
+    material: &MaterialKernel,
+) -> Result<([[f64; 2]; 4], f64), Inverted> {
+    let old = *stress;
     let mut du = [[0.0; 2]; 4];
     let mut xm = [[0.0; 2]; 4];
     for n in 0..4 {
@@ -176,7 +216,51 @@ pub fn update_element(
     }
     let g = triangle_geometry(x);
     check_areas(&g)?;
-    Ok(nodal_forces(&g, stress))
+    let drift = if DRIFT {
+        corner_drift(&old, stress, &g.area2, &start_areas(x, &du))
+    } else {
+        0.0
+    };
+    Ok((nodal_forces(&g, stress), drift))
+}
+
+/// Doubled sub-triangle areas at the start of the step, `x - du`.
+#[inline(always)]
+fn start_areas(x: &[[f64; 2]; 4], du: &[[f64; 2]; 4]) -> [f64; 4] {
+    let x0: [[f64; 2]; 4] = std::array::from_fn(|n| [x[n][0] - du[n][0], x[n][1] - du[n][1]]);
+    TRIANGLES.map(|[i, j, k]| {
+        (x0[j][0] - x0[i][0]) * (x0[k][1] - x0[i][1])
+            - (x0[k][0] - x0[i][0]) * (x0[j][1] - x0[i][1])
+    })
+}
+
+/// The bound of [`update_element_with_drift`] from the old and new stresses and the
+/// doubled areas at the end and the start of the step.
+#[inline(always)]
+fn corner_drift(old: &[Stress; 4], new: &[Stress; 4], area2: &[f64; 4], start: &[f64; 4]) -> f64 {
+    let mut change = 0.0f64;
+    let mut range = 0.0f64;
+    for c in 0..4 {
+        let (mut lo, mut hi) = (old[0][c], old[0][c]);
+        for t in 0..4 {
+            change = change.max((new[t][c] - old[t][c]).abs());
+            lo = lo.min(old[t][c]);
+            hi = hi.max(old[t][c]);
+        }
+        range = range.max(hi - lo);
+    }
+    let r = [0, 1, 2, 3].map(|t| area2[t] / start[t]);
+    let r_min = r[0].min(r[1]).min(r[2].min(r[3]));
+    let r_max = r[0].max(r[1]).max(r[2].max(r[3]));
+    let bound = change + 0.5 * range * ((r_max - r_min) / r_min);
+    // `max` drops a NaN, so a stress or an area that is not finite is caught here: the
+    // sum is NaN or infinite exactly then, and so is the bound (no point can be skipped).
+    let finite = new.iter().flatten().sum::<f64>() + start.iter().sum::<f64>();
+    if bound.is_finite() && finite.is_finite() && r_min > 0.0 {
+        bound
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Forces of the current stresses on the current configuration (no stress update), used

@@ -25,6 +25,7 @@ pub mod separation;
 pub mod stage;
 pub mod step;
 pub mod timestep;
+pub mod trigger_reach;
 
 pub use contact::{contact_critical_dt, ContactStage};
 pub use curve::TimeCurve;

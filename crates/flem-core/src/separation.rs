@@ -71,6 +71,8 @@ use crate::element::{triangle_geometry, Stress};
 use crate::error::Result;
 use crate::material::MaterialKernel;
 use crate::model::{Model, State};
+pub use crate::trigger_reach::StressClock;
+use crate::trigger_reach::{reach, TriggerValues};
 
 /// Default relative tolerance of the trigger.
 pub const DEFAULT_TOLERANCE: f64 = 1e-3;
@@ -198,6 +200,18 @@ impl Criterion {
         [self.cohesion, self.sin_phi, self.cos_phi, self.tension]
     }
 
+    /// The values [`reach`] reads.
+    #[inline(always)]
+    fn trigger_values(&self) -> TriggerValues {
+        TriggerValues {
+            cohesion: self.cohesion,
+            sin_phi: self.sin_phi,
+            cos_phi: self.cos_phi,
+            tension: self.tension,
+            tolerance: self.tolerance,
+        }
+    }
+
     /// This criterion with the values of [`Criterion::strength`] replaced.
     #[inline(always)]
     fn with_strength(self, [cohesion, sin_phi, cos_phi, tension]: [f64; 4]) -> Criterion {
@@ -297,7 +311,12 @@ fn trigger_stress(model: &Model, state: &State, g: usize) -> Stress {
 /// The mean over group `g`'s element nodes, in member order, of their corner stresses
 /// as `read` gives them.
 #[inline(always)]
-fn corner_mean(model: &Model, state: &State, g: usize, read: impl Fn(Stress) -> Stress) -> Stress {
+fn corner_mean(
+    model: &Model,
+    state: &State,
+    g: usize,
+    mut read: impl FnMut(Stress) -> Stress,
+) -> Stress {
     let members = model.groups.members_of(g);
     let mut s = [0.0; 4];
     for &en in members {
@@ -505,6 +524,20 @@ fn trigger(cr: &Criterion, s: &Stress) -> Option<Cause> {
     shear.then_some(Cause::Shear)
 }
 
+/// Whether [`trigger`] fires for these values (for the tests of [`crate::trigger_reach`]).
+#[cfg(test)]
+pub(crate) fn trigger_fires(v: &TriggerValues, s: &Stress) -> bool {
+    let cr = Criterion {
+        cohesion: v.cohesion,
+        sin_phi: v.sin_phi,
+        cos_phi: v.cos_phi,
+        tension: v.tension,
+        tolerance: v.tolerance,
+        mode: SeparationMode::Full,
+    };
+    trigger(&cr, s).is_some()
+}
+
 /// Whether group `g` reaches its criterion now; the cause if so.
 pub fn group_trigger(model: &Model, state: &State, g: usize) -> Option<Cause> {
     let cr = group_criterion(model, state, g)?;
@@ -576,6 +609,11 @@ fn plane_sides<'a>(
     })
 }
 
+/// Whether the elements of material `m` can separate.
+pub(crate) fn can_separate(model: &Model, m: usize) -> bool {
+    material_flags(model, m).0
+}
+
 /// Whether material `m` can separate, and whether it must be checked where its elements
 /// never yielded.
 fn material_flags(model: &Model, m: usize) -> (bool, bool) {
@@ -606,19 +644,22 @@ fn constant_mean(
 }
 
 /// Finds the groups that separate now, in id order (see the module docs). `out` is
-/// cleared first.
+/// cleared first. Evaluates every candidate group: a run uses [`check_separation_with`]
+/// and the solver's clock.
 pub fn check_separation(model: &Model, state: &State, out: &mut Vec<SeparationEvent>) {
-    check_separation_with(model, state, &mut CheckScratch::default(), out);
+    check_separation_with(model, state, &mut CheckScratch::default(), None, out);
 }
 
 /// Reusable buffers of [`check_separation_with`] (kept for a stage, so the check does not
-/// allocate once they have grown).
+/// allocate once they have grown), and the groups' budgets.
 #[derive(Debug, Default, Clone)]
 pub struct CheckScratch {
     /// Candidate groups, sorted.
     candidates: Vec<u32>,
     /// Per candidate: 0 none, else the `Cause` code.
     causes: Vec<u8>,
+    /// Per candidate (few flagged): the `Cause` code and the new budget.
+    results: Vec<(u8, f64)>,
     /// Per group: whether it is a candidate (marks instead of a sort of the corners).
     marked: Vec<bool>,
     /// Per element node of a band's elements (dense check): its corner stress, in
@@ -628,6 +669,44 @@ pub struct CheckScratch {
     info: Vec<u8>,
     /// Per material: its criterion when constant (see [`constant_criterion`]).
     constant: Vec<Option<Criterion>>,
+    /// Per group: the clock reading below which it cannot fire (the clock at its last
+    /// evaluation plus its [`reach`]); `-inf`: evaluate it, `+inf`: it can never fire
+    /// (it cannot separate, and only its own split could change that).
+    budget: Vec<f64>,
+    /// The clock the budgets were set against.
+    clock: Option<StressClock>,
+    /// Groups evaluated by the last call.
+    evaluated: usize,
+    /// The branch the last call took (for the tests).
+    branch: Branch,
+}
+
+impl CheckScratch {
+    /// How many groups the last check evaluated (the others were not candidates, or
+    /// were skipped within their budget).
+    pub fn evaluated(&self) -> usize {
+        self.evaluated
+    }
+
+    /// The branch the last check took.
+    #[cfg(test)]
+    pub(crate) fn branch(&self) -> Branch {
+        self.branch
+    }
+}
+
+/// Which branch of [`check_separation_with`] ran.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) enum Branch {
+    /// Nothing to evaluate.
+    #[default]
+    None,
+    /// Every group, in bands (most groups flagged and due).
+    Dense,
+    /// The due groups (most groups flagged, few due).
+    Due,
+    /// The due groups with a flagged element (few flagged).
+    Marked,
 }
 
 /// Per-element byte of the dense check: the element is flagged.
@@ -639,7 +718,9 @@ const NO_CONSTANT: u8 = 0x7f;
 /// Above this fraction of flagged elements every group is a candidate and the corner
 /// stresses of every element are computed once, in element order, before the groups sum
 /// them (see the dense branch of [`check_separation_with`]). Below it the few candidates
-/// compute their own (a pass over every element would cost more than they).
+/// compute their own (a pass over every element would cost more than they). The same
+/// fraction of groups due (their budget spent) decides between the dense branch and
+/// evaluating only the due groups.
 const DENSE_FRACTION: f64 = 0.125;
 
 /// Elements per block of the count of flagged elements (see [`check_separation_with`]).
@@ -656,25 +737,113 @@ const COUNT_BLOCK: usize = 65536;
 /// twice at each band's edge costs about 1%.
 const DENSE_BAND: usize = 65536;
 
-/// [`check_separation`] with reusable buffers. The criterion of every candidate is
-/// evaluated in parallel (each writes only its own slot); the events are then collected
-/// in candidate order, so the result does not depend on the thread count.
+/// What one evaluation of a group gives: the `Cause` code (0 none) and its new budget.
+#[inline(always)]
+fn outcome(cr: Option<(Criterion, bool)>, mean: &Stress, scale: f64, now: f64) -> (u8, f64) {
+    let Some((cr, constant)) = cr else {
+        return (0, f64::INFINITY);
+    };
+    match trigger(&cr, mean) {
+        Some(c) => (c as u8, f64::NEG_INFINITY),
+        // A criterion that changes with the plastic strain has no budget.
+        None if constant => (0, now + reach(&cr.trigger_values(), mean, scale)),
+        None => (0, f64::NEG_INFINITY),
+    }
+}
+
+/// Whether a group with this budget must be evaluated at clock `now`.
+#[inline(always)]
+fn due(budget: f64, now: f64) -> bool {
+    !(budget > now)
+}
+
+/// Evaluates group `g` on its own (the sparse paths): whether a member is flagged, its
+/// criterion, [`trigger_stress`] and the budget.
+fn evaluate_group(
+    model: &Model,
+    state: &State,
+    g: usize,
+    constant: &[Option<Criterion>],
+    is_flagged: &(impl Fn(usize) -> bool + Sync),
+    now: f64,
+) -> Option<(u8, f64)> {
+    let members = model.groups.members_of(g);
+    if members.len() < 2 {
+        return Some((0, f64::INFINITY));
+    }
+    if !members.iter().any(|&en| is_flagged(en as usize / 4)) {
+        return None;
+    }
+    let cr = group_criterion_tagged(model, state, g, constant);
+    if cr.is_none() {
+        return Some((0, f64::INFINITY));
+    }
+    let mut scale = 0.0f32;
+    let mean = corner_mean(model, state, g, |c| {
+        let st = stored(c);
+        for v in st {
+            scale = scale.max(v.abs());
+        }
+        st.map(f64::from)
+    });
+    Some(outcome(cr, &mean, f64::from(scale), now))
+}
+
+/// [`group_criterion_with`], and whether it is constant (a budget then holds).
+fn group_criterion_tagged(
+    model: &Model,
+    state: &State,
+    g: usize,
+    constant: &[Option<Criterion>],
+) -> Option<(Criterion, bool)> {
+    let members = model.groups.members_of(g);
+    let of = |en: u32| model.element_material[en as usize / 4] as usize;
+    let each = members
+        .iter()
+        .map(|&en| constant.get(of(en)).copied().flatten());
+    let is_constant = members.len() >= 2 && each.clone().all(|c| c.is_some());
+    group_criterion_with(model, state, g, constant).map(|cr| (cr, is_constant))
+}
+
+/// [`check_separation`] with reusable buffers and the budgets of the groups (pass the
+/// clock of the solver that steps `state`, [`crate::Solver::stress_clock`]; `None`
+/// evaluates every candidate). The criterion of every candidate is evaluated in parallel
+/// (each writes only its own slot); the events are then collected in candidate order, so
+/// the result does not depend on the thread count. The budgets never change a decision:
+/// a group is skipped only while it cannot fire ([`crate::trigger_reach`]).
 pub fn check_separation_with(
     model: &Model,
     state: &State,
     scratch: &mut CheckScratch,
+    clock: Option<StressClock>,
     out: &mut Vec<SeparationEvent>,
 ) {
     let CheckScratch {
         candidates,
         causes,
+        results,
         marked,
         corner,
         info,
         constant,
+        budget,
+        clock: set_at,
+        evaluated,
+        branch,
     } = scratch;
     out.clear();
     candidates.clear();
+    (*evaluated, *branch) = (0, Branch::None);
+    // The budgets hold only against the clock they were set on, running forward.
+    let holds = matches!((&clock, &*set_at), (Some(c), Some(at)) if c.continues(at));
+    if !holds {
+        budget.clear();
+    }
+    *set_at = clock;
+    let now = clock.map_or(0.0, |c| c.total);
+    let ng = model.groups.len();
+    // Groups made by a separation since (and the first call) are due.
+    budget.resize(ng, f64::NEG_INFINITY);
     let n_mat = model.materials.len();
     let mut flags = [(false, false); 16];
     let mut any = false;
@@ -687,6 +856,14 @@ pub fn check_separation_with(
         if !any {
             return;
         }
+    }
+    let n_due = budget
+        .par_iter()
+        .with_min_len(1 << 14)
+        .filter(|&&b| due(b, now))
+        .count();
+    if n_due == 0 {
+        return;
     }
     // An element is flagged when its material separates and it has yielded (or the
     // material has given bond values, checked everywhere).
@@ -716,146 +893,84 @@ pub fn check_separation_with(
     if flagged == 0 {
         return;
     }
-    let dense = flagged > threshold;
     constant.clear();
     constant.extend((0..n_mat).map(|m| constant_criterion(model, m)));
     let constant = constant.as_slice();
-    if dense {
-        // Most groups are candidates: take them all, each checks its own members, in
-        // bands of consecutive groups. Per band, one parallel pass in element order writes
-        // the corner stress of every element node of the band's elements (each element's
-        // geometry and stresses read once, in memory order, instead of once per corner in
-        // group order), then the band's groups sum 32 bytes per element node. Bands bound
-        // the scratch (see [`DENSE_BAND`]). Elements shared by two bands are computed
-        // twice (the same values); a mesh numbered without locality makes a band's element
-        // range large, which costs time and scratch, never correctness.
-        let ng = model.groups.len();
+    // The three branches; `causes` is per group for the first two, per candidate for the
+    // third.
+    let per_group = flagged > threshold;
+    if per_group && n_due as f64 > DENSE_FRACTION * ng as f64 {
+        (*evaluated, *branch) = (n_due, Branch::Dense);
+        dense_check(
+            model,
+            state,
+            causes,
+            budget,
+            corner,
+            info,
+            constant,
+            &is_flagged,
+            now,
+        );
+    } else if per_group {
+        // Most groups hold a flagged element but few are due: only those are evaluated,
+        // each on its own.
+        (*evaluated, *branch) = (n_due, Branch::Due);
         causes.clear();
         causes.resize(ng, 0);
-        let gs = &model.groups;
-        for (b, band) in causes.chunks_mut(DENSE_BAND).enumerate() {
-            let g0 = b * DENSE_BAND;
-            let ms = &gs.members[gs.start[g0] as usize..gs.start[g0 + band.len()] as usize];
-            let (lo, hi) = ms
-                .par_iter()
-                .with_min_len(1 << 16)
-                .fold(
-                    || (u32::MAX, 0),
-                    |(lo, hi), &en| (lo.min(en / 4), hi.max(en / 4)),
-                )
-                .reduce(|| (u32::MAX, 0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
-            if lo > hi {
-                continue; // no members (the causes stay 0)
-            }
-            let (lo, n) = (lo as usize, (hi - lo) as usize + 1);
-            // A band whose elements have none flagged has no candidate (its causes stay
-            // 0): a yielding zone that fills some bands costs only those.
-            if !(lo..lo + n).into_par_iter().any(is_flagged) {
-                continue;
-            }
-            // Grown to the largest band, then reused: no allocation once grown.
-            if corner.len() < 4 * n {
-                corner.resize(4 * n, [0.0; 4]);
-                info.resize(n, 0);
-            }
-            // The criterion code of each material: its index when its criterion is
-            // constant (and the index fits), else `NO_CONSTANT`.
-            let material_code = |m: usize| match constant.get(m) {
-                Some(Some(_)) if m < NO_CONSTANT as usize => m as u8,
-                _ => NO_CONSTANT,
-            };
-            corner[..4 * n]
-                .par_chunks_mut(4)
-                .zip(info[..n].par_iter_mut())
-                .enumerate()
-                .with_min_len(256)
-                .for_each(|(i, (c, f))| {
-                    let e = lo + i;
-                    *f = material_code(model.element_material[e] as usize)
-                        | if is_flagged(e) { FLAGGED } else { 0 };
-                    let area2 = triangle_geometry(&state.corners(model, e)).area2;
-                    let cs = corner_stresses(&area2, &state.stress[e]);
-                    for (dst, src) in c.iter_mut().zip(cs) {
-                        *dst = stored(src);
+        causes
+            .par_iter_mut()
+            .zip(budget.par_iter_mut())
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(g, (cause, b))| {
+                if due(*b, now) {
+                    if let Some((c, nb)) =
+                        evaluate_group(model, state, g, constant, &is_flagged, now)
+                    {
+                        (*cause, *b) = (c, nb);
                     }
-                });
-            let (corner, info) = (&corner[..4 * n], &info[..n]);
-            band.par_iter_mut()
-                .enumerate()
-                .with_min_len(256)
-                .for_each(|(i, cause)| {
-                    let g = g0 + i;
-                    let members = gs.members_of(g);
-                    *cause = 0;
-                    if members.len() < 2 {
-                        return; // a lone element node cannot separate
-                    }
-                    // One pass over the members: whether one is flagged, whether all share
-                    // one constant criterion, and the sum of [`trigger_stress`] in its
-                    // order (the same result).
-                    let code_of = |en: u32| info[en as usize / 4 - lo] & !FLAGGED;
-                    let code0 = code_of(members[0]);
-                    let (mut any, mut same) = (0u8, true);
-                    let mut s = [0.0; 4];
-                    for &en in members {
-                        let code = info[en as usize / 4 - lo];
-                        any |= code;
-                        same &= code & !FLAGGED == code0;
-                        for (acc, v) in s.iter_mut().zip(corner[en as usize - 4 * lo]) {
-                            *acc += f64::from(v);
-                        }
-                    }
-                    if any & FLAGGED == 0 {
-                        return;
-                    }
-                    // [`group_criterion_with`], without its reads when every member
-                    // shares one constant criterion.
-                    let cr = if same && code0 != NO_CONSTANT {
-                        constant[code0 as usize]
-                    } else {
-                        // A point between materials: the mean of their constant criteria,
-                        // else the criterion per element node.
-                        constant_mean(members, code_of, constant)
-                            .or_else(|| group_criterion_with(model, state, g, constant))
-                    };
-                    let Some(cr) = cr else { return };
-                    let mean = mean_of(s, members.len());
-                    *cause = trigger(&cr, &mean).map_or(0, |c| c as u8);
-                });
-        }
+                }
+            });
     } else {
-        if marked.len() != model.groups.len() {
+        if marked.len() != ng {
             marked.clear();
-            marked.resize(model.groups.len(), false);
+            marked.resize(ng, false);
         }
-        for e in (0..model.n_elements()).filter(|&e| is_flagged(e)) {
+        for e in (0..ne).filter(|&e| is_flagged(e)) {
             for &g in &model.nodes.group[4 * e..4 * e + 4] {
                 marked[g as usize] = true;
             }
         }
-        // Candidates in id order; the marks are cleared for the next call as they are read.
+        // Due candidates in id order; the marks are cleared for the next call as they
+        // are read.
         for (g, m) in marked.iter_mut().enumerate() {
             if *m {
-                candidates.push(g as u32);
+                if due(budget[g], now) {
+                    candidates.push(g as u32);
+                }
                 *m = false;
             }
         }
         candidates
             .par_iter()
             .map(|&g| {
-                let g = g as usize;
-                group_criterion_with(model, state, g, constant)
-                    .and_then(|cr| trigger(&cr, &trigger_stress(model, state, g)))
-                    .map_or(0, |c| c as u8)
+                evaluate_group(model, state, g as usize, constant, &is_flagged, now)
+                    .unwrap_or((0, f64::NEG_INFINITY))
             })
-            .collect_into_vec(causes);
+            .collect_into_vec(results);
+        (*evaluated, *branch) = (candidates.len(), Branch::Marked);
+        causes.clear();
+        for (&g, &(c, b)) in candidates.iter().zip(results.iter()) {
+            causes.push(c);
+            budget[g as usize] = b;
+        }
     }
-    // `causes` is per group (dense) or per candidate, in id order either way.
     for (i, &code) in causes.iter().enumerate() {
         if code == 0 {
             continue;
         }
-        let g = if dense { i } else { candidates[i] as usize };
+        let g = if per_group { i } else { candidates[i] as usize };
         // Only the (rare) groups that separate are evaluated again, for the plane.
         let Some(cr) = group_criterion(model, state, g) else {
             continue;
@@ -887,6 +1002,133 @@ pub fn check_separation_with(
             cause,
             normal,
         });
+    }
+}
+
+/// The dense branch of [`check_separation_with`]: most groups are candidates and due, so
+/// all are taken, each checks its own members, in bands of consecutive groups. Per band,
+/// one parallel pass in element order writes the corner stress of every element node of
+/// the band's elements (each element's geometry and stresses read once, in memory order,
+/// instead of once per corner in group order), then the band's groups sum 32 bytes per
+/// element node. Bands bound the scratch (see [`DENSE_BAND`]). Elements shared by two
+/// bands are computed twice (the same values); a mesh numbered without locality makes a
+/// band's element range large, which costs time and scratch, never correctness.
+#[allow(clippy::too_many_arguments)]
+fn dense_check(
+    model: &Model,
+    state: &State,
+    causes: &mut Vec<u8>,
+    budget: &mut [f64],
+    corner: &mut Vec<[f32; 4]>,
+    info: &mut Vec<u8>,
+    constant: &[Option<Criterion>],
+    is_flagged: &(impl Fn(usize) -> bool + Sync),
+    now: f64,
+) {
+    let ng = model.groups.len();
+    causes.clear();
+    causes.resize(ng, 0);
+    let gs = &model.groups;
+    let bands = causes
+        .chunks_mut(DENSE_BAND)
+        .zip(budget.chunks_mut(DENSE_BAND));
+    for (b, (band, band_budget)) in bands.enumerate() {
+        let g0 = b * DENSE_BAND;
+        let ms = &gs.members[gs.start[g0] as usize..gs.start[g0 + band.len()] as usize];
+        let (lo, hi) = ms
+            .par_iter()
+            .with_min_len(1 << 16)
+            .fold(
+                || (u32::MAX, 0),
+                |(lo, hi), &en| (lo.min(en / 4), hi.max(en / 4)),
+            )
+            .reduce(|| (u32::MAX, 0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        if lo > hi {
+            continue; // no members (the causes stay 0)
+        }
+        let (lo, n) = (lo as usize, (hi - lo) as usize + 1);
+        // A band whose elements have none flagged has no candidate (its causes stay 0):
+        // a yielding zone that fills some bands costs only those.
+        if !(lo..lo + n).into_par_iter().any(is_flagged) {
+            continue;
+        }
+        // Grown to the largest band, then reused: no allocation once grown.
+        if corner.len() < 4 * n {
+            corner.resize(4 * n, [0.0; 4]);
+            info.resize(n, 0);
+        }
+        // The criterion code of each material: its index when its criterion is constant
+        // (and the index fits), else `NO_CONSTANT`.
+        let material_code = |m: usize| match constant.get(m) {
+            Some(Some(_)) if m < NO_CONSTANT as usize => m as u8,
+            _ => NO_CONSTANT,
+        };
+        corner[..4 * n]
+            .par_chunks_mut(4)
+            .zip(info[..n].par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, (c, f))| {
+                let e = lo + i;
+                *f = material_code(model.element_material[e] as usize)
+                    | if is_flagged(e) { FLAGGED } else { 0 };
+                let area2 = triangle_geometry(&state.corners(model, e)).area2;
+                let cs = corner_stresses(&area2, &state.stress[e]);
+                for (dst, src) in c.iter_mut().zip(cs) {
+                    *dst = stored(src);
+                }
+            });
+        let (corner, info) = (&corner[..4 * n], &info[..n]);
+        band.par_iter_mut()
+            .zip(band_budget.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, (cause, budget))| {
+                let g = g0 + i;
+                let members = gs.members_of(g);
+                *cause = 0;
+                if members.len() < 2 {
+                    *budget = f64::INFINITY; // a lone element node cannot separate
+                    return;
+                }
+                // One pass over the members: whether one is flagged, whether all share
+                // one constant criterion, the sum of [`trigger_stress`] in its order
+                // (the same result) and the largest component (for the budget).
+                let code_of = |en: u32| info[en as usize / 4 - lo] & !FLAGGED;
+                let code0 = code_of(members[0]);
+                let (mut any, mut same) = (0u8, true);
+                let mut s = [0.0; 4];
+                let mut scale = [0.0f32; 4];
+                for &en in members {
+                    let code = info[en as usize / 4 - lo];
+                    any |= code;
+                    same &= code & !FLAGGED == code0;
+                    let c = corner[en as usize - 4 * lo];
+                    for k in 0..4 {
+                        s[k] += f64::from(c[k]);
+                        scale[k] = scale[k].max(c[k].abs());
+                    }
+                }
+                if any & FLAGGED == 0 {
+                    return;
+                }
+                // [`group_criterion_with`], without its reads when every member shares
+                // one constant criterion.
+                let cr = if same && code0 != NO_CONSTANT {
+                    constant[code0 as usize].map(|cr| (cr, true))
+                } else {
+                    // A point between materials: the mean of their constant criteria,
+                    // else the criterion per element node.
+                    constant_mean(members, code_of, constant)
+                        .map(|cr| (cr, true))
+                        .or_else(|| {
+                            group_criterion_with(model, state, g, constant).map(|cr| (cr, false))
+                        })
+                };
+                let scale = scale[0].max(scale[1]).max(scale[2].max(scale[3]));
+                let mean = mean_of(s, members.len());
+                (*cause, *budget) = outcome(cr, &mean, f64::from(scale), now);
+            });
     }
 }
 

@@ -26,10 +26,11 @@
 use rayon::prelude::*;
 
 use crate::contact::ContactStage;
-use crate::element::{element_forces, update_element};
+use crate::element::{element_forces, update_element, update_element_with_drift};
 use crate::error::{CoreError, Result};
 use crate::model::{DofKind, Model, Motion, State};
 use crate::par::{Par, ELEMENT_CHUNK, GROUP_CHUNK};
+use crate::separation::StressClock;
 
 /// Damping and step size of a stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,6 +81,16 @@ pub struct Solver {
     pub par: Par,
     group_partials: Vec<GroupPartial>,
     element_faults: Vec<Option<(u32, crate::element::Inverted)>>,
+    /// Per element chunk: the largest corner-stress change bound of the last step (see
+    /// [`Solver::stress_clock`]).
+    element_drift: Vec<f64>,
+    /// Per material: whether its elements can separate, so the element pass bounds their
+    /// corner-stress changes (the others are never read by the separation check).
+    drift_tracked: Vec<bool>,
+    /// The sum over the steps taken of the largest corner-stress change bound.
+    stress_drift: f64,
+    /// Tells this solver's clock from any other's.
+    clock_source: u64,
     curve_velocity: Vec<f64>,
     curve_load: Vec<f64>,
     /// The contact pipeline (made on first use when the model has contact). It keeps the
@@ -94,6 +105,10 @@ impl Solver {
             par,
             group_partials: Vec::new(),
             element_faults: Vec::new(),
+            element_drift: Vec::new(),
+            drift_tracked: Vec::new(),
+            stress_drift: 0.0,
+            clock_source: StressClock::new_source(),
             curve_velocity: Vec::new(),
             curve_load: Vec::new(),
             contact: None,
@@ -107,6 +122,10 @@ impl Solver {
         self.group_partials =
             vec![GroupPartial::default(); model.groups.len().div_ceil(GROUP_CHUNK)];
         self.element_faults = vec![None; model.n_elements().div_ceil(ELEMENT_CHUNK)];
+        self.element_drift = vec![0.0; model.n_elements().div_ceil(ELEMENT_CHUNK)];
+        self.drift_tracked = (0..model.materials.len())
+            .map(|m| crate::separation::can_separate(model, m))
+            .collect();
         self.curve_velocity = vec![1.0; model.curves.len()];
         self.curve_load = vec![1.0; model.curves.len()];
     }
@@ -161,6 +180,18 @@ impl Solver {
     /// contact).
     pub fn contact(&self) -> Option<&ContactStage> {
         self.contact.as_ref()
+    }
+
+    /// The clock the separation check skips points by: how much any corner stress of a
+    /// separating material may have changed over the steps this solver took (the sum of
+    /// each step's largest bound, see [`crate::element::update_element_with_drift`]).
+    /// Only the steps change stresses within a stage; anything else that writes them
+    /// needs a fresh [`crate::separation::CheckScratch`] (as each stage takes).
+    pub fn stress_clock(&self) -> StressClock {
+        StressClock {
+            source: self.clock_source,
+            total: self.stress_drift,
+        }
     }
 
     /// The contact stage, mutable (to restore a history).
@@ -337,14 +368,17 @@ impl Solver {
         let material = &model.element_material;
         let kernels = &model.kernels;
 
+        let tracked = &self.drift_tracked;
         #[allow(clippy::type_complexity)]
         let body = |chunk_index: usize,
                     stress: &mut [[crate::element::Stress; 4]],
                     force: &mut [[f64; 2]],
                     points: &mut [[crate::mohr_coulomb::PointState; 4]],
                     plastic: &mut [[u8; 4]],
-                    fault: &mut Option<(u32, crate::element::Inverted)>| {
+                    fault: &mut Option<(u32, crate::element::Inverted)>,
+                    drift: &mut f64| {
             *fault = None;
+            *drift = 0.0;
             let e0 = chunk_index * ELEMENT_CHUNK;
             let rows = stress
                 .iter_mut()
@@ -360,13 +394,24 @@ impl Solver {
                     x[k] = m.x;
                     v[k] = m.v;
                 }
-                let kernel = &kernels[material[e] as usize];
-                match update_element(&x, &v, dt, s, pt, pl, kernel) {
+                let m = material[e] as usize;
+                let kernel = &kernels[m];
+                let result = if tracked[m] {
+                    update_element_with_drift(&x, &v, dt, s, pt, pl, kernel).map(|(fe, d)| {
+                        // `d` is never NaN, so `max` keeps an infinite one.
+                        *drift = drift.max(d);
+                        fe
+                    })
+                } else {
+                    update_element(&x, &v, dt, s, pt, pl, kernel)
+                };
+                match result {
                     Ok(fe) => f.copy_from_slice(&fe),
                     Err(inv) => {
                         if fault.is_none() {
                             *fault = Some((e as u32, inv));
                         }
+                        *drift = f64::INFINITY;
                         f.copy_from_slice(&[[0.0; 2]; 4]);
                     }
                 }
@@ -375,16 +420,17 @@ impl Solver {
 
         match self.par {
             Par::Seq => {
-                for (ci, ((((s, f), pt), pl), fa)) in state
+                for (ci, (((((s, f), pt), pl), fa), d)) in state
                     .stress
                     .chunks_mut(ELEMENT_CHUNK)
                     .zip(state.force.chunks_mut(4 * ELEMENT_CHUNK))
                     .zip(state.points.chunks_mut(ELEMENT_CHUNK))
                     .zip(state.plastic.chunks_mut(ELEMENT_CHUNK))
                     .zip(self.element_faults.iter_mut())
+                    .zip(self.element_drift.iter_mut())
                     .enumerate()
                 {
-                    body(ci, s, f, pt, pl, fa);
+                    body(ci, s, f, pt, pl, fa, d);
                 }
             }
             Par::Rayon => {
@@ -395,10 +441,13 @@ impl Solver {
                     .zip(state.points.par_chunks_mut(ELEMENT_CHUNK))
                     .zip(state.plastic.par_chunks_mut(ELEMENT_CHUNK))
                     .zip(self.element_faults.par_iter_mut())
+                    .zip(self.element_drift.par_iter_mut())
                     .enumerate()
-                    .for_each(|(ci, ((((s, f), pt), pl), fa))| body(ci, s, f, pt, pl, fa));
+                    .for_each(|(ci, (((((s, f), pt), pl), fa), d))| body(ci, s, f, pt, pl, fa, d));
             }
         }
+        // The largest of the chunks' bounds (a maximum: the same for any thread count).
+        self.stress_drift += self.element_drift.iter().fold(0.0f64, |a, &d| a.max(d));
         if let Some((e, inv)) = self.element_faults.iter().flatten().next() {
             return Err(CoreError::InvertedElement {
                 element: *e,
