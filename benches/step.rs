@@ -245,7 +245,7 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
                     let mut spent = std::time::Duration::ZERO;
                     for _ in 0..iters {
                         solver.step(&model, &mut state, &params).unwrap();
-                        let clock = Some(solver.stress_clock());
+                        let clock = solver.stress_clock();
                         let start = std::time::Instant::now();
                         check_separation_with(&model, &state, &mut scratch, clock, &mut events);
                         spent += start.elapsed();

@@ -65,6 +65,21 @@ pub fn triangle_geometry(x: &[[f64; 2]; 4]) -> TriangleGeometry {
 /// volumetric part (mixed discretisation).
 #[inline(always)]
 pub fn strain_increments(g: &TriangleGeometry, du: &[[f64; 2]; 4]) -> ([[f64; 3]; 4], [f64; 4]) {
+    let (de, dw, _) = strain_and_area_increments(g, du);
+    (de, dw)
+}
+
+/// [`strain_increments`], and the change over the step of each sub-triangle's doubled
+/// area: for corners moving by `du` across the mid-step configuration `g`, the doubled
+/// area is `A_m (1 + s tr(G)/2 + s^2 det(G)/4)` at `x_m + s du/2` (`G` the gradient of
+/// `du`), so from the start (`s = -1`) to the end (`s = 1`) it changes by
+/// `A_m tr(G)`, the un-normalised volumetric sum.
+#[inline(always)]
+pub fn strain_and_area_increments(
+    g: &TriangleGeometry,
+    du: &[[f64; 2]; 4],
+) -> ([[f64; 3]; 4], [f64; 4], [f64; 4]) {
+    let mut darea2 = [0.0; 4];
     let mut de = [[0.0; 3]; 4];
     let mut dw = [0.0; 4];
     let mut dvol = [0.0; 4];
@@ -81,7 +96,8 @@ pub fn strain_increments(g: &TriangleGeometry, du: &[[f64; 2]; 4]) -> ([[f64; 3]
         }
         de[t] = [exx * inv, eyy * inv, gxy * inv];
         dw[t] = 0.5 * w * inv;
-        dvol[t] = (exx + eyy) * inv;
+        darea2[t] = exx + eyy;
+        dvol[t] = darea2[t] * inv;
     }
     for o in 0..2 {
         let (t0, t1) = (2 * o, 2 * o + 1);
@@ -92,7 +108,7 @@ pub fn strain_increments(g: &TriangleGeometry, du: &[[f64; 2]; 4]) -> ([[f64; 3]
             de[t][1] += shift;
         }
     }
-    (de, dw)
+    (de, dw, darea2)
 }
 
 /// Rotates a stress by the Hughes-Winget rotation of the spin increment `dw = dt W_xy`
@@ -171,13 +187,16 @@ pub fn update_element(
 /// separation check uses the bound to skip the points that cannot have reached their
 /// trigger since it last evaluated them.
 ///
-/// A corner stress is `sum_t w_t s_t` over three sub-triangles, with `w_t` their area
-/// fractions. With the new values `w'_t`, `s'_t = s_t + d_t`, its change is
+/// A corner stress is `sum_t w_t s_t` over three sub-triangles, with `w_t = A_t / S`
+/// their area fractions. With the new values `w'_t`, `s'_t = s_t + d_t`, its change is
 /// `sum_t w'_t d_t + sum_t (w'_t - w_t) (s_t - m)` for any `m` (the `w'_t - w_t` sum to
 /// zero), so at most `max |d_t| + (sum_t |w'_t - w_t|) range / 2` with `m` the midrange
-/// of the old `s_t`. With `r_t = A'_t / A_t`, `w'_t = w_t r_t / r_mean`, so
-/// `sum_t |w'_t - w_t| <= (r_max - r_min) / r_min`, taken over all four triangles (it
-/// then holds for every corner).
+/// of the old `s_t`. With the area changes `dA_t` (and `dS` their sum),
+/// `w'_t - w_t = (dA_t - w'_t dS) / S`, so `sum_t |w'_t - w_t| <= 2 sum_t |dA_t| / S`;
+/// over the four triangles, with `S` the smallest three-triangle sum at the start, this
+/// holds for every corner. The changes come from the strain pass
+/// ([`strain_and_area_increments`]): the bound costs about 10% of a Mohr-Coulomb
+/// element update.
 #[inline(always)]
 pub fn update_element_with_drift(
     x: &[[f64; 2]; 4],
@@ -209,7 +228,7 @@ fn update<const DRIFT: bool>(
         xm[n] = [x[n][0] - 0.5 * du[n][0], x[n][1] - 0.5 * du[n][1]];
     }
     let gm = triangle_geometry(&xm);
-    let (de, dw) = strain_increments(&gm, &du);
+    let (de, dw, darea2) = strain_and_area_increments(&gm, &du);
     for t in 0..4 {
         rotate_stress(&mut stress[t], dw[t]);
         plastic[t] = material.update(&mut stress[t], de[t], &mut points[t]) as u8;
@@ -217,46 +236,41 @@ fn update<const DRIFT: bool>(
     let g = triangle_geometry(x);
     check_areas(&g)?;
     let drift = if DRIFT {
-        corner_drift(&old, stress, &g.area2, &start_areas(x, &du))
+        corner_drift(&old, stress, &g.area2, &darea2)
     } else {
         0.0
     };
     Ok((nodal_forces(&g, stress), drift))
 }
 
-/// Doubled sub-triangle areas at the start of the step, `x - du`.
+/// The bound of [`update_element_with_drift`] from the old and new stresses, the doubled
+/// areas at the end of the step and their changes over it.
 #[inline(always)]
-fn start_areas(x: &[[f64; 2]; 4], du: &[[f64; 2]; 4]) -> [f64; 4] {
-    let x0: [[f64; 2]; 4] = std::array::from_fn(|n| [x[n][0] - du[n][0], x[n][1] - du[n][1]]);
-    TRIANGLES.map(|[i, j, k]| {
-        (x0[j][0] - x0[i][0]) * (x0[k][1] - x0[i][1])
-            - (x0[k][0] - x0[i][0]) * (x0[j][1] - x0[i][1])
-    })
-}
-
-/// The bound of [`update_element_with_drift`] from the old and new stresses and the
-/// doubled areas at the end and the start of the step.
-#[inline(always)]
-fn corner_drift(old: &[Stress; 4], new: &[Stress; 4], area2: &[f64; 4], start: &[f64; 4]) -> f64 {
-    let mut change = 0.0f64;
-    let mut range = 0.0f64;
-    for c in 0..4 {
-        let (mut lo, mut hi) = (old[0][c], old[0][c]);
-        for t in 0..4 {
-            change = change.max((new[t][c] - old[t][c]).abs());
-            lo = lo.min(old[t][c]);
-            hi = hi.max(old[t][c]);
+fn corner_drift(old: &[Stress; 4], new: &[Stress; 4], area2: &[f64; 4], darea2: &[f64; 4]) -> f64 {
+    // Lane by lane over the four components (one vector each), then across the lanes.
+    let mut change = [0.0f64; 4];
+    let mut sum = [0.0f64; 4];
+    let (mut lo, mut hi) = (old[0], old[0]);
+    for t in 0..4 {
+        for c in 0..4 {
+            let d = new[t][c] - old[t][c];
+            sum[c] += d;
+            change[c] = change[c].max(d.abs());
+            lo[c] = lo[c].min(old[t][c]);
+            hi[c] = hi[c].max(old[t][c]);
         }
-        range = range.max(hi - lo);
     }
-    let r = [0, 1, 2, 3].map(|t| area2[t] / start[t]);
-    let r_min = r[0].min(r[1]).min(r[2].min(r[3]));
-    let r_max = r[0].max(r[1]).max(r[2].max(r[3]));
-    let bound = change + 0.5 * range * ((r_max - r_min) / r_min);
-    // `max` drops a NaN, so a stress or an area that is not finite is caught here: the
-    // sum is NaN or infinite exactly then, and so is the bound (no point can be skipped).
-    let finite = new.iter().flatten().sum::<f64>() + start.iter().sum::<f64>();
-    if bound.is_finite() && finite.is_finite() && r_min > 0.0 {
+    let range = [0, 1, 2, 3].map(|c| hi[c] - lo[c]);
+    let range = range[0].max(range[1]).max(range[2].max(range[3]));
+    let change = change[0].max(change[1]).max(change[2].max(change[3]));
+    // The sum of the changes is NaN exactly when one is (`max` would drop it).
+    let sum = sum[0] + sum[1] + sum[2] + sum[3];
+    let start = [0, 1, 2, 3].map(|t| area2[t] - darea2[t]);
+    let moved = darea2.iter().map(|d| d.abs()).sum::<f64>();
+    let largest = start[0].max(start[1]).max(start[2].max(start[3]));
+    let smallest_corner = start.iter().sum::<f64>() - largest;
+    let bound = change + range * (moved / smallest_corner);
+    if bound.is_finite() && sum.is_finite() && smallest_corner > 0.0 {
         bound
     } else {
         f64::INFINITY

@@ -609,14 +609,9 @@ fn plane_sides<'a>(
     })
 }
 
-/// Whether the elements of material `m` can separate.
-pub(crate) fn can_separate(model: &Model, m: usize) -> bool {
-    material_flags(model, m).0
-}
-
 /// Whether material `m` can separate, and whether it must be checked where its elements
 /// never yielded.
-fn material_flags(model: &Model, m: usize) -> (bool, bool) {
+pub(crate) fn material_flags(model: &Model, m: usize) -> (bool, bool) {
     match (
         model.separation.get(m).copied().flatten(),
         &model.kernels[m],
@@ -721,7 +716,7 @@ const NO_CONSTANT: u8 = 0x7f;
 /// compute their own (a pass over every element would cost more than they). The same
 /// fraction of groups due (their budget spent) decides between the dense branch and
 /// evaluating only the due groups.
-const DENSE_FRACTION: f64 = 0.125;
+pub(crate) const DENSE_FRACTION: f64 = 0.125;
 
 /// Elements per block of the count of flagged elements (see [`check_separation_with`]).
 const COUNT_BLOCK: usize = 65536;

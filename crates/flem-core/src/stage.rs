@@ -467,7 +467,7 @@ fn separate(
     observer: &mut dyn StageObserver,
     scratch: &mut SeparationScratch,
 ) -> std::result::Result<(), RunError> {
-    let clock = Some(solver.stress_clock());
+    let clock = solver.stress_clock();
     check_separation_with(model, state, &mut scratch.check, clock, &mut scratch.events);
     if scratch.events.is_empty() {
         return Ok(());

@@ -30,7 +30,7 @@ use crate::element::{element_forces, update_element, update_element_with_drift};
 use crate::error::{CoreError, Result};
 use crate::model::{DofKind, Model, Motion, State};
 use crate::par::{Par, ELEMENT_CHUNK, GROUP_CHUNK};
-use crate::separation::StressClock;
+use crate::separation::{StressClock, DENSE_FRACTION};
 
 /// Damping and step size of a stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,6 +60,15 @@ struct GroupPartial {
     fault: Option<u32>,
 }
 
+/// Per element chunk of the element pass: see [`Solver::stress_clock`].
+#[derive(Debug, Clone, Copy, Default)]
+struct ChunkDrift {
+    /// The largest corner-stress change bound [Pa] (while the clock runs).
+    bound: f64,
+    /// Elements flagged for the separation check (until the clock runs).
+    flagged: u32,
+}
+
 /// What a step reports.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepReport {
@@ -81,13 +90,17 @@ pub struct Solver {
     pub par: Par,
     group_partials: Vec<GroupPartial>,
     element_faults: Vec<Option<(u32, crate::element::Inverted)>>,
-    /// Per element chunk: the largest corner-stress change bound of the last step (see
-    /// [`Solver::stress_clock`]).
-    element_drift: Vec<f64>,
-    /// Per material: whether its elements can separate, so the element pass bounds their
-    /// corner-stress changes (the others are never read by the separation check).
-    drift_tracked: Vec<bool>,
-    /// The sum over the steps taken of the largest corner-stress change bound.
+    /// Per element chunk: the largest corner-stress change bound of the last step, and
+    /// (until the clock runs) its flagged elements (see [`Solver::stress_clock`]).
+    element_drift: Vec<ChunkDrift>,
+    /// Per material: whether its elements can separate (the element pass bounds the
+    /// corner-stress changes of those only: the separation check reads no other), and
+    /// whether they are flagged for the check wherever they are.
+    separating: Vec<(bool, bool)>,
+    /// Whether the stress clock runs (see [`Solver::stress_clock`]).
+    clock_runs: bool,
+    /// The sum over the steps taken since the clock started of the largest corner-stress
+    /// change bound.
     stress_drift: f64,
     /// Tells this solver's clock from any other's.
     clock_source: u64,
@@ -106,7 +119,8 @@ impl Solver {
             group_partials: Vec::new(),
             element_faults: Vec::new(),
             element_drift: Vec::new(),
-            drift_tracked: Vec::new(),
+            separating: Vec::new(),
+            clock_runs: false,
             stress_drift: 0.0,
             clock_source: StressClock::new_source(),
             curve_velocity: Vec::new(),
@@ -122,9 +136,10 @@ impl Solver {
         self.group_partials =
             vec![GroupPartial::default(); model.groups.len().div_ceil(GROUP_CHUNK)];
         self.element_faults = vec![None; model.n_elements().div_ceil(ELEMENT_CHUNK)];
-        self.element_drift = vec![0.0; model.n_elements().div_ceil(ELEMENT_CHUNK)];
-        self.drift_tracked = (0..model.materials.len())
-            .map(|m| crate::separation::can_separate(model, m))
+        self.element_drift =
+            vec![ChunkDrift::default(); model.n_elements().div_ceil(ELEMENT_CHUNK)];
+        self.separating = (0..model.materials.len())
+            .map(|m| crate::separation::material_flags(model, m))
             .collect();
         self.curve_velocity = vec![1.0; model.curves.len()];
         self.curve_load = vec![1.0; model.curves.len()];
@@ -183,15 +198,22 @@ impl Solver {
     }
 
     /// The clock the separation check skips points by: how much any corner stress of a
-    /// separating material may have changed over the steps this solver took (the sum of
-    /// each step's largest bound, see [`crate::element::update_element_with_drift`]).
+    /// separating material may have changed over the steps this solver took since the
+    /// clock started (the sum of each step's largest bound, see
+    /// [`crate::element::update_element_with_drift`]). `None` until it runs.
+    ///
+    /// The bound costs about 6-9% of the element pass, so the clock starts only once the
+    /// check would evaluate most groups: after a step that leaves more than the check's
+    /// dense fraction of the elements flagged for it (yielded, or of a material with given
+    /// bond values). Then it runs for the solver's life. With fewer flagged the check
+    /// evaluates only their few groups, and the bound would cost more than it saves.
     /// Only the steps change stresses within a stage; anything else that writes them
     /// needs a fresh [`crate::separation::CheckScratch`] (as each stage takes).
-    pub fn stress_clock(&self) -> StressClock {
-        StressClock {
+    pub fn stress_clock(&self) -> Option<StressClock> {
+        self.clock_runs.then_some(StressClock {
             source: self.clock_source,
             total: self.stress_drift,
-        }
+        })
     }
 
     /// The contact stage, mutable (to restore a history).
@@ -368,7 +390,8 @@ impl Solver {
         let material = &model.element_material;
         let kernels = &model.kernels;
 
-        let tracked = &self.drift_tracked;
+        let separating = &self.separating;
+        let clock_runs = self.clock_runs;
         #[allow(clippy::type_complexity)]
         let body = |chunk_index: usize,
                     stress: &mut [[crate::element::Stress; 4]],
@@ -376,9 +399,9 @@ impl Solver {
                     points: &mut [[crate::mohr_coulomb::PointState; 4]],
                     plastic: &mut [[u8; 4]],
                     fault: &mut Option<(u32, crate::element::Inverted)>,
-                    drift: &mut f64| {
+                    drift: &mut ChunkDrift| {
             *fault = None;
-            *drift = 0.0;
+            *drift = ChunkDrift::default();
             let e0 = chunk_index * ELEMENT_CHUNK;
             let rows = stress
                 .iter_mut()
@@ -396,14 +419,17 @@ impl Solver {
                 }
                 let m = material[e] as usize;
                 let kernel = &kernels[m];
-                let result = if tracked[m] {
+                let (separates, always) = separating[m];
+                let result = if clock_runs && separates {
                     update_element_with_drift(&x, &v, dt, s, pt, pl, kernel).map(|(fe, d)| {
                         // `d` is never NaN, so `max` keeps an infinite one.
-                        *drift = drift.max(d);
+                        drift.bound = drift.bound.max(d);
                         fe
                     })
                 } else {
-                    update_element(&x, &v, dt, s, pt, pl, kernel)
+                    let r = update_element(&x, &v, dt, s, pt, pl, kernel);
+                    drift.flagged += (separates && (always || *pl != [0; 4])) as u32;
+                    r
                 };
                 match result {
                     Ok(fe) => f.copy_from_slice(&fe),
@@ -411,7 +437,7 @@ impl Solver {
                         if fault.is_none() {
                             *fault = Some((e as u32, inv));
                         }
-                        *drift = f64::INFINITY;
+                        drift.bound = f64::INFINITY;
                         f.copy_from_slice(&[[0.0; 2]; 4]);
                     }
                 }
@@ -446,8 +472,21 @@ impl Solver {
                     .for_each(|(ci, (((((s, f), pt), pl), fa), d))| body(ci, s, f, pt, pl, fa, d));
             }
         }
-        // The largest of the chunks' bounds (a maximum: the same for any thread count).
-        self.stress_drift += self.element_drift.iter().fold(0.0f64, |a, &d| a.max(d));
+        if self.clock_runs {
+            // The largest of the chunks' bounds (the same for any thread count).
+            self.stress_drift += self
+                .element_drift
+                .iter()
+                .fold(0.0f64, |a, d| a.max(d.bound));
+        } else {
+            // Started for the next steps: budgets are set by the checks from now on.
+            let flagged: u64 = self
+                .element_drift
+                .iter()
+                .map(|d| u64::from(d.flagged))
+                .sum();
+            self.clock_runs = flagged as f64 > DENSE_FRACTION * model.n_elements() as f64;
+        }
         if let Some((e, inv)) = self.element_faults.iter().flatten().next() {
             return Err(CoreError::InvertedElement {
                 element: *e,

@@ -324,6 +324,7 @@ mod tests {
         let (mut events, mut expected) = (Vec::new(), Vec::new());
         let (mut with_budget, mut without, mut separated) = (0usize, 0usize, 0usize);
         let mut branches = Vec::new();
+        let mut clock_from = None;
         for step in 0..3000 {
             // Then held: the stresses settle, few groups stay due (the `Due` branch).
             if step == 1500 {
@@ -331,7 +332,18 @@ mod tests {
                 model.set_stage_loads(held, vec![], vec![]).unwrap();
             }
             solver.step(&model, &mut state, &params).unwrap();
-            let clock = Some(solver.stress_clock());
+            let clock = solver.stress_clock();
+            // The clock starts once more than an eighth of the elements are flagged, and
+            // then runs.
+            let flagged = state.plastic.iter().filter(|p| **p != [0; 4]).count();
+            match clock_from {
+                None if clock.is_some() => {
+                    assert!(flagged * 8 > ne, "step {step}: {flagged}");
+                    clock_from = Some(step);
+                }
+                None => assert!(flagged * 8 <= ne, "step {step}: {flagged}"),
+                Some(_) => assert!(clock.is_some()),
+            }
             check_separation_with(&model, &state, &mut scratch, clock, &mut events);
             let mut full = CheckScratch::default();
             check_separation_with(&model, &state, &mut full, None, &mut expected);
@@ -348,6 +360,7 @@ mod tests {
             solver.resize(&model);
         }
         assert!(separated > 20, "{separated}");
+        assert!(clock_from.is_some_and(|s| s > 10), "{clock_from:?}");
         for b in [Branch::Dense, Branch::Due, Branch::Marked] {
             assert!(branches.contains(&b), "{b:?} not taken: {branches:?}");
         }
