@@ -64,6 +64,15 @@
 //! evaluated. Groups are evaluated and split in id order; the part holding a group's
 //! first element node keeps the group id, the other parts get new ids after the existing
 //! ones, in event order, so ids stay dense and deterministic.
+//!
+//! Once the solver's stress clock runs ([`crate::Solver::stress_clock`]: when more than
+//! an eighth of the elements are flagged), a group that did not fire keeps a budget: the
+//! clock reading at its evaluation plus its reach, the stress change it would need to
+//! fire ([`crate::trigger_reach`]). It is not evaluated again until the clock passes its
+//! budget. This never changes a decision (a test compares every step of a separating run
+//! with the full check), and it makes the check cost the groups near their trigger
+//! instead of every flagged one. Groups whose criterion softens are evaluated every time
+//! (their strength moves with the plastic strain, which the clock does not bound).
 
 use rayon::prelude::*;
 
@@ -672,15 +681,36 @@ pub struct CheckScratch {
     clock: Option<StressClock>,
     /// Groups evaluated by the last call.
     evaluated: usize,
-    /// The branch the last call took (for the tests).
+    /// The branch the last call took.
     branch: Branch,
+    /// Whether the last call was dense and set budgets.
+    dense_budgets: bool,
+    /// Dense calls left that set no budgets (see [`BUDGETLESS_DENSE`]).
+    budgetless: u8,
 }
+
+/// Dense calls without budgets after budgets set by a dense call did not spare the next
+/// call the dense branch. Computing every evaluated group's reach costs the dense branch
+/// about 15% (100k elements); where the stresses move faster than most groups' reach
+/// (every group due at every step) that buys nothing, so the reach is taken only at
+/// every eighth dense call there, to notice when the run calms down.
+const BUDGETLESS_DENSE: u8 = 7;
 
 impl CheckScratch {
     /// How many groups the last check evaluated (the others were not candidates, or
     /// were skipped within their budget).
     pub fn evaluated(&self) -> usize {
         self.evaluated
+    }
+
+    /// Forgets the budgets: call it after changing the stresses other than by the steps
+    /// of the solver whose clock the checks get (the next check evaluates every
+    /// candidate).
+    pub fn stresses_changed(&mut self) {
+        self.budget.clear();
+        self.clock = None;
+        self.dense_budgets = false;
+        self.budgetless = 0;
     }
 
     /// The branch the last check took.
@@ -734,22 +764,31 @@ const DENSE_BAND: usize = 65536;
 
 /// What one evaluation of a group gives: the `Cause` code (0 none) and its new budget.
 #[inline(always)]
-fn outcome(cr: Option<(Criterion, bool)>, mean: &Stress, scale: f64, now: f64) -> (u8, f64) {
+fn outcome(
+    cr: Option<(Criterion, bool)>,
+    mean: &Stress,
+    scale: f64,
+    now: Option<f64>,
+) -> (u8, f64) {
     let Some((cr, constant)) = cr else {
         return (0, f64::INFINITY);
     };
     match trigger(&cr, mean) {
         Some(c) => (c as u8, f64::NEG_INFINITY),
-        // A criterion that changes with the plastic strain has no budget.
-        None if constant => (0, now + reach(&cr.trigger_values(), mean, scale)),
-        None => (0, f64::NEG_INFINITY),
+        // A criterion that changes with the plastic strain has no budget, nor has any
+        // group without a clock.
+        None => match now {
+            Some(t) if constant => (0, t + reach(&cr.trigger_values(), mean, scale)),
+            _ => (0, f64::NEG_INFINITY),
+        },
     }
 }
 
-/// Whether a group with this budget must be evaluated at clock `now`.
+/// Whether a group with this budget must be evaluated at clock `now` (without a clock
+/// every group is).
 #[inline(always)]
-fn due(budget: f64, now: f64) -> bool {
-    !(budget > now)
+fn due(budget: f64, now: Option<f64>) -> bool {
+    !(budget > now.unwrap_or(f64::INFINITY))
 }
 
 /// Evaluates group `g` on its own (the sparse paths): whether a member is flagged, its
@@ -760,7 +799,7 @@ fn evaluate_group(
     g: usize,
     constant: &[Option<Criterion>],
     is_flagged: &(impl Fn(usize) -> bool + Sync),
-    now: f64,
+    now: Option<f64>,
 ) -> Option<(u8, f64)> {
     let members = model.groups.members_of(g);
     if members.len() < 2 {
@@ -825,17 +864,20 @@ pub fn check_separation_with(
         clock: set_at,
         evaluated,
         branch,
+        dense_budgets,
+        budgetless,
     } = scratch;
     out.clear();
     candidates.clear();
     (*evaluated, *branch) = (0, Branch::None);
+    let after_dense_budgets = std::mem::take(dense_budgets);
     // The budgets hold only against the clock they were set on, running forward.
     let holds = matches!((&clock, &*set_at), (Some(c), Some(at)) if c.continues(at));
     if !holds {
         budget.clear();
     }
     *set_at = clock;
-    let now = clock.map_or(0.0, |c| c.total);
+    let now = clock.map(|c| c.total);
     let ng = model.groups.len();
     // Groups made by a separation since (and the first call) are due.
     budget.resize(ng, f64::NEG_INFINITY);
@@ -896,6 +938,16 @@ pub fn check_separation_with(
     let per_group = flagged > threshold;
     if per_group && n_due as f64 > DENSE_FRACTION * ng as f64 {
         (*evaluated, *branch) = (n_due, Branch::Dense);
+        if after_dense_budgets {
+            *budgetless = BUDGETLESS_DENSE;
+        }
+        let now = if *budgetless > 0 {
+            *budgetless -= 1;
+            None
+        } else {
+            now
+        };
+        *dense_budgets = now.is_some();
         dense_check(
             model,
             state,
@@ -1018,7 +1070,7 @@ fn dense_check(
     info: &mut Vec<u8>,
     constant: &[Option<Criterion>],
     is_flagged: &(impl Fn(usize) -> bool + Sync),
-    now: f64,
+    now: Option<f64>,
 ) {
     let ng = model.groups.len();
     causes.clear();

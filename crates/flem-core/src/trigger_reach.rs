@@ -64,8 +64,8 @@ impl StressClock {
     }
 }
 
-/// `1 + sqrt(2)`, a relative 1e-6 larger (see the module docs).
-const LIPSCHITZ: f64 = (1.0 + std::f64::consts::SQRT_2) * (1.0 + 1e-6);
+/// `1 / L`: `L = 1 + sqrt(2)` taken a relative 1e-6 larger (see the module docs).
+const INV_LIPSCHITZ: f64 = 1.0 / ((1.0 + std::f64::consts::SQRT_2) * (1.0 + 1e-6));
 
 /// Relative slack of the reach (see the module docs).
 const SLACK: f64 = 1e-6;
@@ -82,9 +82,13 @@ pub(crate) struct TriggerValues {
 }
 
 /// The reach [Pa] of a group whose trigger stress is `s` and whose members' corner
-/// stresses are at most `scale` in any component: the largest component change below
-/// which the trigger cannot fire. Zero when it fires now, and for a stress or a value
-/// that is not finite (the group is then evaluated at the next check).
+/// stresses are at most `scale` in any component: a component change below which the
+/// trigger cannot fire. Zero when it fires now, and for a stress or a value that is not
+/// finite (the group is then evaluated at the next check). The in-plane radius is
+/// exact: a bound from above without the square root (`max + (sqrt(2) - 1) min` of
+/// `|sxx - syy|/2` and `|sxy|`, up to 8% over) left every group of the sheared bench
+/// (within 2% of its trigger) due at every step.
+#[inline(always)]
 pub(crate) fn reach(cr: &TriggerValues, s: &Stress, scale: f64) -> f64 {
     let m = 0.5 * (s[0] + s[1]);
     let d = 0.5 * (s[0] - s[1]);
@@ -102,10 +106,10 @@ pub(crate) fn reach(cr: &TriggerValues, s: &Stress, scale: f64) -> f64 {
     let k = (1.0 - tol) * cr.sin_phi;
     let shear =
         (1.0 - tol) * cr.cohesion * cr.cos_phi - 0.5 * (1.0 + k) * s3 + 0.5 * (1.0 - k) * s1;
-    let margin = tension.min(shear) - slack;
-    let reach = margin / LIPSCHITZ;
-    // `!(> 0)` also catches a NaN; `s3`, `s1` drop a NaN in `max`/`min`, the slack keeps it.
-    if reach > 0.0 && s.iter().all(|v| v.is_finite()) {
+    let reach = (tension.min(shear) - slack) * INV_LIPSCHITZ;
+    // `!(> 0)` also catches a NaN; `s3`, `s1` drop a NaN in `max`/`min`, so the stress
+    // itself is tested.
+    if reach > 0.0 && (s[0] + s[1] + s[2] + s[3]).is_finite() {
         reach
     } else {
         0.0
@@ -197,9 +201,9 @@ mod tests {
         assert!(fired_beyond * 20 > tested, "{fired_beyond} of {tested}");
     }
 
-    /// The smaller margin of the two triggers (reach times L, without the slack).
+    /// The smaller margin of the two triggers (the reach without the slack).
     fn margin_of(cr: &TriggerValues, s: &Stress) -> f64 {
-        reach(cr, s, 0.0) * LIPSCHITZ
+        reach(cr, s, 0.0)
     }
 
     #[test]
@@ -364,7 +368,8 @@ mod tests {
         for b in [Branch::Dense, Branch::Due, Branch::Marked] {
             assert!(branches.contains(&b), "{b:?} not taken: {branches:?}");
         }
-        // Measured: 68 separations, 827480 of 2878663 group evaluations (29%).
+        // Measured: 68 separations, 1272741 of 2878663 group evaluations (44%; 29% if
+        // every dense call set budgets, see `BUDGETLESS_DENSE`).
         assert!(with_budget * 2 < without, "{with_budget} of {without}");
     }
 }
