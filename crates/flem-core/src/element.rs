@@ -195,7 +195,7 @@ pub fn update_element(
 /// `w'_t - w_t = (dA_t - w'_t dS) / S`, so `sum_t |w'_t - w_t| <= 2 sum_t |dA_t| / S`;
 /// over the four triangles, with `S` the smallest three-triangle sum at the start, this
 /// holds for every corner. The changes come from the strain pass
-/// ([`strain_and_area_increments`]): the bound costs about 10% of a Mohr-Coulomb
+/// ([`strain_and_area_increments`]): the bound costs about 3-4% of a Mohr-Coulomb
 /// element update.
 #[inline(always)]
 pub fn update_element_with_drift(
@@ -220,7 +220,6 @@ fn update<const DRIFT: bool>(
     plastic: &mut [u8; 4],
     material: &MaterialKernel,
 ) -> Result<([[f64; 2]; 4], f64), Inverted> {
-    let old = *stress;
     let mut du = [[0.0; 2]; 4];
     let mut xm = [[0.0; 2]; 4];
     for n in 0..4 {
@@ -229,51 +228,80 @@ fn update<const DRIFT: bool>(
     }
     let gm = triangle_geometry(&xm);
     let (de, dw, darea2) = strain_and_area_increments(&gm, &du);
+    let mut changes = StressChanges::new(&stress[0]);
     for t in 0..4 {
+        // Each triangle's change taken right after its update: four values live across
+        // the update instead of sixteen (measured at 100k, one thread: the bound costs
+        // 3-4% of the Mohr-Coulomb pass, against 6-9% taken after all four).
+        let before = stress[t];
         rotate_stress(&mut stress[t], dw[t]);
         plastic[t] = material.update(&mut stress[t], de[t], &mut points[t]) as u8;
+        if DRIFT {
+            changes.add(&before, &stress[t]);
+        }
     }
     let g = triangle_geometry(x);
     check_areas(&g)?;
     let drift = if DRIFT {
-        corner_drift(&old, stress, &g.area2, &darea2)
+        changes.bound(&g.area2, &darea2)
     } else {
         0.0
     };
     Ok((nodal_forces(&g, stress), drift))
 }
 
-/// The bound of [`update_element_with_drift`] from the old and new stresses, the doubled
-/// areas at the end of the step and their changes over it.
-#[inline(always)]
-fn corner_drift(old: &[Stress; 4], new: &[Stress; 4], area2: &[f64; 4], darea2: &[f64; 4]) -> f64 {
-    // Lane by lane over the four components (one vector each), then across the lanes.
-    let mut change = [0.0f64; 4];
-    let mut sum = [0.0f64; 4];
-    let (mut lo, mut hi) = (old[0], old[0]);
-    for t in 0..4 {
-        for c in 0..4 {
-            let d = new[t][c] - old[t][c];
-            sum[c] += d;
-            change[c] = change[c].max(d.abs());
-            lo[c] = lo[c].min(old[t][c]);
-            hi[c] = hi[c].max(old[t][c]);
+/// What the bound of [`update_element_with_drift`] needs of the stress changes, gathered
+/// lane by lane over the four components (one vector each).
+struct StressChanges {
+    /// Largest change of each component.
+    change: [f64; 4],
+    /// Sum of the changes of each component: NaN exactly when one is (`max` drops it).
+    sum: [f64; 4],
+    /// Smallest and largest old value of each component.
+    lo: [f64; 4],
+    hi: [f64; 4],
+}
+
+impl StressChanges {
+    #[inline(always)]
+    fn new(first: &Stress) -> Self {
+        StressChanges {
+            change: [0.0; 4],
+            sum: [0.0; 4],
+            lo: *first,
+            hi: *first,
         }
     }
-    let range = [0, 1, 2, 3].map(|c| hi[c] - lo[c]);
-    let range = range[0].max(range[1]).max(range[2].max(range[3]));
-    let change = change[0].max(change[1]).max(change[2].max(change[3]));
-    // The sum of the changes is NaN exactly when one is (`max` would drop it).
-    let sum = sum[0] + sum[1] + sum[2] + sum[3];
-    let start = [0, 1, 2, 3].map(|t| area2[t] - darea2[t]);
-    let moved = darea2.iter().map(|d| d.abs()).sum::<f64>();
-    let largest = start[0].max(start[1]).max(start[2].max(start[3]));
-    let smallest_corner = start.iter().sum::<f64>() - largest;
-    let bound = change + range * (moved / smallest_corner);
-    if bound.is_finite() && sum.is_finite() && smallest_corner > 0.0 {
-        bound
-    } else {
-        f64::INFINITY
+
+    /// One sub-triangle's old and new stress.
+    #[inline(always)]
+    fn add(&mut self, old: &Stress, new: &Stress) {
+        for c in 0..4 {
+            let d = new[c] - old[c];
+            self.sum[c] += d;
+            self.change[c] = self.change[c].max(d.abs());
+            self.lo[c] = self.lo[c].min(old[c]);
+            self.hi[c] = self.hi[c].max(old[c]);
+        }
+    }
+
+    /// The bound, with the doubled areas at the end of the step and their changes over
+    /// it.
+    #[inline(always)]
+    fn bound(&self, area2: &[f64; 4], darea2: &[f64; 4]) -> f64 {
+        let max4 = |v: [f64; 4]| v[0].max(v[1]).max(v[2].max(v[3]));
+        let range = max4([0, 1, 2, 3].map(|c| self.hi[c] - self.lo[c]));
+        let change = max4(self.change);
+        let sum = self.sum[0] + self.sum[1] + self.sum[2] + self.sum[3];
+        let start = [0, 1, 2, 3].map(|t| area2[t] - darea2[t]);
+        let moved = darea2.iter().map(|d| d.abs()).sum::<f64>();
+        let smallest_corner = start.iter().sum::<f64>() - max4(start);
+        let bound = change + range * (moved / smallest_corner);
+        if bound.is_finite() && sum.is_finite() && smallest_corner > 0.0 {
+            bound
+        } else {
+            f64::INFINITY
+        }
     }
 }
 

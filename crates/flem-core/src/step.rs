@@ -202,7 +202,7 @@ impl Solver {
     /// clock started (the sum of each step's largest bound, see
     /// [`crate::element::update_element_with_drift`]). `None` until it runs.
     ///
-    /// The bound costs about 6-9% of the element pass, so the clock starts only once the
+    /// The bound costs about 3-4% of the element pass, so the clock starts only once the
     /// check would evaluate most groups: after a step that leaves more than the check's
     /// dense fraction of the elements flagged for it (yielded, or of a material with given
     /// bond values). Then it runs for the solver's life. With fewer flagged the check
