@@ -559,4 +559,129 @@ mod tests {
             assert!((st[2] - 1e5 * c * s).abs() < 1e-6, "{st:?}");
         }
     }
+
+    /// Corner `k`'s stress as the separation check forms it: the area-weighted mean over
+    /// the three sub-triangles that contain the corner.
+    fn corner(x: &[[f64; 2]; 4], stress: &[Stress; 4], k: usize) -> Stress {
+        let a = triangle_geometry(x).area2;
+        let tris = crate::separation::CORNER_TRIANGLES[k];
+        let total: f64 = tris.iter().map(|&t| a[t]).sum();
+        std::array::from_fn(|c| tris.iter().map(|&t| a[t] * stress[t][c]).sum::<f64>() / total)
+    }
+
+    #[test]
+    fn the_drift_bounds_every_corner_stress_change_and_is_not_loose() {
+        // Random distorted quads moved by large steps (strain and spin up to a few
+        // percent), random stresses near a Mohr-Coulomb surface (so some triangles
+        // yield). Two stiffnesses: E = 1e8, where the stress change dominates, and
+        // E = 1 Pa, where the stresses hardly change and the corner stresses move only
+        // by the change of the area weights (without that term of the bound, this fails).
+        let mut rng = 0x0bad_cafe_1234_5678u64;
+        let mut uniform = || {
+            rng ^= rng >> 12;
+            rng ^= rng << 25;
+            rng ^= rng >> 27;
+            (rng.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut ratios = Vec::new();
+        for case in 0..4000 {
+            let young = if case % 2 == 0 { 1e8 } else { 1.0 };
+            let kernel = Material::MohrCoulomb(crate::mohr_coulomb::MohrCoulombParams {
+                elastic: ElasticParams {
+                    density: 2000.0,
+                    young,
+                    poisson: 0.3,
+                },
+                cohesion: 1e4,
+                friction_angle: 30f64.to_radians(),
+                dilation_angle: 0.0,
+                tension_cutoff: None,
+                softening: None,
+            })
+            .kernel();
+            let unit = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+            let x0: [[f64; 2]; 4] =
+                std::array::from_fn(|n| unit[n].map(|u| u + 0.3 * (uniform() - 0.5)));
+            let scale = if young > 1.0 { 1e-4 } else { 0.05 };
+            let v: [[f64; 2]; 4] =
+                std::array::from_fn(|_| [0, 1].map(|_| scale * (uniform() - 0.5)));
+            let x: [[f64; 2]; 4] =
+                std::array::from_fn(|n| [x0[n][0] + v[n][0], x0[n][1] + v[n][1]]);
+            let mut stress: [Stress; 4] = std::array::from_fn(|_| {
+                let p = -2e4 * uniform();
+                [p + 2e4 * (uniform() - 0.5), p, 8e3 * (uniform() - 0.5), p]
+            });
+            let before: [Stress; 4] = std::array::from_fn(|k| corner(&x0, &stress, k));
+            let mut points = [PointState::default(); 4];
+            let mut plastic = [0u8; 4];
+            let (_, bound) = update_element_with_drift(
+                &x,
+                &v,
+                1.0,
+                &mut stress,
+                &mut points,
+                &mut plastic,
+                &kernel,
+            )
+            .unwrap();
+            let mut actual = 0.0f64;
+            for k in 0..4 {
+                let after = corner(&x, &stress, k);
+                for c in 0..4 {
+                    actual = actual.max((after[c] - before[k][c]).abs());
+                }
+            }
+            assert!(bound.is_finite());
+            assert!(
+                actual <= bound * (1.0 + 1e-9) + 1e-9,
+                "case {case}: {actual} > {bound}"
+            );
+            ratios.push(bound / actual.max(1e-300));
+        }
+        ratios.sort_by(f64::total_cmp);
+        // Measured: the bound is 2.3 times the largest change at the median (1.1 at the
+        // tenth percentile, 7.8 at the ninetieth).
+        let median = ratios[ratios.len() / 2];
+        assert!(median < 3.0, "median bound / change {median}");
+    }
+
+    #[test]
+    fn the_drift_of_a_translation_is_zero_and_a_non_finite_stress_is_infinite() {
+        let kernel = Material::Elastic(ElasticParams {
+            density: 2000.0,
+            young: 1e8,
+            poisson: 0.3,
+        })
+        .kernel();
+        let x = distorted();
+        let v = [[0.3, -0.2]; 4];
+        let moved = x.map(|p| [p[0] + 0.3, p[1] - 0.2]);
+        let mut stress = [[1e4, -2e4, 3e3, -5e3]; 4];
+        let mut points = [PointState::default(); 4];
+        let mut plastic = [0u8; 4];
+        let (_, d) = update_element_with_drift(
+            &moved,
+            &v,
+            1.0,
+            &mut stress,
+            &mut points,
+            &mut plastic,
+            &kernel,
+        )
+        .unwrap();
+        // Round-off only (the stresses are 2e4).
+        assert!(d < 1e-6, "{d}");
+        stress[2][1] = f64::NAN;
+        let (_, d) = update_element_with_drift(
+            &moved,
+            &[[0.0; 2]; 4],
+            1.0,
+            &mut stress,
+            &mut points,
+            &mut plastic,
+            &kernel,
+        )
+        .unwrap();
+        assert_eq!(d, f64::INFINITY);
+    }
 }
