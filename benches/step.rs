@@ -5,13 +5,14 @@
 //! Criterion's throughput is in elements, so "elem/s" reads as element-steps per second.
 //! Also the Mohr-Coulomb step and the separation check at 100k and 1M elements, at rest,
 //! with every element yielding (`mohr_coulomb_sheared_*`) and with a scattered quarter
-//! of them yielding (`mohr_coulomb_scattered_*`).
+//! of them yielding (`mohr_coulomb_scattered_*`), and in a block failing and separating
+//! as it is sheared (`mohr_coulomb_failing_*`).
 //! Run: `cargo bench --bench step` (add `-- 1000000` style filters to pick a size).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use flem::core::model::{DofKind, NodeCondition};
 use flem::core::mohr_coulomb::MohrCoulombParams;
-use flem::core::separation::{check_separation_with, CheckScratch};
+use flem::core::separation::{apply_separation, check_separation_with, CheckScratch};
 use flem::core::{
     critical_time_step, ElasticParams, Material, Model, Par, Solver, State, StepParams,
 };
@@ -324,5 +325,141 @@ fn drive_in_shear(model: &mut Model, dt: f64) {
     model.set_stage_loads(conditions, vec![], vec![]).unwrap();
 }
 
-criterion_group!(benches, bench_step, bench_mohr_coulomb);
+/// A 2:1 block of `nx` x `nx/2` unit elements, a scattered 30% of them weak (c = 10
+/// kPa, the rest 15 kPa, both with the default separation), base fixed and top driven
+/// in x at 0.1 m/s, local damping 0.8: the weak elements yield from about step 100, more
+/// than an eighth of the model is flagged (the stress clock runs) from about step 1100,
+/// and points separate throughout.
+fn failing_block(nx: u32) -> (Model, State, StepParams) {
+    let ny = nx / 2;
+    let weak = |e: usize| (e * 2_654_435_761) % 97 < 30;
+    let mesh =
+        flem::io::mesh::rectangle("failing", [0.0, 0.0], [nx as f64, ny as f64], nx, ny).unwrap();
+    let ids = (0..mesh.elements.len())
+        .map(|e| if weak(e) { 0 } else { 1 })
+        .collect();
+    let materials = vec![mohr_coulomb(1e4), mohr_coulomb(1.5e4)];
+    let mut model = Model::new(&mesh.points, &mesh.elements, ids, materials).unwrap();
+    model.gravity = [0.0, 0.0];
+    let top = ny as f64;
+    let conditions = (0..model.nodes.len())
+        .filter_map(|en| {
+            let y = model.nodes.reference[en][1];
+            let kind = if y == 0.0 {
+                [DofKind::Fixed; 2]
+            } else if y == top {
+                [DofKind::Velocity, DofKind::Fixed]
+            } else {
+                return None;
+            };
+            Some(NodeCondition {
+                node: en as u32,
+                kind,
+                velocity: [0.1, 0.0],
+                curve: None,
+            })
+        })
+        .collect();
+    model.set_stage_loads(conditions, vec![], vec![]).unwrap();
+    let state = State::at_rest(&model);
+    let dt = 0.5 * critical_time_step(&model, &state).0;
+    (model, state, damped_step(dt))
+}
+
+/// Which part of a run segment [`run_segment`] times.
+#[derive(Clone, Copy, PartialEq)]
+enum Timed {
+    Step,
+    Check,
+}
+
+/// `steps` steps of a run from the snapshot `(model, state)`, each followed by the
+/// separation check with the solver's clock and the split of what separates, as a run
+/// does; restarted from the snapshot every 100 steps so that the state stays in its
+/// phase. Returns the time spent in the steps or in the checks.
+fn run_segment(
+    snapshot: &(Model, State),
+    params: &StepParams,
+    steps: u64,
+    timed: Timed,
+) -> Duration {
+    let mut spent = Duration::ZERO;
+    let mut done = 0;
+    while done < steps {
+        let (mut model, mut state) = snapshot.clone();
+        let mut solver = Solver::new(&model, Par::Rayon);
+        solver.prepare(&model, &mut state).unwrap();
+        let mut scratch = CheckScratch::default();
+        let mut events = Vec::new();
+        for _ in 0..100.min(steps - done) {
+            let t = std::time::Instant::now();
+            solver.step(&model, &mut state, params).unwrap();
+            let t_step = t.elapsed();
+            let t = std::time::Instant::now();
+            check_separation_with(
+                &model,
+                &state,
+                &mut scratch,
+                solver.stress_clock(),
+                &mut events,
+            );
+            spent += if timed == Timed::Step {
+                t_step
+            } else {
+                t.elapsed()
+            };
+            if !events.is_empty() {
+                apply_separation(&mut model, &mut state, &events).unwrap();
+                solver.resize(&model);
+            }
+            done += 1;
+        }
+    }
+    spent
+}
+
+/// The separation check in a run where the failing material is scattered through the
+/// model (its share of the step, unlike the steady states of `bench_mohr_coulomb`, is
+/// what a failing model pays): early (about 8% of the elements flagged, the clock off)
+/// and late (about 15%, the clock on, most groups near their trigger).
+fn bench_failing(c: &mut Criterion) {
+    let (model0, state0, params) = failing_block(400);
+    let ne = model0.n_elements() as u64;
+    let mut group = step_group(c, &format!("mohr_coulomb_failing_{ne}"), ne);
+    let mut model = model0;
+    let mut state = state0;
+    let mut solver = Solver::new(&model, Par::Rayon);
+    solver.prepare(&model, &mut state).unwrap();
+    let mut scratch = CheckScratch::default();
+    let mut events = Vec::new();
+    let mut snapshots = Vec::new();
+    for k in 1..=1300u32 {
+        solver.step(&model, &mut state, &params).unwrap();
+        check_separation_with(
+            &model,
+            &state,
+            &mut scratch,
+            solver.stress_clock(),
+            &mut events,
+        );
+        if !events.is_empty() {
+            apply_separation(&mut model, &mut state, &events).unwrap();
+            solver.resize(&model);
+        }
+        if k == 700 || k == 1300 {
+            snapshots.push((model.clone(), state.clone()));
+        }
+    }
+    for (phase, snapshot) in ["early", "late"].into_iter().zip(&snapshots) {
+        group.bench_function(format!("{phase}/step"), |b| {
+            b.iter_custom(|iters| run_segment(snapshot, &params, iters, Timed::Step))
+        });
+        group.bench_function(format!("{phase}/separation_check_in_run"), |b| {
+            b.iter_custom(|iters| run_segment(snapshot, &params, iters, Timed::Check))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_step, bench_mohr_coulomb, bench_failing);
 criterion_main!(benches);

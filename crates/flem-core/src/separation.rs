@@ -746,7 +746,7 @@ const NO_CONSTANT: u8 = 0x7f;
 /// compute their own (a pass over every element would cost more than they). The same
 /// fraction of groups due (their budget spent) decides between the dense branch and
 /// evaluating only the due groups.
-pub(crate) const DENSE_FRACTION: f64 = 0.125;
+const DENSE_FRACTION: f64 = 0.125;
 
 /// Elements per block of the count of flagged elements (see [`check_separation_with`]).
 const COUNT_BLOCK: usize = 65536;

@@ -30,7 +30,11 @@ use crate::element::{element_forces, update_element, update_element_with_drift};
 use crate::error::{CoreError, Result};
 use crate::model::{DofKind, Model, Motion, State};
 use crate::par::{Par, ELEMENT_CHUNK, GROUP_CHUNK};
-use crate::separation::{StressClock, DENSE_FRACTION};
+use crate::separation::StressClock;
+
+/// The stress clock starts once more than this fraction of the elements is flagged for
+/// the separation check (see [`Solver::stress_clock`]).
+const CLOCK_FRACTION: f64 = 1.0 / 64.0;
 
 /// Damping and step size of a stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -202,11 +206,13 @@ impl Solver {
     /// clock started (the sum of each step's largest bound, see
     /// [`crate::element::update_element_with_drift`]). `None` until it runs.
     ///
-    /// The bound costs about 3-4% of the element pass, so the clock starts only once the
-    /// check would evaluate most groups: after a step that leaves more than the check's
-    /// dense fraction of the elements flagged for it (yielded, or of a material with given
-    /// bond values). Then it runs for the solver's life. With fewer flagged the check
-    /// evaluates only their few groups, and the bound would cost more than it saves.
+    /// The bound costs about 3-4% of the element pass (0-3% of the step), so the clock
+    /// starts only once the check has work to skip: after a step that leaves more than a
+    /// sixty-fourth of the elements flagged for it (yielded, or of a material with given
+    /// bond values). Then it runs for the solver's life. Measured in a block failing as it
+    /// is sheared (80k elements, `mohr_coulomb_failing_*`): starting at an eighth instead,
+    /// the check cost 5-13% of the step while 3-12% of the elements were flagged, against
+    /// 5-10% with the clock.
     /// Only the steps change stresses within a stage; anything else that writes them
     /// needs a fresh [`crate::separation::CheckScratch`] (as each stage takes).
     pub fn stress_clock(&self) -> Option<StressClock> {
@@ -485,7 +491,7 @@ impl Solver {
                 .iter()
                 .map(|d| u64::from(d.flagged))
                 .sum();
-            self.clock_runs = flagged as f64 > DENSE_FRACTION * model.n_elements() as f64;
+            self.clock_runs = flagged as f64 > CLOCK_FRACTION * model.n_elements() as f64;
         }
         if let Some((e, inv)) = self.element_faults.iter().flatten().next() {
             return Err(CoreError::InvertedElement {

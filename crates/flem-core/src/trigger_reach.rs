@@ -337,15 +337,15 @@ mod tests {
             }
             solver.step(&model, &mut state, &params).unwrap();
             let clock = solver.stress_clock();
-            // The clock starts once more than an eighth of the elements are flagged, and
-            // then runs.
+            // The clock starts once more than a sixty-fourth of the elements are flagged,
+            // and then runs.
             let flagged = state.plastic.iter().filter(|p| **p != [0; 4]).count();
             match clock_from {
                 None if clock.is_some() => {
-                    assert!(flagged * 8 > ne, "step {step}: {flagged}");
+                    assert!(flagged * 64 > ne, "step {step}: {flagged}");
                     clock_from = Some(step);
                 }
-                None => assert!(flagged * 8 <= ne, "step {step}: {flagged}"),
+                None => assert!(flagged * 64 <= ne, "step {step}: {flagged}"),
                 Some(_) => assert!(clock.is_some()),
             }
             check_separation_with(&model, &state, &mut scratch, clock, &mut events);
@@ -364,11 +364,12 @@ mod tests {
             solver.resize(&model);
         }
         assert!(separated > 20, "{separated}");
-        assert!(clock_from.is_some_and(|s| s > 10), "{clock_from:?}");
+        // Not before some elements yielded (measured: after step 2).
+        assert!(clock_from.is_some_and(|s| s > 0), "{clock_from:?}");
         for b in [Branch::Dense, Branch::Due, Branch::Marked] {
             assert!(branches.contains(&b), "{b:?} not taken: {branches:?}");
         }
-        // Measured: 68 separations, 1272741 of 2878663 group evaluations (44%; 29% if
+        // Measured: 68 separations, 1266196 of 2878663 group evaluations (44%; 29% if
         // every dense call set budgets, see `BUDGETLESS_DENSE`).
         assert!(with_budget * 2 < without, "{with_budget} of {without}");
     }
