@@ -328,8 +328,8 @@ fn drive_in_shear(model: &mut Model, dt: f64) {
 /// A 2:1 block of `nx` x `nx/2` unit elements, a scattered 30% of them weak (c = 10
 /// kPa, the rest 15 kPa, both with the default separation), base fixed and top driven
 /// in x at 0.1 m/s, local damping 0.8: the weak elements yield from about step 100, more
-/// than an eighth of the model is flagged (the stress clock runs) from about step 1100,
-/// and points separate throughout.
+/// than an eighth of the model is flagged (the check's dense branch) from about step
+/// 1100, and points separate throughout.
 fn failing_block(nx: u32) -> (Model, State, StepParams) {
     let ny = nx / 2;
     let weak = |e: usize| (e * 2_654_435_761) % 97 < 30;
@@ -373,6 +373,29 @@ enum Timed {
     Check,
 }
 
+/// One step, the separation check with the solver's clock and the split of what
+/// separates, as a run does them; the time of the step and of the check.
+fn step_and_check(
+    model: &mut Model,
+    state: &mut State,
+    solver: &mut Solver,
+    scratch: &mut CheckScratch,
+    events: &mut Vec<flem::core::SeparationEvent>,
+    params: &StepParams,
+) -> (Duration, Duration) {
+    let t = std::time::Instant::now();
+    solver.step(model, state, params).unwrap();
+    let t_step = t.elapsed();
+    let t = std::time::Instant::now();
+    check_separation_with(model, state, scratch, solver.stress_clock(), events);
+    let t_check = t.elapsed();
+    if !events.is_empty() {
+        apply_separation(model, state, events).unwrap();
+        solver.resize(model);
+    }
+    (t_step, t_check)
+}
+
 /// `steps` steps of a run from the snapshot `(model, state)`, each followed by the
 /// separation check with the solver's clock and the split of what separates, as a run
 /// does; restarted from the snapshot every 100 steps so that the state stays in its
@@ -392,26 +415,19 @@ fn run_segment(
         let mut scratch = CheckScratch::default();
         let mut events = Vec::new();
         for _ in 0..100.min(steps - done) {
-            let t = std::time::Instant::now();
-            solver.step(&model, &mut state, params).unwrap();
-            let t_step = t.elapsed();
-            let t = std::time::Instant::now();
-            check_separation_with(
-                &model,
-                &state,
+            let (t_step, t_check) = step_and_check(
+                &mut model,
+                &mut state,
+                &mut solver,
                 &mut scratch,
-                solver.stress_clock(),
                 &mut events,
+                params,
             );
             spent += if timed == Timed::Step {
                 t_step
             } else {
-                t.elapsed()
+                t_check
             };
-            if !events.is_empty() {
-                apply_separation(&mut model, &mut state, &events).unwrap();
-                solver.resize(&model);
-            }
             done += 1;
         }
     }
@@ -420,8 +436,8 @@ fn run_segment(
 
 /// The separation check in a run where the failing material is scattered through the
 /// model (its share of the step, unlike the steady states of `bench_mohr_coulomb`, is
-/// what a failing model pays): early (about 8% of the elements flagged, the clock off)
-/// and late (about 15%, the clock on, most groups near their trigger).
+/// what a failing model pays): early (about 8% of the elements flagged)
+/// and late (about 15%, most groups near their trigger).
 fn bench_failing(c: &mut Criterion) {
     let (model0, state0, params) = failing_block(400);
     let ne = model0.n_elements() as u64;
@@ -434,18 +450,14 @@ fn bench_failing(c: &mut Criterion) {
     let mut events = Vec::new();
     let mut snapshots = Vec::new();
     for k in 1..=1300u32 {
-        solver.step(&model, &mut state, &params).unwrap();
-        check_separation_with(
-            &model,
-            &state,
+        step_and_check(
+            &mut model,
+            &mut state,
+            &mut solver,
             &mut scratch,
-            solver.stress_clock(),
             &mut events,
+            &params,
         );
-        if !events.is_empty() {
-            apply_separation(&mut model, &mut state, &events).unwrap();
-            solver.resize(&model);
-        }
         if k == 700 || k == 1300 {
             snapshots.push((model.clone(), state.clone()));
         }

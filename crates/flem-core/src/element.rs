@@ -569,6 +569,20 @@ mod tests {
         std::array::from_fn(|c| tris.iter().map(|&t| a[t] * stress[t][c]).sum::<f64>() / total)
     }
 
+    /// The drift bound of one update from a fresh point state, and the updated stresses.
+    fn drift_of(
+        x: &[[f64; 2]; 4],
+        v: &[[f64; 2]; 4],
+        stress: &mut [Stress; 4],
+        kernel: &MaterialKernel,
+    ) -> f64 {
+        let mut points = [PointState::default(); 4];
+        let mut plastic = [0u8; 4];
+        update_element_with_drift(x, v, 1.0, stress, &mut points, &mut plastic, kernel)
+            .unwrap()
+            .1
+    }
+
     #[test]
     fn the_drift_bounds_every_corner_stress_change_and_is_not_loose() {
         // Random distorted quads moved by large steps (strain and spin up to a few
@@ -577,12 +591,7 @@ mod tests {
         // E = 1 Pa, where the stresses hardly change and the corner stresses move only
         // by the change of the area weights (without that term of the bound, this fails).
         let mut rng = 0x0bad_cafe_1234_5678u64;
-        let mut uniform = || {
-            rng ^= rng >> 12;
-            rng ^= rng << 25;
-            rng ^= rng >> 27;
-            (rng.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = || crate::test_support::uniform(&mut rng);
         let mut ratios = Vec::new();
         for case in 0..4000 {
             let young = if case % 2 == 0 { 1e8 } else { 1.0 };
@@ -612,18 +621,7 @@ mod tests {
                 [p + 2e4 * (uniform() - 0.5), p, 8e3 * (uniform() - 0.5), p]
             });
             let before: [Stress; 4] = std::array::from_fn(|k| corner(&x0, &stress, k));
-            let mut points = [PointState::default(); 4];
-            let mut plastic = [0u8; 4];
-            let (_, bound) = update_element_with_drift(
-                &x,
-                &v,
-                1.0,
-                &mut stress,
-                &mut points,
-                &mut plastic,
-                &kernel,
-            )
-            .unwrap();
+            let bound = drift_of(&x, &v, &mut stress, &kernel);
             let mut actual = 0.0f64;
             for k in 0..4 {
                 let after = corner(&x, &stress, k);
@@ -657,31 +655,11 @@ mod tests {
         let v = [[0.3, -0.2]; 4];
         let moved = x.map(|p| [p[0] + 0.3, p[1] - 0.2]);
         let mut stress = [[1e4, -2e4, 3e3, -5e3]; 4];
-        let mut points = [PointState::default(); 4];
-        let mut plastic = [0u8; 4];
-        let (_, d) = update_element_with_drift(
-            &moved,
-            &v,
-            1.0,
-            &mut stress,
-            &mut points,
-            &mut plastic,
-            &kernel,
-        )
-        .unwrap();
+        let d = drift_of(&moved, &v, &mut stress, &kernel);
         // Round-off only (the stresses are 2e4).
         assert!(d < 1e-6, "{d}");
         stress[2][1] = f64::NAN;
-        let (_, d) = update_element_with_drift(
-            &moved,
-            &[[0.0; 2]; 4],
-            1.0,
-            &mut stress,
-            &mut points,
-            &mut plastic,
-            &kernel,
-        )
-        .unwrap();
+        let d = drift_of(&moved, &[[0.0; 2]; 4], &mut stress, &kernel);
         assert_eq!(d, f64::INFINITY);
     }
 }

@@ -27,6 +27,9 @@ pub mod step;
 pub mod timestep;
 pub mod trigger_reach;
 
+#[cfg(test)]
+mod test_support;
+
 pub use contact::{contact_critical_dt, ContactStage};
 pub use curve::TimeCurve;
 pub use error::{CoreError, Result};

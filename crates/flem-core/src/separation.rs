@@ -1267,13 +1267,7 @@ mod tests {
         (None, margin)
     }
 
-    /// A small deterministic generator (xorshift64*), uniform in [0, 1).
-    fn uniform(state: &mut u64) -> f64 {
-        *state ^= *state >> 12;
-        *state ^= *state << 25;
-        *state ^= *state >> 27;
-        (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-    }
+    use crate::test_support::uniform;
 
     #[test]
     fn the_trigger_without_square_root_decides_as_the_formulas() {
@@ -1528,33 +1522,12 @@ mod tests {
         // points join one material, two or three with constant criteria (their mean is
         // taken from the constants), or one that softens (criterion per element node).
         let (nx, ny) = (600u32, 450u32);
-        let mut points = Vec::new();
-        for j in 0..=ny {
-            for i in 0..=nx {
-                let shift = 0.2 * (((i * 7 + j * 13) % 5) as f64 / 5.0 - 0.4);
-                points.push([i as f64 + shift, j as f64 - shift]);
-            }
-        }
-        let mut elements = Vec::new();
-        for j in 0..ny {
-            for i in 0..nx {
-                let p = j * (nx + 1) + i;
-                elements.push([p, p + 1, p + nx + 2, p + nx + 1]);
-            }
-        }
+        let (points, elements) = crate::test_support::grid(nx, ny, |i, j| {
+            let shift = 0.2 * (((i * 7 + j * 13) % 5) as f64 / 5.0 - 0.4);
+            [shift, -shift]
+        });
         let mc = |cohesion: f64, cutoff: f64, softening: Option<Softening>| {
-            Material::MohrCoulomb(MohrCoulombParams {
-                elastic: ElasticParams {
-                    density: 2000.0,
-                    young: 1e8,
-                    poisson: 0.3,
-                },
-                cohesion,
-                friction_angle: 30f64.to_radians(),
-                dilation_angle: 0.0,
-                tension_cutoff: Some(cutoff),
-                softening,
-            })
+            crate::test_support::mohr_coulomb(cohesion, Some(cutoff), softening)
         };
         let softening = Softening {
             cohesion_residual: 5e3,

@@ -121,13 +121,7 @@ mod tests {
     use super::*;
     use crate::separation::trigger_fires;
 
-    /// A small deterministic generator (xorshift64*), uniform in [0, 1).
-    fn uniform(state: &mut u64) -> f64 {
-        *state ^= *state >> 12;
-        *state ^= *state << 25;
-        *state ^= *state >> 27;
-        (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-    }
+    use crate::test_support::uniform;
 
     #[test]
     fn no_change_within_the_reach_fires_the_trigger_and_the_reach_is_tight() {
@@ -238,41 +232,17 @@ mod tests {
     /// three branches, while it evaluates far fewer groups.
     #[test]
     fn the_check_with_budgets_finds_the_events_of_the_full_check_at_every_step() {
-        use crate::material::{ElasticParams, Material};
         use crate::model::{DofKind, Model, NodeCondition, State};
-        use crate::mohr_coulomb::{MohrCoulombParams, Softening};
+        use crate::mohr_coulomb::Softening;
         use crate::separation::{
             apply_separation, check_separation, check_separation_with, Branch, CheckScratch,
         };
         use crate::{Par, Solver, StepParams};
 
         let (nx, ny) = (40u32, 20u32);
-        let mut points = Vec::new();
-        for j in 0..=ny {
-            for i in 0..=nx {
-                points.push([i as f64, j as f64]);
-            }
-        }
-        let mut elements = Vec::new();
-        for j in 0..ny {
-            for i in 0..nx {
-                let p = j * (nx + 1) + i;
-                elements.push([p, p + 1, p + nx + 2, p + nx + 1]);
-            }
-        }
+        let (points, elements) = crate::test_support::grid(nx, ny, |_, _| [0.0; 2]);
         let mc = |cohesion: f64, softening: Option<Softening>| {
-            Material::MohrCoulomb(MohrCoulombParams {
-                elastic: ElasticParams {
-                    density: 2000.0,
-                    young: 1e8,
-                    poisson: 0.3,
-                },
-                cohesion,
-                friction_angle: 30f64.to_radians(),
-                dilation_angle: 0.0,
-                tension_cutoff: None,
-                softening,
-            })
+            crate::test_support::mohr_coulomb(cohesion, None, softening)
         };
         let softening = Softening {
             cohesion_residual: 5e3,
