@@ -66,7 +66,7 @@
 //! ones, in event order, so ids stay dense and deterministic.
 //!
 //! Once the solver's stress clock runs ([`crate::Solver::stress_clock`]: when more than
-//! an eighth of the elements are flagged), a group that did not fire keeps a budget: the
+//! a sixty-fourth of the elements are flagged), a group that did not fire keeps a budget: the
 //! clock reading at its evaluation plus its reach, the stress change it would need to
 //! fire ([`crate::trigger_reach`]). It is not evaluated again until the clock passes its
 //! budget. This never changes a decision (a test compares every step of a separating run
@@ -421,13 +421,13 @@ fn constant_criterion(model: &Model, m: usize) -> Option<Criterion> {
 /// constants with the arithmetic of [`group_criterion`] (the same bits). Skipping the
 /// per-node work halves the cost of the check when most groups are candidates; the mean
 /// of constants keeps the points between materials (a layered or a randomly varying
-/// strength) as cheap.
+/// strength) as cheap. With it, whether the criterion is constant (a budget then holds).
 fn group_criterion_with(
     model: &Model,
     state: &State,
     g: usize,
     constant: &[Option<Criterion>],
-) -> Option<Criterion> {
+) -> Option<(Criterion, bool)> {
     let members = model.groups.members_of(g);
     if members.len() < 2 {
         return None;
@@ -436,16 +436,16 @@ fn group_criterion_with(
     let m0 = of(members[0]);
     if let Some(Some(cr)) = constant.get(m0) {
         if members.iter().all(|&en| of(en) == m0) {
-            return Some(*cr);
+            return Some((*cr, true));
         }
         let each = members
             .iter()
             .map(|&en| constant.get(of(en)).copied().flatten());
         if let Some(cr) = mean_criterion(each, members.len()) {
-            return Some(cr);
+            return Some((cr, true));
         }
     }
-    group_criterion(model, state, g)
+    group_criterion(model, state, g).map(|cr| (cr, false))
 }
 
 /// The mean of `n` criteria (`None` if any is): the strength values summed in order, then
@@ -808,7 +808,7 @@ fn evaluate_group(
     if !members.iter().any(|&en| is_flagged(en as usize / 4)) {
         return None;
     }
-    let cr = group_criterion_tagged(model, state, g, constant);
+    let cr = group_criterion_with(model, state, g, constant);
     if cr.is_none() {
         return Some((0, f64::INFINITY));
     }
@@ -821,22 +821,6 @@ fn evaluate_group(
         st.map(f64::from)
     });
     Some(outcome(cr, &mean, f64::from(scale), now))
-}
-
-/// [`group_criterion_with`], and whether it is constant (a budget then holds).
-fn group_criterion_tagged(
-    model: &Model,
-    state: &State,
-    g: usize,
-    constant: &[Option<Criterion>],
-) -> Option<(Criterion, bool)> {
-    let members = model.groups.members_of(g);
-    let of = |en: u32| model.element_material[en as usize / 4] as usize;
-    let each = members
-        .iter()
-        .map(|&en| constant.get(of(en)).copied().flatten());
-    let is_constant = members.len() >= 2 && each.clone().all(|c| c.is_some());
-    group_criterion_with(model, state, g, constant).map(|cr| (cr, is_constant))
 }
 
 /// [`check_separation`] with reusable buffers and the budgets of the groups (pass the
@@ -1168,9 +1152,7 @@ fn dense_check(
                     // else the criterion per element node.
                     constant_mean(members, code_of, constant)
                         .map(|cr| (cr, true))
-                        .or_else(|| {
-                            group_criterion_with(model, state, g, constant).map(|cr| (cr, false))
-                        })
+                        .or_else(|| group_criterion_with(model, state, g, constant))
                 };
                 let scale = scale[0].max(scale[1]).max(scale[2].max(scale[3]));
                 let mean = mean_of(s, members.len());
