@@ -229,7 +229,8 @@ mod tests {
     /// materials and a softening one), stepped by the solver with separation: at every
     /// step the check with the solver's clock (which skips groups within their budget)
     /// finds exactly the events of a check that evaluates every candidate, through the
-    /// three branches, while it evaluates far fewer groups.
+    /// three branches, while it evaluates far fewer groups. Then stresses are written by
+    /// hand: kept budgets miss events, `CheckScratch::stresses_changed` restores them.
     #[test]
     fn the_check_with_budgets_finds_the_events_of_the_full_check_at_every_step() {
         use crate::model::{DofKind, Model, NodeCondition, State};
@@ -342,5 +343,26 @@ mod tests {
         // Measured: 68 separations, 1266196 of 2878663 group evaluations (44%; 29% if
         // every dense call set budgets, see `BUDGETLESS_DENSE`).
         assert!(with_budget * 2 < without, "{with_budget} of {without}");
+
+        // Stresses written other than by a step (here: a tension far beyond the cut-off
+        // everywhere): the budgets no longer hold. Kept, they skip groups that now fire;
+        // after `stresses_changed` the check finds what the full check finds.
+        for s in &mut state.stress {
+            *s = [[1e6, 1e6, 0.0, 1e6]; 4];
+        }
+        let clock = solver.stress_clock();
+        check_separation(&model, &state, &mut expected);
+        let mut stale = scratch.clone();
+        check_separation_with(&model, &state, &mut stale, clock, &mut events);
+        assert!(
+            events.len() < expected.len(),
+            "{} {}",
+            events.len(),
+            expected.len()
+        );
+        scratch.stresses_changed();
+        check_separation_with(&model, &state, &mut scratch, clock, &mut events);
+        assert!(expected.len() > 100, "{}", expected.len());
+        assert_eq!(events, expected);
     }
 }
