@@ -116,17 +116,17 @@ pub fn to_edge_frame(p: [f64; 2], xi: [f64; 2], xj: [f64; 2]) -> LocalPoint {
 }
 
 /// Pair flag: touching this step (after the vertex rule) and not broken: carries force.
-pub(crate) const TOUCH: u8 = 1;
+pub(crate) const TOUCH: u16 = 1;
 /// Pair flag: has history (was in contact at the end of the last processed step).
-pub(crate) const ACTIVE: u8 = 2;
+pub(crate) const ACTIVE: u16 = 2;
 /// Pair flag: shear force at the Coulomb limit this step.
-pub(crate) const SLIDING: u8 = 4;
+pub(crate) const SLIDING: u16 = 4;
 /// Pair flag: pulled apart this step (the normal spring force went negative).
-pub(crate) const BROKEN: u8 = 8;
+pub(crate) const BROKEN: u16 = 8;
 /// Pair flag: received its history from the consecutive edge this step.
-pub(crate) const HANDED: u8 = 16;
+pub(crate) const HANDED: u16 = 16;
 /// Pair flag: gave its history to the consecutive edge this step.
-pub(crate) const DONATED: u8 = 32;
+pub(crate) const DONATED: u16 = 32;
 
 /// One candidate (node, edge) pair with its contact history (32 bytes a pair: the hot
 /// touch test reads the edge's geometry from the per-step [`EdgeGeom`] table).
@@ -142,7 +142,7 @@ pub(crate) struct Pair {
     /// relative to the edge, and then the force on `p` points towards `i`).
     pub f_s: f64,
     /// `TOUCH | ACTIVE | ...`.
-    pub flags: u8,
+    pub flags: u16,
 }
 
 /// Geometry of one exposed edge at the current positions, made once per step (in
@@ -258,13 +258,32 @@ fn inside_element(inp: &StepInput, edge: u32, xp: [f64; 2], tol: f64) -> bool {
 /// Pair flag (transient, within one step): `p` has crossed the edge's line
 /// (`0 < y' <= depth_limit`, `y' >= 0` for a contact in progress) but lies beyond one of
 /// its ends by more than the vertex tolerance, within `depth_limit` of that end vertex.
-const OUT: u8 = 64;
-/// Pair flag (transient): `OUT`, and the pair may carry force (in contact already, or `p`
-/// inside the edge's element): it touches if the consecutive edge at that end is `OUT`
-/// too (`p` lies in the gap of a reflex vertex, step 1).
-const OUT_OK: u8 = 128;
+const OUT: u16 = 64;
 /// Pair flag (transient, reuses `OUT`'s bit once the gap is resolved): kept by step 4.
-const KEPT: u8 = 64;
+const KEPT: u16 = 64;
+
+/// Pair flag (transient): touching by eq. (6), without history, and not yet checked to lie
+/// inside the edge's element. That check (`inside_element`, four cross products over the
+/// element's corners) is made only when the pair would carry force: when the greedy
+/// choice of step 4 picks it, when it would receive a handed-over history, or in the force
+/// law. A pair that a kept pair rules out is never checked. Deciding the same as checking
+/// every pair first, it takes the check off the pairs that lose their conflict at every
+/// step (about two per node in a fully separated mesh).
+const UNSURE: u16 = 256;
+
+/// Settles an [`UNSURE`] pair: it keeps `TOUCH` only if `p` lies inside the edge's element.
+/// Returns whether it still touches.
+#[inline]
+fn settle(pr: &mut Pair, inp: &StepInput, xp: [f64; 2]) -> bool {
+    if pr.flags & UNSURE != 0 {
+        pr.flags &= !UNSURE;
+        if !inside_element(inp, pr.edge, xp, inp.vertex_tolerance) {
+            pr.flags &= !TOUCH;
+            return false;
+        }
+    }
+    true
+}
 
 /// A pair with history keeps priority over a conflicting pair (step 4) until it is deeper
 /// than that one by more than this fraction of the depth limit.
@@ -283,16 +302,20 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
     let xp = inp.x[run[0].node as usize];
     let mut touching = 0usize;
     let mut outside = 0usize;
+    // Pairs in contact that no longer touch: the donors of step 3.
+    let mut lost = 0usize;
     for pr in run.iter_mut() {
         let g = &inp.geom[pr.edge as usize];
         let (ex, ey) = (g[2], g[3]);
         let (dx, dy) = (xp[0] - g[0], xp[1] - g[1]);
         let b = ex * dy - ey * dx;
         pr.flags &= ACTIVE;
+        let active = pr.flags != 0;
+        lost += active as usize;
         // A new contact needs a strictly positive penetration: a node exactly on the edge
         // line carries no force yet, and creating a zero-force pair there would let a
         // crack face that a node merely grazes compete with the face it slides on.
-        if !(b > 0.0 || (b == 0.0 && pr.flags & ACTIVE != 0)) {
+        if !(b > 0.0 || (b == 0.0 && active)) {
             continue;
         }
         let l2 = ex * ex + ey * ey;
@@ -302,22 +325,17 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         }
         let a = ex * dx + ey * dy;
         let t = tol * l2;
-        let in_range = a >= -t && a <= l2 + t;
-        if !in_range {
+        if a >= -t && a <= l2 + t {
+            // Without history, inside the element is checked only if it comes to matter.
+            pr.flags |= if active { TOUCH } else { TOUCH | UNSURE };
+            touching += 1;
+            lost -= active as usize;
+        } else {
             // Beyond an end: within `depth_limit` of that vertex?
             let o = if a < 0.0 { a } else { a - l2 };
-            if o * o + b * b > dl2 {
-                continue;
-            }
-            pr.flags |= OUT;
-            outside += 1;
-        }
-        if pr.flags & ACTIVE != 0 || inside_element(inp, pr.edge, xp, tol) {
-            if in_range {
-                pr.flags |= TOUCH;
-                touching += 1;
-            } else {
-                pr.flags |= OUT_OK;
+            if o * o + b * b <= dl2 {
+                pr.flags |= OUT;
+                outside += 1;
             }
         }
     }
@@ -327,26 +345,35 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         // it is in contact with already), the force law clamping the contact point to the
         // vertex.
         for k in 0..run.len() {
-            if run[k].flags & OUT_OK != 0 && in_reflex_gap(run, k, inp) {
+            let active = run[k].flags & ACTIVE != 0;
+            if run[k].flags & OUT != 0
+                && in_reflex_gap(run, k, inp)
+                && (active || inside_element(inp, run[k].edge, xp, tol))
+            {
                 run[k].flags |= TOUCH;
                 touching += 1;
+                lost -= active as usize;
             }
         }
     }
     if outside > 0 {
         for pr in run.iter_mut() {
-            pr.flags &= !(OUT | OUT_OK);
+            pr.flags &= !OUT;
         }
     }
     let has_history = |pr: &Pair| pr.flags & (ACTIVE | HANDED) != 0;
+    let donors = lost > 0;
     if touching > 0 && run.len() > 1 {
         // 3. Handover: a new pair takes the history of the pair that just slid off the end
         // of the consecutive edge (written into its own history fields).
         for k in 0..run.len() {
-            if run[k].flags & (TOUCH | ACTIVE) != TOUCH {
+            if !donors || run[k].flags & (TOUCH | ACTIVE) != TOUCH {
                 continue;
             }
             if let Some(m) = find_donor(run, k, inp) {
+                if !settle(&mut run[k], inp, xp) {
+                    continue;
+                }
                 run[m].flags |= DONATED;
                 run[k].flags |= HANDED;
                 run[k].f_n = run[m].f_n;
@@ -388,7 +415,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
     let mat_p = inp.surface.node_material(cand) as usize;
     let mut trib = f64::NAN; // tributary length, computed once and only if needed
     for pr in run.iter_mut() {
-        if pr.flags & TOUCH == 0 {
+        if pr.flags & TOUCH == 0 || !settle(pr, inp, xp) {
             continue;
         }
         let edge = inp.edge(pr);
@@ -482,6 +509,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
 /// Steps 2 and 4 for a run with more than [`CONFLICT_CACHE`] touching pairs (see
 /// [`keep_one_face_cached`], which decides the same).
 fn keep_one_face(run: &mut [Pair], inp: &StepInput) {
+    let xp = inp.x[run[0].node as usize];
     let has_history = |pr: &Pair| pr.flags & (ACTIVE | HANDED) != 0;
     // Penetrations of the touching pairs, made once (the greedy loop below reads
     // them once per kept pair).
@@ -519,10 +547,13 @@ fn keep_one_face(run: &mut [Pair], inp: &StepInput) {
             }
         }
         let Some((k, _, _)) = best else { break };
+        if !settle(&mut run[k], inp, xp) {
+            continue;
+        }
         run[k].flags |= KEPT;
         for m in 0..run.len() {
             if run[m].flags & (TOUCH | KEPT) == TOUCH && conflicts(&run[k], &run[m], inp) {
-                run[m].flags &= !TOUCH;
+                run[m].flags &= !(TOUCH | UNSURE);
             }
         }
     }
@@ -586,13 +617,15 @@ impl EdgeEnds {
 /// is kept unless it conflicts with one kept already. The same arithmetic and order as
 /// [`keep_one_face`], on a table of the touching pairs.
 fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
+    let xp = inp.x[run[0].node as usize];
     let switch = SWITCH_DEPTH * inp.depth_limit;
     let tol = inp.vertex_tolerance;
     // Per touching pair, in run order: its index, its ranking key, whether it has
     // history, its edge's ends, and whether it is still in play.
-    let mut index = [0usize; CONFLICT_CACHE];
+    let mut index = [0u8; CONFLICT_CACHE];
     let mut key = [0.0f64; CONFLICT_CACHE];
-    let mut history = [false; CONFLICT_CACHE];
+    // Bit `t`: touching pair `t` has history.
+    let mut history = 0u32;
     let mut ends = [EdgeEnds::default(); CONFLICT_CACHE];
     let mut n = 0;
     for (k, pr) in run.iter().enumerate() {
@@ -601,9 +634,9 @@ fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
         }
         let pen = inp.frame(pr).normal;
         let h = pr.flags & (ACTIVE | HANDED) != 0;
-        index[n] = k;
+        index[n] = k as u8;
         key[n] = if h { pen - switch } else { pen };
-        history[n] = h;
+        history |= (h as u32) << n;
         ends[n] = EdgeEnds::of(pr, inp);
         n += 1;
     }
@@ -616,7 +649,10 @@ fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
             }
             let better = match best {
                 None => true,
-                Some(b) => key[t] < key[b] || (key[t] == key[b] && history[t] && !history[b]),
+                Some(b) => {
+                    key[t] < key[b]
+                        || (key[t] == key[b] && history & (1 << t) != 0 && history & (1 << b) == 0)
+                }
             };
             if better {
                 best = Some(t);
@@ -624,10 +660,13 @@ fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
         }
         let Some(b) = best else { break };
         open &= !(1 << b);
+        if !settle(&mut run[index[b] as usize], inp, xp) {
+            continue;
+        }
         for t in 0..n {
             if open & (1 << t) != 0 && ends[b].conflicts(&ends[t], tol) {
                 open &= !(1 << t);
-                run[index[t]].flags &= !TOUCH;
+                run[index[t] as usize].flags &= !(TOUCH | UNSURE);
             }
         }
     }
