@@ -179,14 +179,49 @@ fn frame_of(p: [f64; 2], g: &EdgeGeom) -> (LocalPoint, f64, f64) {
     )
 }
 
-/// One contact of a step as the narrow phase leaves it for the scatter: its record plus
-/// the edge's end nodes and the weight of `j`.
+/// One contact of a step as the narrow phase leaves it for the scatter (64 bytes: what the
+/// scatter needs, plus the penetration and the sliding flag; the rest of its
+/// [`ContactRecord`] is made from the edge and the step's edge table only when asked for,
+/// by [`Contact::record`]).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Contact {
-    pub rec: ContactRecord,
-    pub i: u32,
-    pub j: u32,
+    /// Element node `p`.
+    pub node: u32,
+    /// Index of the edge in the surface's exposed edges.
+    pub edge: u32,
+    /// The shear force is at the Coulomb limit.
+    pub sliding: bool,
+    /// Weight of `j` at the contact point, `x'/L` clamped to `[0, 1]`.
     pub w: f64,
+    /// The edge's unit direction `(c, s)`.
+    pub c: f64,
+    pub s: f64,
+    /// Penetration `y'` [m].
+    pub penetration: f64,
+    /// Applied normal force (spring and dashpot, >= 0) [N/m].
+    pub normal_force: f64,
+    /// Shear force along the edge [N/m].
+    pub shear_force: f64,
+}
+
+impl Contact {
+    /// The full record, with the edge's element and local index from `edges` and the
+    /// contact point from the step's edge table `geom`.
+    pub fn record(&self, edges: &[Edge], geom: &[EdgeGeom]) -> ContactRecord {
+        let (e, g) = (&edges[self.edge as usize], &geom[self.edge as usize]);
+        ContactRecord {
+            node: self.node,
+            edge: self.edge,
+            element: e.element,
+            local: e.local,
+            point: [g[0] + self.w * g[2], g[1] + self.w * g[3]],
+            normal: [-self.s, self.c],
+            penetration: self.penetration,
+            normal_force: self.normal_force,
+            shear_force: self.shear_force,
+            sliding: self.sliding,
+        }
+    }
 }
 
 /// What the narrow phase of one chunk of pairs produces: its contacts in pair order and
@@ -376,6 +411,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
                 }
                 run[m].flags |= DONATED;
                 run[k].flags |= HANDED;
+                out.handovers += 1;
                 run[k].f_n = run[m].f_n;
                 run[k].f_s = run[m].f_s;
             }
@@ -416,6 +452,10 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
     let mut trib = f64::NAN; // tributary length, computed once and only if needed
     for pr in run.iter_mut() {
         if pr.flags & TOUCH == 0 || !settle(pr, inp, xp) {
+            // Pairs not in contact now keep no history.
+            pr.flags &= !ACTIVE;
+            pr.f_n = 0.0;
+            pr.f_s = 0.0;
             continue;
         }
         let edge = inp.edge(pr);
@@ -438,6 +478,9 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         if f_n < 0.0 {
             // 6. A pull breaks the contact.
             pr.flags = BROKEN | (pr.flags & HANDED);
+            pr.f_n = 0.0;
+            pr.f_s = 0.0;
+            out.broken += 1;
             continue;
         }
         // 7. Coulomb limit.
@@ -477,32 +520,16 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         pr.flags |= ACTIVE;
         let f_applied = f_applied.max(0.0);
         out.contacts.push(Contact {
-            rec: ContactRecord {
-                node: pr.node,
-                edge: pr.edge,
-                element: edge.element,
-                local: edge.local,
-                point: [g[0] + w * g[2], g[1] + w * g[3]],
-                normal: [-s, c],
-                penetration: lp.normal,
-                normal_force: f_applied,
-                shear_force: f_s,
-                sliding: pr.flags & SLIDING != 0,
-            },
-            i: edge.i,
-            j: edge.j,
+            node: pr.node,
+            edge: pr.edge,
+            sliding: pr.flags & SLIDING != 0,
             w,
+            c,
+            s,
+            penetration: lp.normal,
+            normal_force: f_applied,
+            shear_force: f_s,
         });
-    }
-    // Pairs not in contact now keep no history.
-    for pr in run.iter_mut() {
-        out.broken += (pr.flags & BROKEN != 0) as usize;
-        out.handovers += (pr.flags & HANDED != 0) as usize;
-        if pr.flags & TOUCH == 0 {
-            pr.flags &= !ACTIVE;
-            pr.f_n = 0.0;
-            pr.f_s = 0.0;
-        }
     }
 }
 
@@ -642,29 +669,27 @@ fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
     }
     let mut open = (1u32 << n) - 1;
     while open != 0 {
-        let mut best: Option<usize> = None;
-        for t in 0..n {
-            if open & (1 << t) == 0 {
-                continue;
-            }
-            let better = match best {
-                None => true,
-                Some(b) => {
-                    key[t] < key[b]
-                        || (key[t] == key[b] && history & (1 << t) != 0 && history & (1 << b) == 0)
-                }
-            };
-            if better {
-                best = Some(t);
+        // The best open pair (the first of equals in run order): `open` is not empty.
+        let mut b = open.trailing_zeros() as usize;
+        let mut rest = open & (open - 1);
+        while rest != 0 {
+            let t = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            if key[t] < key[b]
+                || (key[t] == key[b] && history & (1 << t) != 0 && history & (1 << b) == 0)
+            {
+                b = t;
             }
         }
-        let Some(b) = best else { break };
         open &= !(1 << b);
         if !settle(&mut run[index[b] as usize], inp, xp) {
             continue;
         }
-        for t in 0..n {
-            if open & (1 << t) != 0 && ends[b].conflicts(&ends[t], tol) {
+        let mut rest = open;
+        while rest != 0 {
+            let t = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            if ends[b].conflicts(&ends[t], tol) {
                 open &= !(1 << t);
                 run[index[t] as usize].flags &= !(TOUCH | UNSURE);
             }

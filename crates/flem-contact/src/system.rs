@@ -295,7 +295,7 @@ impl ContactSystem {
             refreshed,
             ..ContactStats::default()
         };
-        scatter(chunks, force, &mut stats);
+        scatter(chunks, self.surface.edges(), force, &mut stats);
         self.n_contacts = stats.contacts;
         Ok(stats)
     }
@@ -387,8 +387,9 @@ impl ContactSystem {
             let mut v = std::mem::take(&mut *self.spare.lock().unwrap_or_else(|e| e.into_inner()));
             v.clear();
             v.reserve(self.n_contacts);
+            let (edges, geom) = (self.surface.edges(), &self.geom);
             for ch in &self.chunks[..self.n_chunks] {
-                v.extend(ch.out.contacts.iter().map(|ct| ct.rec));
+                v.extend(ch.out.contacts.iter().map(|ct| ct.record(edges, geom)));
             }
             v
         })
@@ -483,16 +484,15 @@ fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), Cont
 
 /// Eqs. (10)-(15): each contact's force into `force`, sequentially in pair order (so the
 /// sums are the same for any number of threads).
-fn scatter(chunks: &[Chunk], force: &mut [[f64; 2]], stats: &mut ContactStats) {
+fn scatter(chunks: &[Chunk], edges: &[Edge], force: &mut [[f64; 2]], stats: &mut ContactStats) {
     for ch in chunks {
         stats.broken += ch.out.broken;
         stats.handovers += ch.out.handovers;
         for ct in &ch.out.contacts {
-            let r = &ct.rec;
-            let (p, i, j) = (r.node as usize, ct.i as usize, ct.j as usize);
-            // `normal = (-s, c)`; negation is exact.
-            let (c, s) = (r.normal[1], -r.normal[0]);
-            let (f_s, f_n) = (r.shear_force, r.normal_force);
+            let e = &edges[ct.edge as usize];
+            let (p, i, j) = (ct.node as usize, e.i as usize, e.j as usize);
+            let (c, s) = (ct.c, ct.s);
+            let (f_s, f_n) = (ct.shear_force, ct.normal_force);
             let f = [f_s * c - f_n * s, f_s * s + f_n * c];
             let fj = [ct.w * f[0], ct.w * f[1]];
             for d in 0..2 {
@@ -500,8 +500,8 @@ fn scatter(chunks: &[Chunk], force: &mut [[f64; 2]], stats: &mut ContactStats) {
                 force[i][d] += f[d] - fj[d];
                 force[j][d] += fj[d];
             }
-            stats.sliding += r.sliding as usize;
-            stats.max_penetration = stats.max_penetration.max(r.penetration);
+            stats.sliding += ct.sliding as usize;
+            stats.max_penetration = stats.max_penetration.max(ct.penetration);
         }
         stats.contacts += ch.out.contacts.len();
     }
