@@ -240,6 +240,8 @@ pub(crate) struct StepInput<'a> {
     pub mass: &'a [f64],
     pub group: &'a [u32],
     pub dt: f64,
+    /// `1 / dt` (the dashpot).
+    pub inv_dt: f64,
     pub surface: &'a Surface,
     pub geom: &'a [EdgeGeom],
     pub laws: &'a [Law],
@@ -511,8 +513,11 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
             let m_e = (1.0 - w) * inp.mass[ei] + w * inp.mass[ej];
             let m_sum = m_p + m_e;
             if m_sum > 0.0 {
+                // `2 zeta sqrt(k_n m_eff) du_n / dt`, with `2 zeta sqrt(k_n)` and `1 / dt`
+                // made once: one division and one root per contact instead of two each,
+                // in a chain that the store of the contact waits on.
                 let m_eff = m_p * m_e / m_sum;
-                f_applied += 2.0 * law.zeta * (law.k_n * m_eff).sqrt() * du_n / inp.dt;
+                f_applied += law.damping * m_eff.sqrt() * (du_n * inp.inv_dt);
             }
         }
         pr.f_n = f_n;

@@ -276,6 +276,8 @@ pub(crate) struct Law {
     pub tan_phi: f64,
     pub cohesion: f64,
     pub zeta: f64,
+    /// `2 zeta sqrt(k_n)`: the dashpot's coefficient is this times `sqrt(m_eff)`.
+    pub damping: f64,
 }
 
 impl From<&ContactParams> for Law {
@@ -286,6 +288,7 @@ impl From<&ContactParams> for Law {
             tan_phi: p.friction.tan(),
             cohesion: p.cohesion,
             zeta: p.damping_ratio,
+            damping: 2.0 * p.damping_ratio * p.normal_stiffness.sqrt(),
         }
     }
 }

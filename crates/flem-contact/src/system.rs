@@ -268,6 +268,7 @@ impl ContactSystem {
             mass,
             group,
             dt,
+            inv_dt: 1.0 / dt,
             surface: &self.surface,
             geom: &self.geom,
             laws: &self.laws,
