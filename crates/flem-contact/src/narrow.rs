@@ -316,10 +316,25 @@ fn settle(pr: &mut Pair, inp: &StepInput, xp: [f64; 2]) -> bool {
         pr.flags &= !UNSURE;
         if !inside_element(inp, pr.edge, xp, inp.vertex_tolerance) {
             pr.flags &= !TOUCH;
+            #[cfg(test)]
+            test_hooks::REJECTED.set(test_hooks::REJECTED.get() + 1);
             return false;
         }
     }
     true
+}
+
+/// Switches and counters for the unit tests of the lazy inside-element check (this
+/// thread's narrow phase only).
+#[cfg(test)]
+pub(crate) mod test_hooks {
+    use std::cell::Cell;
+    thread_local! {
+        /// Check every touching pair at once, as before the check was made lazy.
+        pub static EAGER: Cell<bool> = const { Cell::new(false) };
+        /// Pairs that the lazy check found outside their edge's element.
+        pub static REJECTED: Cell<usize> = const { Cell::new(0) };
+    }
 }
 
 /// A pair with history keeps priority over a conflicting pair (step 4) until it is deeper
@@ -364,7 +379,17 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         let t = tol * l2;
         if a >= -t && a <= l2 + t {
             // Without history, inside the element is checked only if it comes to matter.
-            pr.flags |= if active { TOUCH } else { TOUCH | UNSURE };
+            #[allow(unused_mut)]
+            let mut f = if active { TOUCH } else { TOUCH | UNSURE };
+            #[cfg(test)]
+            if f & UNSURE != 0 && test_hooks::EAGER.get() {
+                // The reference the lazy check is tested against: every pair at once.
+                if !inside_element(inp, pr.edge, xp, tol) {
+                    continue;
+                }
+                f = TOUCH;
+            }
+            pr.flags |= f;
             touching += 1;
             lost -= active as usize;
         } else {

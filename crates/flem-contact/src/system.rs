@@ -507,3 +507,102 @@ fn scatter(chunks: &[Chunk], edges: &[Edge], force: &mut [[f64; 2]], stats: &mut
         stats.contacts += ch.out.contacts.len();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::narrow::test_hooks::{EAGER, REJECTED};
+    use crate::ContactParams;
+
+    /// Connectivity, materials, junctions and positions of a mesh.
+    type Mesh = (Vec<[u32; 4]>, Vec<u32>, Vec<u32>, Vec<[f64; 2]>);
+
+    /// A grid of `side x side` separate unit quads at a pitch of 0.995 (every node a
+    /// little inside its neighbours, near their corners), jittered, two materials.
+    fn shaken_grid(side: usize) -> Mesh {
+        let mut seed = 0x9e3779b97f4a7c15u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let (mut elements, mut material, mut group, mut x) = (vec![], vec![], vec![], vec![]);
+        for j in 0..side {
+            for i in 0..side {
+                let n0 = x.len() as u32;
+                elements.push([n0, n0 + 1, n0 + 2, n0 + 3]);
+                material.push(((i + j) % 2) as u32);
+                let (x0, y0) = (i as f64 * 0.995, j as f64 * 0.995);
+                for (dx, dy) in [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)] {
+                    group.push(x.len() as u32);
+                    x.push([x0 + dx + 0.004 * rnd(), y0 + dy + 0.004 * rnd()]);
+                }
+            }
+        }
+        (elements, material, group, x)
+    }
+
+    /// Runs the grid sheared and shaken for `steps` steps; returns every step's forces.
+    fn run(eager: bool, side: usize, steps: usize) -> Vec<Vec<[f64; 2]>> {
+        let (elements, material, group, mut x) = shaken_grid(side);
+        let p = |cohesion: f64, zeta: f64| ContactParams {
+            normal_stiffness: 1.614e6,
+            shear_stiffness: 4.03e5,
+            friction: 30f64.to_radians(),
+            cohesion,
+            damping_ratio: zeta,
+        };
+        let params = vec![p(9806.65, 0.1), p(0.0, 0.0), p(0.0, 0.0), p(100.0, 0.3)];
+        let mut cfg = ContactConfig::new(0.02, 0.1, 2, params).unwrap();
+        cfg.parallel = false;
+        let mut sys = ContactSystem::new(cfg);
+        sys.update_topology(&elements, &material, &group, &x)
+            .unwrap();
+        let n = x.len();
+        let mass: Vec<f64> = (0..n).map(|k| 0.2 + 0.01 * (k % 7) as f64).collect();
+        let mut du = vec![[0.0; 2]; n];
+        let mut out = Vec::with_capacity(steps);
+        EAGER.set(eager);
+        for s in 0..steps {
+            let t = s as f64 * 1e-3;
+            for k in 0..n {
+                let (px, py) = (x[k][0], x[k][1]);
+                let e = (k / 4) as f64;
+                du[k] = [
+                    2e-5 * (py - 0.5 * side as f64) * (1.0 + (t + 0.1 * e).sin())
+                        + 3e-5 * (3.0 * t + e).cos(),
+                    -1e-5 * py / side as f64 + 3e-5 * (2.0 * t + 0.7 * e + px).sin(),
+                ];
+                x[k] = [px + du[k][0], py + du[k][1]];
+            }
+            let mut force = vec![[0.0; 2]; n];
+            sys.compute(&x, &du, &mass, &group, 1e-4, &mut force)
+                .unwrap();
+            out.push(force);
+        }
+        EAGER.set(false);
+        out
+    }
+
+    #[test]
+    fn the_lazy_inside_element_check_decides_as_checking_every_pair_at_once() {
+        let (side, steps) = (12, 1500);
+        REJECTED.set(0);
+        let lazy = run(false, side, steps);
+        let rejected = REJECTED.get();
+        let eager = run(true, side, steps);
+        for (s, (a, b)) in lazy.iter().zip(&eager).enumerate() {
+            for (k, (fa, fb)) in a.iter().zip(b).enumerate() {
+                assert!(
+                    fa[0].to_bits() == fb[0].to_bits() && fa[1].to_bits() == fb[1].to_bits(),
+                    "step {s}, node {k}: lazy {fa:?}, eager {fb:?}"
+                );
+            }
+        }
+        // The check did decide: pairs the lazy path took up were found outside their
+        // element (without the check, those would carry force and the forces differ).
+        assert!(rejected > 100, "only {rejected} pairs rejected");
+        assert!(lazy.iter().flatten().any(|f| f[0] != 0.0));
+    }
+}
