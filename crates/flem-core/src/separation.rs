@@ -74,6 +74,8 @@
 //! instead of every flagged one. Groups whose criterion softens are evaluated every time
 //! (their strength moves with the plastic strain, which the clock does not bound).
 
+use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+
 use rayon::prelude::*;
 
 use crate::element::{triangle_geometry, Stress};
@@ -654,6 +656,23 @@ pub fn check_separation(model: &Model, state: &State, out: &mut Vec<SeparationEv
     check_separation_with(model, state, &mut CheckScratch::default(), None, out);
 }
 
+/// Per-group marks set from many threads: a mark is only ever set (to `true`) while
+/// marking and read and cleared while collecting, so relaxed atomics give the same marks
+/// whatever the thread count.
+#[derive(Debug, Default)]
+struct Marks(Vec<AtomicBool>);
+
+impl Clone for Marks {
+    fn clone(&self) -> Self {
+        Marks(
+            self.0
+                .iter()
+                .map(|m| AtomicBool::new(m.load(Relaxed)))
+                .collect(),
+        )
+    }
+}
+
 /// Reusable buffers of [`check_separation_with`] (kept for a stage, so the check does not
 /// allocate once they have grown), and the groups' budgets.
 #[derive(Debug, Default, Clone)]
@@ -665,7 +684,7 @@ pub struct CheckScratch {
     /// Per candidate (few flagged): the `Cause` code and the new budget.
     results: Vec<(u8, f64)>,
     /// Per group: whether it is a candidate (marks instead of a sort of the corners).
-    marked: Vec<bool>,
+    marked: Marks,
     /// Per element node of a band's elements (dense check): its corner stress, in
     /// single precision.
     corner: Vec<[f32; 4]>,
@@ -675,7 +694,9 @@ pub struct CheckScratch {
     constant: Vec<Option<Criterion>>,
     /// Per group: the clock reading below which it cannot fire (the clock at its last
     /// evaluation plus its [`reach`]); `-inf`: evaluate it, `+inf`: it can never fire
-    /// (it cannot separate, and only its own split could change that).
+    /// (it cannot separate, and only its own split could change that); NaN
+    /// ([`UNFLAGGED`]): it had no flagged member when last looked at, and is looked at
+    /// again at every call (a member may have yielded since).
     budget: Vec<f64>,
     /// The clock the budgets were set against.
     clock: Option<StressClock>,
@@ -720,6 +741,14 @@ impl CheckScratch {
     }
 }
 
+/// The budget of a group that had no flagged member when last looked at: due at every
+/// call (`due` is true for NaN), but not counted among the due groups that choose the
+/// dense branch. A model yielding through a sixth of its elements has most of its groups
+/// unflagged: counted as due, they sent every call to the dense branch (every group's
+/// corners, a fifth of the step) where the budgets leave a tenth of the groups to
+/// evaluate.
+const UNFLAGGED: f64 = f64::NAN;
+
 /// Which branch of [`check_separation_with`] ran.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub(crate) enum Branch {
@@ -728,9 +757,10 @@ pub(crate) enum Branch {
     None,
     /// Every group, in bands (most groups flagged and due).
     Dense,
-    /// The due groups (most groups flagged, few due).
+    /// The due groups, found by looking at each (over [`MARKED_FRACTION`] of the
+    /// elements flagged, few groups due).
     Due,
-    /// The due groups with a flagged element (few flagged).
+    /// The due groups with a flagged element, found by marks (few flagged, or few due).
     Marked,
 }
 
@@ -744,9 +774,18 @@ const NO_CONSTANT: u8 = 0x7f;
 /// stresses of every element are computed once, in element order, before the groups sum
 /// them (see the dense branch of [`check_separation_with`]). Below it the few candidates
 /// compute their own (a pass over every element would cost more than they). The same
-/// fraction of groups due (their budget spent) decides between the dense branch and
-/// evaluating only the due groups.
+/// fraction of groups due (their budget spent, and not known to be [`UNFLAGGED`])
+/// decides between the dense branch and evaluating only the due groups.
 const DENSE_FRACTION: f64 = 0.125;
+
+/// Up to this fraction of flagged elements, when the dense branch is not taken, the due
+/// groups are found by marking the groups of the flagged elements (a pass over the
+/// elements, then over the marks); above it, by looking at every due group's members
+/// (no marks: most groups have a flagged member). Measured in a block failing through
+/// 14-17% of its elements (80k, 2 threads, a tenth of its groups due): the marks 8.4% of
+/// the step, the look at every due group's members 11.5-12% (most groups unflagged, each
+/// looked at again at every call).
+const MARKED_FRACTION: f64 = 0.5;
 
 /// Elements per block of the count of flagged elements (see [`check_separation_with`]).
 const COUNT_BLOCK: usize = 65536;
@@ -878,11 +917,19 @@ pub fn check_separation_with(
             return;
         }
     }
-    let n_due = budget
+    // Due groups: all of them, and those not known to be unflagged (which choose the
+    // branch: an unflagged group costs only a look at its members' flags).
+    let (n_due, n_due_flagged) = budget
         .par_iter()
         .with_min_len(1 << 14)
-        .filter(|&&b| due(b, now))
-        .count();
+        .fold(
+            || (0usize, 0usize),
+            |(all, flagged), &b| {
+                let d = due(b, now);
+                (all + d as usize, flagged + (d && !b.is_nan()) as usize)
+            },
+        )
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
     if n_due == 0 {
         return;
     }
@@ -897,17 +944,21 @@ pub fn check_separation_with(
         };
         enabled && (always || state.plastic[e] != [0; 4])
     };
-    // Flagged elements, counted in blocks until the dense threshold is passed (the
+    // Flagged elements, counted in blocks until the larger threshold is passed (the
     // decision is the same whatever the thread count: only the total matters).
     let ne = model.n_elements();
     let threshold = (DENSE_FRACTION * ne as f64) as usize;
+    let marked_limit = (MARKED_FRACTION * ne as f64) as usize;
     let mut flagged = 0;
-    for block in (0..ne).step_by(COUNT_BLOCK) {
-        flagged += (block..(block + COUNT_BLOCK).min(ne))
+    let count = |block: usize| {
+        (block..(block + COUNT_BLOCK).min(ne))
             .into_par_iter()
             .filter(|&e| is_flagged(e))
-            .count();
-        if flagged > threshold {
+            .count()
+    };
+    for block in (0..ne).step_by(COUNT_BLOCK) {
+        flagged += count(block);
+        if flagged > marked_limit {
             break;
         }
     }
@@ -919,8 +970,9 @@ pub fn check_separation_with(
     let constant = constant.as_slice();
     // The three branches; `causes` is per group for the first two, per candidate for the
     // third.
-    let per_group = flagged > threshold;
-    if per_group && n_due as f64 > DENSE_FRACTION * ng as f64 {
+    let dense = flagged > threshold && n_due_flagged as f64 > DENSE_FRACTION * ng as f64;
+    let per_group = dense || flagged > marked_limit;
+    if dense {
         (*evaluated, *branch) = (n_due, Branch::Dense);
         if after_dense_budgets {
             *budgetless = BUDGETLESS_DENSE;
@@ -945,8 +997,8 @@ pub fn check_separation_with(
         );
     } else if per_group {
         // Most groups hold a flagged element but few are due: only those are evaluated,
-        // each on its own.
-        (*evaluated, *branch) = (n_due, Branch::Due);
+        // each on its own (an unflagged one only looked at).
+        (*evaluated, *branch) = (n_due_flagged, Branch::Due);
         causes.clear();
         causes.resize(ng, 0);
         causes
@@ -956,38 +1008,44 @@ pub fn check_separation_with(
             .with_min_len(1024)
             .for_each(|(g, (cause, b))| {
                 if due(*b, now) {
-                    if let Some((c, nb)) =
-                        evaluate_group(model, state, g, constant, &is_flagged, now)
-                    {
-                        (*cause, *b) = (c, nb);
-                    }
+                    (*cause, *b) = evaluate_group(model, state, g, constant, &is_flagged, now)
+                        .unwrap_or((0, UNFLAGGED));
                 }
             });
     } else {
-        if marked.len() != ng {
-            marked.clear();
-            marked.resize(ng, false);
+        if marked.0.len() != ng {
+            marked.0.clear();
+            marked.0.resize_with(ng, || AtomicBool::new(false));
         }
-        for e in (0..ne).filter(|&e| is_flagged(e)) {
-            for &g in &model.nodes.group[4 * e..4 * e + 4] {
-                marked[g as usize] = true;
-            }
-        }
-        // Due candidates in id order; the marks are cleared for the next call as they
-        // are read.
-        for (g, m) in marked.iter_mut().enumerate() {
-            if *m {
-                if due(budget[g], now) {
-                    candidates.push(g as u32);
+        // In parallel: at 80k elements the sequential passes over the elements and the
+        // marks took about 0.3 ms (2% of the step) while the other thread waited.
+        let marks = marked.0.as_slice();
+        (0..ne)
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter(|&e| is_flagged(e))
+            .for_each(|e| {
+                for &g in &model.nodes.group[4 * e..4 * e + 4] {
+                    marks[g as usize].store(true, Relaxed);
                 }
-                *m = false;
-            }
-        }
+            });
+        // Due candidates in id order (the collection keeps the order); the marks are
+        // cleared for the next call as they are read.
+        let budget_ro = &*budget;
+        candidates.par_extend(marks.par_iter().enumerate().with_min_len(4096).filter_map(
+            |(g, m)| {
+                let set = m.load(Relaxed);
+                if set {
+                    m.store(false, Relaxed);
+                }
+                (set && due(budget_ro[g], now)).then_some(g as u32)
+            },
+        ));
         candidates
             .par_iter()
             .map(|&g| {
                 evaluate_group(model, state, g as usize, constant, &is_flagged, now)
-                    .unwrap_or((0, f64::NEG_INFINITY))
+                    .unwrap_or((0, UNFLAGGED))
             })
             .collect_into_vec(results);
         (*evaluated, *branch) = (candidates.len(), Branch::Marked);
@@ -1081,6 +1139,7 @@ fn dense_check(
         // A band whose elements have none flagged has no candidate (its causes stay 0):
         // a yielding zone that fills some bands costs only those.
         if !(lo..lo + n).into_par_iter().any(is_flagged) {
+            band_budget.fill(UNFLAGGED);
             continue;
         }
         // Grown to the largest band, then reused: no allocation once grown.
@@ -1141,6 +1200,7 @@ fn dense_check(
                     }
                 }
                 if any & FLAGGED == 0 {
+                    *budget = UNFLAGGED;
                     return;
                 }
                 // [`group_criterion_with`], without its reads when every member shares
@@ -1583,6 +1643,45 @@ mod tests {
             );
         }
         assert_eq!(got, expected);
+    }
+
+    #[test]
+    fn groups_without_a_flagged_member_do_not_send_the_check_to_the_dense_branch() {
+        // A quarter of the elements flagged (the lowest rows), far from their trigger; the
+        // rest elastic. Once a first check has looked at every group, the next one (the
+        // clock a little further on, within every budget) evaluates nothing: the groups
+        // without a flagged member are looked at again, but they do not count as due
+        // groups (counted, they sent it to the dense branch, which evaluates all).
+        let (nx, ny) = (40u32, 40u32);
+        let (points, elements) = crate::test_support::grid(nx, ny, |_, _| [0.0, 0.0]);
+        let ne = elements.len();
+        let materials = vec![crate::test_support::mohr_coulomb(1e4, None, None)];
+        let model = Model::new(&points, &elements, vec![0; ne], materials).unwrap();
+        let mut state = State::at_rest(&model);
+        for (e, (s, p)) in state.stress.iter_mut().zip(&mut state.plastic).enumerate() {
+            *s = [[2e3, 0.0, 0.0, 1e3]; 4];
+            *p = if e < ne / 4 { [1; 4] } else { [0; 4] };
+        }
+        let source = StressClock::new_source();
+        let clock = |total: f64| Some(StressClock { source, total });
+        let (mut scratch, mut events) = (CheckScratch::default(), Vec::new());
+        check_separation_with(&model, &state, &mut scratch, clock(0.0), &mut events);
+        assert!(events.is_empty());
+        assert_eq!(scratch.branch(), Branch::Dense);
+        check_separation_with(&model, &state, &mut scratch, clock(1.0), &mut events);
+        assert!(events.is_empty());
+        assert_eq!(scratch.branch(), Branch::Marked);
+        assert_eq!(scratch.evaluated(), 0);
+        // A member that yields since is seen at the next call: its group is evaluated
+        // (here: its stress set onto the trigger, so that it fires).
+        let e = ne - 1;
+        state.plastic[e] = [1; 4];
+        state.stress[e] = [[3e4, 0.0, 0.0, 1e3]; 4];
+        check_separation_with(&model, &state, &mut scratch, clock(2.0), &mut events);
+        let mut full = Vec::new();
+        check_separation(&model, &state, &mut full);
+        assert!(!full.is_empty());
+        assert_eq!(events, full);
     }
 
     #[test]

@@ -340,8 +340,8 @@ mod tests {
         for b in [Branch::Dense, Branch::Due, Branch::Marked] {
             assert!(branches.contains(&b), "{b:?} not taken: {branches:?}");
         }
-        // Measured: 68 separations, 1266196 of 2878663 group evaluations (44%; 29% if
-        // every dense call set budgets, see `BUDGETLESS_DENSE`).
+        // Measured: 68 separations, 1238214 of 2878663 group evaluations (43%; see
+        // `BUDGETLESS_DENSE` for the dense calls that set no budgets).
         assert!(with_budget * 2 < without, "{with_budget} of {without}");
 
         // Stresses written other than by a step (here: a tension far beyond the cut-off
