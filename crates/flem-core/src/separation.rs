@@ -757,10 +757,10 @@ pub(crate) enum Branch {
     None,
     /// Every group, in bands (most groups flagged and due).
     Dense,
-    /// The due groups, found by looking at each (over [`MARKED_FRACTION`] of the
-    /// elements flagged, few groups due).
+    /// The due groups, found by looking at each (most groups flagged, few due).
     Due,
-    /// The due groups with a flagged element, found by marks (few flagged, or few due).
+    /// The due groups with a flagged element, found by marks (few flagged, or most
+    /// groups unflagged; see [`MARKED_UNFLAGGED`]).
     Marked,
 }
 
@@ -778,14 +778,15 @@ const NO_CONSTANT: u8 = 0x7f;
 /// decides between the dense branch and evaluating only the due groups.
 const DENSE_FRACTION: f64 = 0.125;
 
-/// Up to this fraction of flagged elements, when the dense branch is not taken, the due
-/// groups are found by marking the groups of the flagged elements (a pass over the
-/// elements, then over the marks); above it, by looking at every due group's members
-/// (no marks: most groups have a flagged member). Measured in a block failing through
-/// 14-17% of its elements (80k, 2 threads, a tenth of its groups due): the marks 8.4% of
-/// the step, the look at every due group's members 11.5-12% (most groups unflagged, each
-/// looked at again at every call).
-const MARKED_FRACTION: f64 = 0.5;
+/// When the dense branch is not taken and more than this fraction of the groups is known
+/// to be [`UNFLAGGED`], the due groups are found by marking the groups of the flagged
+/// elements (a pass over the elements, then over the marks); otherwise by looking at each
+/// due group's members (no marks), which costs a look at every unflagged group at every
+/// call. Measured (2 threads): a block failing through 14-17% of its elements (80k, most
+/// groups unflagged, a tenth due) 8.4% of the step with marks against 11.5-12% with the
+/// looks; a hash-scattered quarter of the elements yielding (100k, about a third of the
+/// groups unflagged) about the same either way (0.34 ms, 1.8% of the step).
+const MARKED_UNFLAGGED: f64 = 0.5;
 
 /// Elements per block of the count of flagged elements (see [`check_separation_with`]).
 const COUNT_BLOCK: usize = 65536;
@@ -944,21 +945,17 @@ pub fn check_separation_with(
         };
         enabled && (always || state.plastic[e] != [0; 4])
     };
-    // Flagged elements, counted in blocks until the larger threshold is passed (the
+    // Flagged elements, counted in blocks until the dense threshold is passed (the
     // decision is the same whatever the thread count: only the total matters).
     let ne = model.n_elements();
     let threshold = (DENSE_FRACTION * ne as f64) as usize;
-    let marked_limit = (MARKED_FRACTION * ne as f64) as usize;
     let mut flagged = 0;
-    let count = |block: usize| {
-        (block..(block + COUNT_BLOCK).min(ne))
+    for block in (0..ne).step_by(COUNT_BLOCK) {
+        flagged += (block..(block + COUNT_BLOCK).min(ne))
             .into_par_iter()
             .filter(|&e| is_flagged(e))
-            .count()
-    };
-    for block in (0..ne).step_by(COUNT_BLOCK) {
-        flagged += count(block);
-        if flagged > marked_limit {
+            .count();
+        if flagged > threshold {
             break;
         }
     }
@@ -971,7 +968,9 @@ pub fn check_separation_with(
     // The three branches; `causes` is per group for the first two, per candidate for the
     // third.
     let dense = flagged > threshold && n_due_flagged as f64 > DENSE_FRACTION * ng as f64;
-    let per_group = dense || flagged > marked_limit;
+    let unflagged = n_due - n_due_flagged;
+    let per_group =
+        dense || (flagged > threshold && (unflagged as f64) <= MARKED_UNFLAGGED * ng as f64);
     if dense {
         (*evaluated, *branch) = (n_due, Branch::Dense);
         if after_dense_budgets {
