@@ -16,6 +16,7 @@ pub mod contact;
 pub mod curve;
 pub mod element;
 pub mod error;
+mod flagged_groups;
 pub mod implicit;
 pub mod material;
 pub mod model;

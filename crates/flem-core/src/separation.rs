@@ -74,12 +74,11 @@
 //! instead of every flagged one. Groups whose criterion softens are evaluated every time
 //! (their strength moves with the plastic strain, which the clock does not bound).
 
-use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
-
 use rayon::prelude::*;
 
 use crate::element::{triangle_geometry, Stress};
 use crate::error::Result;
+use crate::flagged_groups::FlaggedGroups;
 use crate::material::MaterialKernel;
 use crate::model::{Model, State};
 pub use crate::trigger_reach::StressClock;
@@ -656,23 +655,6 @@ pub fn check_separation(model: &Model, state: &State, out: &mut Vec<SeparationEv
     check_separation_with(model, state, &mut CheckScratch::default(), None, out);
 }
 
-/// Per-group marks set from many threads: a mark is only ever set (to `true`) while
-/// marking and read and cleared while collecting, so relaxed atomics give the same marks
-/// whatever the thread count.
-#[derive(Debug, Default)]
-struct Marks(Vec<AtomicBool>);
-
-impl Clone for Marks {
-    fn clone(&self) -> Self {
-        Marks(
-            self.0
-                .iter()
-                .map(|m| AtomicBool::new(m.load(Relaxed)))
-                .collect(),
-        )
-    }
-}
-
 /// Reusable buffers of [`check_separation_with`] (kept for a stage, so the check does not
 /// allocate once they have grown), and the groups' budgets.
 #[derive(Debug, Default, Clone)]
@@ -683,8 +665,9 @@ pub struct CheckScratch {
     causes: Vec<u8>,
     /// Per candidate (few flagged): the `Cause` code and the new budget.
     results: Vec<(u8, f64)>,
-    /// Per group: whether it is a candidate (marks instead of a sort of the corners).
-    marked: Marks,
+    /// The groups with a flagged element node, kept from call to call (the branch for
+    /// few flagged elements).
+    flagged_groups: FlaggedGroups,
     /// Per element node of a band's elements (dense check): its corner stress, in
     /// single precision.
     corner: Vec<[f32; 4]>,
@@ -779,17 +762,14 @@ const NO_CONSTANT: u8 = 0x7f;
 const DENSE_FRACTION: f64 = 0.125;
 
 /// When the dense branch is not taken and more than this fraction of the groups is known
-/// to be [`UNFLAGGED`], the due groups are found by marking the groups of the flagged
-/// elements (a pass over the elements, then over the marks); otherwise by looking at each
+/// to be [`UNFLAGGED`], the due groups are found among the groups of the flagged
+/// elements (a list kept from call to call, [`crate::flagged_groups`]); otherwise by looking at each
 /// due group's members (no marks), which costs a look at every unflagged group at every
 /// call. Measured (2 threads): a block failing through 14-17% of its elements (80k, most
 /// groups unflagged, a tenth due) 8.4% of the step with marks against 11.5-12% with the
 /// looks; a hash-scattered quarter of the elements yielding (100k, about a third of the
 /// groups unflagged) about the same either way (0.34 ms, 1.8% of the step).
 const MARKED_UNFLAGGED: f64 = 0.5;
-
-/// Elements per block of the count of flagged elements (see [`check_separation_with`]).
-const COUNT_BLOCK: usize = 65536;
 
 /// Groups per band of the dense check. Each band costs two parallel passes, each ending
 /// in a join that waits for the slowest thread, and a band without a flagged element is
@@ -880,7 +860,7 @@ pub fn check_separation_with(
         candidates,
         causes,
         results,
-        marked,
+        flagged_groups,
         corner,
         info,
         constant,
@@ -899,6 +879,7 @@ pub fn check_separation_with(
     let holds = matches!((&clock, &*set_at), (Some(c), Some(at)) if c.continues(at));
     if !holds {
         budget.clear();
+        flagged_groups.invalidate();
     }
     *set_at = clock;
     let now = clock.map(|c| c.total);
@@ -943,22 +924,15 @@ pub fn check_separation_with(
         } else {
             material_flags(model, m)
         };
-        enabled && (always || state.plastic[e] != [0; 4])
+        // `&`, `|`: no branch on the (scattered) plastic state.
+        enabled & (always | (state.plastic[e] != [0; 4]))
     };
-    // Flagged elements, counted in blocks until the dense threshold is passed (the
-    // decision is the same whatever the thread count: only the total matters).
+    // Flagged elements, counted until the dense threshold is passed (the decision is the
+    // same whatever the thread count: only the total matters); the count notes the
+    // elements flagged since the last one for the kept list of their groups.
     let ne = model.n_elements();
     let threshold = (DENSE_FRACTION * ne as f64) as usize;
-    let mut flagged = 0;
-    for block in (0..ne).step_by(COUNT_BLOCK) {
-        flagged += (block..(block + COUNT_BLOCK).min(ne))
-            .into_par_iter()
-            .filter(|&e| is_flagged(e))
-            .count();
-        if flagged > threshold {
-            break;
-        }
-    }
+    let flagged = flagged_groups.scan(ne, &is_flagged, threshold);
     if flagged == 0 {
         return;
     }
@@ -1012,34 +986,18 @@ pub fn check_separation_with(
                 }
             });
     } else {
-        if marked.0.len() != ng {
-            marked.0.clear();
-            marked.0.resize_with(ng, || AtomicBool::new(false));
-        }
-        // In parallel: at 80k elements the sequential passes over the elements and the
-        // marks took about 0.3 ms (2% of the step) while the other thread waited.
-        let marks = marked.0.as_slice();
-        (0..ne)
-            .into_par_iter()
-            .with_min_len(4096)
-            .filter(|&e| is_flagged(e))
-            .for_each(|e| {
-                for &g in &model.nodes.group[4 * e..4 * e + 4] {
-                    marks[g as usize].store(true, Relaxed);
-                }
-            });
-        // Due candidates in id order (the collection keeps the order); the marks are
-        // cleared for the next call as they are read.
+        // The due groups among those with a flagged element node (kept from call to
+        // call, see `crate::flagged_groups`), in id order.
+        flagged_groups.finish_scan(flagged, &is_flagged);
+        let listed = flagged_groups.groups(model, &is_flagged);
         let budget_ro = &*budget;
-        candidates.par_extend(marks.par_iter().enumerate().with_min_len(4096).filter_map(
-            |(g, m)| {
-                let set = m.load(Relaxed);
-                if set {
-                    m.store(false, Relaxed);
-                }
-                (set && due(budget_ro[g], now)).then_some(g as u32)
-            },
-        ));
+        candidates.par_extend(
+            listed
+                .par_iter()
+                .with_min_len(4096)
+                .copied()
+                .filter(|&g| due(budget_ro[g as usize], now)),
+        );
         candidates
             .par_iter()
             .map(|&g| {
