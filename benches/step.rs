@@ -462,12 +462,20 @@ fn bench_failing(c: &mut Criterion) {
             snapshots.push((model.clone(), state.clone()));
         }
     }
+    // On a worker of a pool of the global pool's size, as `flem run` works (see
+    // `src/main.rs`): the passes then split among the workers without a hand-over from
+    // the bench's thread.
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
     for (phase, snapshot) in ["early", "late"].into_iter().zip(&snapshots) {
         group.bench_function(format!("{phase}/step"), |b| {
-            b.iter_custom(|iters| run_segment(snapshot, &params, iters, Timed::Step))
+            b.iter_custom(|iters| {
+                pool.install(|| run_segment(snapshot, &params, iters, Timed::Step))
+            })
         });
         group.bench_function(format!("{phase}/separation_check_in_run"), |b| {
-            b.iter_custom(|iters| run_segment(snapshot, &params, iters, Timed::Check))
+            b.iter_custom(|iters| {
+                pool.install(|| run_segment(snapshot, &params, iters, Timed::Check))
+            })
         });
     }
     group.finish();

@@ -111,9 +111,9 @@ fn main() -> ExitCode {
             threads,
             quiet,
             restart,
-        } => match set_threads(threads).and_then(|()| {
+        } => match thread_pool(threads).and_then(|pool| {
             let interrupt = install_interrupt_handler()?;
-            run_scenario(&RunOptions {
+            let options = RunOptions {
                 scenario: scenario.clone(),
                 output: output.clone(),
                 progress: !quiet,
@@ -121,7 +121,13 @@ fn main() -> ExitCode {
                 restart,
                 interrupt: Some(interrupt),
                 stop_after_step: None,
-            })
+            };
+            // The whole run on a worker of the pool: every parallel pass of a step then
+            // starts by a split among the workers instead of a hand-over from this thread
+            // and a wait for the pool to hand back (two sleeps and wake-ups per pass).
+            // Measured on a block failing at 80k elements (2 threads): the separation check
+            // 0.94 -> 0.74 ms, the step 7.6 -> 7.2 ms.
+            pool.install(|| run_scenario(&options))
         }) {
             Ok(summary) => {
                 println!("{summary}");
@@ -286,17 +292,18 @@ fn shell_quote(p: &Path) -> String {
     }
 }
 
-fn set_threads(threads: Option<usize>) -> Result<(), FlemError> {
-    if let Some(n) = threads {
-        if n == 0 {
-            return Err(FlemError::Usage("--threads must be at least 1".into()));
-        }
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .map_err(|e| FlemError::Usage(format!("cannot start {n} threads: {e}")))?;
+/// The pool a run works on: `threads` workers (default: rayon's, one per core).
+fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool, FlemError> {
+    if threads == Some(0) {
+        return Err(FlemError::Usage("--threads must be at least 1".into()));
     }
-    Ok(())
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| {
+            let n = threads.map_or("the default number of".into(), |n| n.to_string());
+            FlemError::Usage(format!("cannot start {n} threads: {e}"))
+        })
 }
 
 /// A miette report that shows the offending text of a scenario error.

@@ -68,6 +68,8 @@ pub(crate) struct FlaggedGroups {
     built_for: Option<usize>,
     /// Where the last scan stopped (the elements below were counted).
     scanned_to: usize,
+    /// Whether the last scan read the plastic states directly (checked in debug builds).
+    yielded_rule: bool,
     /// Groups to add (sorted before the merge).
     fresh: Vec<u32>,
     /// The merge of `list` and `fresh` (swapped with `list`).
@@ -82,11 +84,14 @@ impl FlaggedGroups {
 
     /// Counts the flagged elements of a model of `ne` elements, noting those not listed
     /// yet; stops after the superblock at which the count passes `stop_above` (then
-    /// [`FlaggedGroups::finish_scan`] counts the rest).
+    /// [`FlaggedGroups::finish_scan`] counts the rest). `yielded`: the elements' plastic
+    /// states when an element is flagged exactly when it has yielded (every material
+    /// separates, none with given bond values), which the scan then reads directly.
     pub(crate) fn scan(
         &mut self,
         ne: usize,
         is_flagged: &(impl Fn(usize) -> bool + Sync),
+        yielded: Option<&[[u8; 4]]>,
         stop_above: usize,
     ) -> usize {
         if self.seen.len() != ne {
@@ -96,7 +101,8 @@ impl FlaggedGroups {
             self.new_in_block.resize(ne.div_ceil(SCAN_BLOCK), 0);
             self.built_for = None;
         }
-        self.scan_from(0, 0, is_flagged, stop_above)
+        self.yielded_rule = yielded.is_some();
+        self.scan_from(0, 0, is_flagged, yielded, stop_above)
     }
 
     /// The count of every flagged element, after a [`FlaggedGroups::scan`] that found
@@ -105,8 +111,10 @@ impl FlaggedGroups {
         &mut self,
         flagged: usize,
         is_flagged: &(impl Fn(usize) -> bool + Sync),
+        yielded: Option<&[[u8; 4]]>,
     ) -> usize {
-        self.scan_from(self.scanned_to, flagged, is_flagged, usize::MAX)
+        debug_assert_eq!(yielded.is_some(), self.yielded_rule);
+        self.scan_from(self.scanned_to, flagged, is_flagged, yielded, usize::MAX)
     }
 
     fn scan_from(
@@ -114,6 +122,7 @@ impl FlaggedGroups {
         from: usize,
         mut flagged: usize,
         is_flagged: &(impl Fn(usize) -> bool + Sync),
+        yielded: Option<&[[u8; 4]]>,
         stop_above: usize,
     ) -> usize {
         let ne = self.seen.len();
@@ -127,17 +136,12 @@ impl FlaggedGroups {
                 .enumerate()
                 .map(|(b, (seen, new))| {
                     let e0 = start + b * SCAN_BLOCK;
-                    let (mut count, mut fresh) = (0usize, 0u32);
-                    // Without branches: the flagged elements of a failing zone are
-                    // scattered, and a branch on the flag mispredicted often enough to
-                    // double the scan's time.
-                    for (k, s) in seen.iter_mut().enumerate() {
-                        let flagged = is_flagged(e0 + k);
-                        let new = flagged & (*s != LISTED);
-                        count += usize::from(flagged);
-                        fresh += u32::from(new);
-                        *s = if new { NEW } else { *s };
-                    }
+                    let (count, fresh) = match yielded {
+                        Some(plastic) => {
+                            note_flagged(seen, &plastic[e0..e0 + seen.len()], |p| *p != [0; 4])
+                        }
+                        None => note_flagged(seen, e0..e0 + seen.len(), is_flagged),
+                    };
                     *new = fresh;
                     count
                 })
@@ -269,6 +273,27 @@ impl FlaggedGroups {
     }
 }
 
+/// Counts the flagged elements of one block and marks those not listed as [`NEW`]: the
+/// flagged elements and the new ones. Without branches: the flagged elements of a
+/// failing zone are scattered, and a branch on the flag mispredicts often; with the
+/// plastic states read directly the loop vectorises.
+#[inline(always)]
+fn note_flagged<T>(
+    seen: &mut [u8],
+    elements: impl IntoIterator<Item = T>,
+    is_flagged: impl Fn(T) -> bool,
+) -> (usize, u32) {
+    let (mut count, mut fresh) = (0usize, 0u32);
+    for (s, e) in seen.iter_mut().zip(elements) {
+        let flagged = is_flagged(e);
+        let new = flagged & (*s != LISTED);
+        count += usize::from(flagged);
+        fresh += u32::from(new);
+        *s = if new { NEW } else { *s };
+    }
+    (count, fresh)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -303,21 +328,26 @@ mod tests {
         )
         .unwrap();
         let mut flagged = vec![false; ne];
+        let mut plastic = vec![[0u8; 4]; ne];
         let mut kept = FlaggedGroups::default();
         let mut rng = 0x5eed_u64;
         let mut added = 0;
         for call in 0..60 {
             let n_new = if call < 30 { call % 4 } else { 300 };
             for _ in 0..n_new {
-                flagged[(uniform(&mut rng) * ne as f64) as usize] = true;
+                let e = (uniform(&mut rng) * ne as f64) as usize;
+                flagged[e] = true;
+                plastic[e] = [0, 0, 3, 0];
             }
             let is_flagged = |e: usize| flagged[e];
+            // Every other call reads the plastic states directly (the same flags).
+            let yielded = (call % 2 == 1).then_some(plastic.as_slice());
             let stop_above = if call % 5 == 0 { 10 } else { usize::MAX };
-            let mut count = kept.scan(ne, &is_flagged, stop_above);
+            let mut count = kept.scan(ne, &is_flagged, yielded, stop_above);
             if call % 10 == 5 {
                 continue; // an early stop not finished: the next scan counts again
             }
-            count = kept.finish_scan(count, &is_flagged);
+            count = kept.finish_scan(count, &is_flagged, yielded);
             assert_eq!(count, flagged.iter().filter(|f| **f).count(), "call {call}");
             let before = kept.list.len();
             let list = kept.groups(&model, &is_flagged).to_vec();
@@ -348,7 +378,7 @@ mod tests {
         }
         let is_flagged = |e: usize| e == 5;
         let mut kept = FlaggedGroups::default();
-        let count = kept.scan(ne, &is_flagged, usize::MAX);
+        let count = kept.scan(ne, &is_flagged, None, usize::MAX);
         assert_eq!(count, 1);
         let flagged: Vec<bool> = (0..ne).map(is_flagged).collect();
         assert_eq!(kept.groups(&model, &is_flagged), expected(&model, &flagged));
@@ -356,7 +386,7 @@ mod tests {
         check_separation(&model, &state, &mut events);
         assert!(!events.is_empty());
         apply_separation(&mut model, &mut state, &events).unwrap();
-        kept.scan(ne, &is_flagged, usize::MAX);
+        kept.scan(ne, &is_flagged, None, usize::MAX);
         let list = kept.groups(&model, &is_flagged).to_vec();
         assert_eq!(list, expected(&model, &flagged));
         assert_eq!(list.len(), 4, "element 5 alone at each of its corners");

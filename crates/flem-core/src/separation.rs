@@ -664,7 +664,7 @@ pub struct CheckScratch {
     /// Per candidate: 0 none, else the `Cause` code.
     causes: Vec<u8>,
     /// Per candidate (few flagged): the `Cause` code and the new budget.
-    results: Vec<(u8, f64)>,
+    results: Vec<(u32, u8, f64)>,
     /// The groups with a flagged element node, kept from call to call (the branch for
     /// few flagged elements).
     flagged_groups: FlaggedGroups,
@@ -691,6 +691,8 @@ pub struct CheckScratch {
     dense_budgets: bool,
     /// Dense calls left that set no budgets (see [`BUDGETLESS_DENSE`]).
     budgetless: u8,
+    /// Whether the last call counted more flagged elements than the dense threshold.
+    flagged_above: bool,
 }
 
 /// Dense calls without budgets after budgets set by a dense call did not spare the next
@@ -870,6 +872,7 @@ pub fn check_separation_with(
         branch,
         dense_budgets,
         budgetless,
+        flagged_above,
     } = scratch;
     out.clear();
     candidates.clear();
@@ -899,22 +902,6 @@ pub fn check_separation_with(
             return;
         }
     }
-    // Due groups: all of them, and those not known to be unflagged (which choose the
-    // branch: an unflagged group costs only a look at its members' flags).
-    let (n_due, n_due_flagged) = budget
-        .par_iter()
-        .with_min_len(1 << 14)
-        .fold(
-            || (0usize, 0usize),
-            |(all, flagged), &b| {
-                let d = due(b, now);
-                (all + d as usize, flagged + (d && !b.is_nan()) as usize)
-            },
-        )
-        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    if n_due == 0 {
-        return;
-    }
     // An element is flagged when its material separates and it has yielded (or the
     // material has given bond values, checked everywhere).
     let is_flagged = |e: usize| {
@@ -932,10 +919,54 @@ pub fn check_separation_with(
     // elements flagged since the last one for the kept list of their groups.
     let ne = model.n_elements();
     let threshold = (DENSE_FRACTION * ne as f64) as usize;
-    let flagged = flagged_groups.scan(ne, &is_flagged, threshold);
+    // Where every material separates once yielded (the usual case) the count reads the
+    // plastic states directly.
+    let yielded = (0..n_mat)
+        .all(|m| material_flags(model, m) == (true, false))
+        .then_some(state.plastic.as_slice());
+    // Due groups: all of them, and those not known to be unflagged (which choose the
+    // branch: an unflagged group costs only a look at its members' flags). Needed only
+    // above the dense threshold of flagged elements (below it the branch is `Marked`,
+    // whatever the budgets), so counted before the flagged elements only where the last
+    // call was above it (there nothing may be due, and the count of the flagged
+    // elements is spared): an order of work, never a decision.
+    let count_due = |budget: &[f64]| {
+        budget
+            .par_iter()
+            .with_min_len(1 << 14)
+            .fold(
+                || (0usize, 0usize),
+                |(all, flagged), &b| {
+                    let d = due(b, now);
+                    (all + d as usize, flagged + (d && !b.is_nan()) as usize)
+                },
+            )
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+    };
+    let mut due_counts = None;
+    if *flagged_above {
+        let counts = count_due(budget);
+        if counts.0 == 0 {
+            return;
+        }
+        due_counts = Some(counts);
+    }
+    let flagged = flagged_groups.scan(ne, &is_flagged, yielded, threshold);
+    *flagged_above = flagged > threshold;
     if flagged == 0 {
         return;
     }
+    let (n_due, n_due_flagged) = match due_counts {
+        Some(counts) => counts,
+        None if flagged > threshold => {
+            let counts = count_due(budget);
+            if counts.0 == 0 {
+                return;
+            }
+            counts
+        }
+        None => (0, 0), // not read: the branch is `Marked`
+    };
     constant.clear();
     constant.extend((0..n_mat).map(|m| constant_criterion(model, m)));
     let constant = constant.as_slice();
@@ -988,26 +1019,22 @@ pub fn check_separation_with(
     } else {
         // The due groups among those with a flagged element node (kept from call to
         // call, see `crate::flagged_groups`), in id order.
-        flagged_groups.finish_scan(flagged, &is_flagged);
+        flagged_groups.finish_scan(flagged, &is_flagged, yielded);
         let listed = flagged_groups.groups(model, &is_flagged);
+        // Found and evaluated in one parallel pass (the collection keeps the order).
         let budget_ro = &*budget;
-        candidates.par_extend(
-            listed
-                .par_iter()
-                .with_min_len(4096)
-                .copied()
-                .filter(|&g| due(budget_ro[g as usize], now)),
-        );
-        candidates
-            .par_iter()
-            .map(|&g| {
-                evaluate_group(model, state, g as usize, constant, &is_flagged, now)
-                    .unwrap_or((0, UNFLAGGED))
+        results.clear();
+        results.par_extend(listed.par_iter().with_min_len(1024).filter_map(|&g| {
+            due(budget_ro[g as usize], now).then(|| {
+                let (c, b) = evaluate_group(model, state, g as usize, constant, &is_flagged, now)
+                    .unwrap_or((0, UNFLAGGED));
+                (g, c, b)
             })
-            .collect_into_vec(results);
-        (*evaluated, *branch) = (candidates.len(), Branch::Marked);
+        }));
+        (*evaluated, *branch) = (results.len(), Branch::Marked);
         causes.clear();
-        for (&g, &(c, b)) in candidates.iter().zip(results.iter()) {
+        for &(g, c, b) in results.iter() {
+            candidates.push(g);
             causes.push(c);
             budget[g as usize] = b;
         }
