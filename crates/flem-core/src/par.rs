@@ -6,7 +6,11 @@
 pub enum Par {
     /// On the calling thread.
     Seq,
-    /// On the current rayon pool (`--threads` sets its size).
+    /// On the current rayon pool (`--threads` sets its size). Drive the run from a
+    /// worker of that pool (`ThreadPool::install`, as `flem run` does): called from
+    /// another thread, every pass is handed to the pool and waited for, and the short
+    /// passes between steps (the separation check) lost about a fifth of their time to
+    /// those hand-overs (80k elements, 2 threads).
     #[default]
     Rayon,
 }
