@@ -126,7 +126,7 @@ fn main() -> ExitCode {
             // starts by a split among the workers instead of a hand-over from this thread
             // and a wait for the pool to hand back (two sleeps and wake-ups per pass).
             // Measured on a block failing at 80k elements (2 threads): the separation check
-            // 0.94 -> 0.74 ms, the step 7.6 -> 7.2 ms.
+            // 0.94 -> 0.74 ms; the step the same within the noise.
             pool.install(|| run_scenario(&options))
         }) {
             Ok(summary) => {

@@ -68,8 +68,6 @@ pub(crate) struct FlaggedGroups {
     built_for: Option<usize>,
     /// Where the last scan stopped (the elements below were counted).
     scanned_to: usize,
-    /// Whether the last scan read the plastic states directly (checked in debug builds).
-    yielded_rule: bool,
     /// Groups to add (sorted before the merge).
     fresh: Vec<u32>,
     /// The merge of `list` and `fresh` (swapped with `list`).
@@ -101,7 +99,6 @@ impl FlaggedGroups {
             self.new_in_block.resize(ne.div_ceil(SCAN_BLOCK), 0);
             self.built_for = None;
         }
-        self.yielded_rule = yielded.is_some();
         self.scan_from(0, 0, is_flagged, yielded, stop_above)
     }
 
@@ -113,7 +110,6 @@ impl FlaggedGroups {
         is_flagged: &(impl Fn(usize) -> bool + Sync),
         yielded: Option<&[[u8; 4]]>,
     ) -> usize {
-        debug_assert_eq!(yielded.is_some(), self.yielded_rule);
         self.scan_from(self.scanned_to, flagged, is_flagged, yielded, usize::MAX)
     }
 

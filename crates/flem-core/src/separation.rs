@@ -659,11 +659,11 @@ pub fn check_separation(model: &Model, state: &State, out: &mut Vec<SeparationEv
 /// allocate once they have grown), and the groups' budgets.
 #[derive(Debug, Default, Clone)]
 pub struct CheckScratch {
-    /// Candidate groups, sorted.
-    candidates: Vec<u32>,
-    /// Per candidate: 0 none, else the `Cause` code.
+    /// Per group (the dense and due branches) or per evaluated group (the marked branch):
+    /// 0 none, else the `Cause` code.
     causes: Vec<u8>,
-    /// Per candidate (few flagged): the `Cause` code and the new budget.
+    /// Per evaluated group of the marked branch, in id order: the group, the `Cause` code
+    /// and the new budget.
     results: Vec<(u32, u8, f64)>,
     /// The groups with a flagged element node, kept from call to call (the branch for
     /// few flagged elements).
@@ -744,8 +744,9 @@ pub(crate) enum Branch {
     Dense,
     /// The due groups, found by looking at each (most groups flagged, few due).
     Due,
-    /// The due groups with a flagged element, found by marks (few flagged, or most
-    /// groups unflagged; see [`MARKED_UNFLAGGED`]).
+    /// The due groups with a flagged element, found in the kept list of the groups of
+    /// the flagged elements (few flagged, or most groups unflagged; see
+    /// [`MARKED_UNFLAGGED`]).
     Marked,
 }
 
@@ -765,11 +766,11 @@ const DENSE_FRACTION: f64 = 0.125;
 
 /// When the dense branch is not taken and more than this fraction of the groups is known
 /// to be [`UNFLAGGED`], the due groups are found among the groups of the flagged
-/// elements (a list kept from call to call, [`crate::flagged_groups`]); otherwise by looking at each
-/// due group's members (no marks), which costs a look at every unflagged group at every
-/// call. Measured (2 threads): a block failing through 14-17% of its elements (80k, most
-/// groups unflagged, a tenth due) 8.4% of the step with marks against 11.5-12% with the
-/// looks; a hash-scattered quarter of the elements yielding (100k, about a third of the
+/// elements (a list kept from call to call, [`crate::flagged_groups`]); otherwise by
+/// looking at each due group's members, which costs a look at every unflagged group at
+/// every call. Measured (2 threads, with marks set at each call before the kept list): a
+/// block failing through 14-17% of its elements (80k, most groups unflagged, a tenth due)
+/// 8.4% of the step with marks against 11.5-12% with the looks; a hash-scattered quarter of the elements yielding (100k, about a third of the
 /// groups unflagged) about the same either way (0.34 ms, 1.8% of the step).
 const MARKED_UNFLAGGED: f64 = 0.5;
 
@@ -859,7 +860,6 @@ pub fn check_separation_with(
     out: &mut Vec<SeparationEvent>,
 ) {
     let CheckScratch {
-        candidates,
         causes,
         results,
         flagged_groups,
@@ -875,7 +875,6 @@ pub fn check_separation_with(
         flagged_above,
     } = scratch;
     out.clear();
-    candidates.clear();
     (*evaluated, *branch) = (0, Branch::None);
     let after_dense_budgets = std::mem::take(dense_budgets);
     // The budgets hold only against the clock they were set on, running forward.
@@ -1034,7 +1033,6 @@ pub fn check_separation_with(
         (*evaluated, *branch) = (results.len(), Branch::Marked);
         causes.clear();
         for &(g, c, b) in results.iter() {
-            candidates.push(g);
             causes.push(c);
             budget[g as usize] = b;
         }
@@ -1043,7 +1041,7 @@ pub fn check_separation_with(
         if code == 0 {
             continue;
         }
-        let g = if per_group { i } else { candidates[i] as usize };
+        let g = if per_group { i } else { results[i].0 as usize };
         // Only the (rare) groups that separate are evaluated again, for the plane.
         let Some(cr) = group_criterion(model, state, g) else {
             continue;
