@@ -145,29 +145,76 @@ pub(crate) struct Pair {
     pub flags: u16,
 }
 
-/// Geometry of one exposed edge at the current positions, made once per step (in
-/// parallel for large surfaces): start point `x_i`, `x_j - x_i` (exactly the differences
-/// the per-pair arithmetic would form), the length `L` and `1 / L`, so that no pair needs
-/// a square root or a division.
-pub(crate) type EdgeGeom = [f64; 6];
+/// One exposed edge at the current positions, made once per step (in parallel for large
+/// surfaces): its geometry, start point `x_i`, `x_j - x_i` (exactly the differences the
+/// per-pair arithmetic would form), the length `L` and `1 / L`, so that no pair needs a
+/// square root or a division; and what the conflict rule and the force law ask of the
+/// edge (its element, the junctions of its ends, its material). 64 bytes, one cache
+/// line: the touch test, the conflict table and the law of a pair read this record only
+/// (the conflict table used to gather the edge, its ends' groups and positions from four
+/// other arrays, for each of the about four touching pairs of a node).
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+pub(crate) struct EdgeGeom {
+    /// `x_i` [m].
+    pub xi: [f64; 2],
+    /// `x_j - x_i` [m].
+    pub e: [f64; 2],
+    /// `L` [m].
+    pub length: f64,
+    /// `1 / L` [1/m].
+    pub inv_length: f64,
+    /// Owning element.
+    pub element: u32,
+    /// Junction (group) of `i` and of `j`.
+    pub group_i: u32,
+    pub group_j: u32,
+    /// Material of the owning element.
+    pub material: u32,
+}
 
-/// Fills `geom` (one entry per exposed edge) at positions `x`.
-pub(crate) fn edge_geometry(edges: &[Edge], x: &[[f64; 2]], geom: &mut [EdgeGeom]) {
-    for (g, e) in geom.iter_mut().zip(edges) {
+impl EdgeGeom {
+    /// `x_j`, as `x_i + (x_j - x_i)` (within a rounding of `x_j`: it is compared with a
+    /// tolerance only).
+    #[inline]
+    pub fn xj(&self) -> [f64; 2] {
+        [self.xi[0] + self.e[0], self.xi[1] + self.e[1]]
+    }
+}
+
+/// Fills `geom` (one entry per exposed edge) at positions `x` with junctions `group`;
+/// `material` is the surface's material per edge.
+pub(crate) fn edge_geometry(
+    edges: &[Edge],
+    material: &[u32],
+    x: &[[f64; 2]],
+    group: &[u32],
+    geom: &mut [EdgeGeom],
+) {
+    for ((g, e), &m) in geom.iter_mut().zip(edges).zip(material) {
         let (xi, xj) = (x[e.i as usize], x[e.j as usize]);
         let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
         // `sqrt` of the sum of squares, as `Surface::tributary_length` forms it.
         let len = (ex * ex + ey * ey).sqrt();
-        *g = [xi[0], xi[1], ex, ey, len, 1.0 / len];
+        *g = EdgeGeom {
+            xi,
+            e: [ex, ey],
+            length: len,
+            inv_length: 1.0 / len,
+            element: e.element,
+            group_i: group[e.i as usize],
+            group_j: group[e.j as usize],
+            material: m,
+        };
     }
 }
 
 /// Eq. (5) from an edge's [`EdgeGeom`], and the unit direction `(c, s)` with it.
 #[inline]
 fn frame_of(p: [f64; 2], g: &EdgeGeom) -> (LocalPoint, f64, f64) {
-    let (ex, ey, length, inv) = (g[2], g[3], g[4], g[5]);
+    let ([ex, ey], length, inv) = (g.e, g.length, g.inv_length);
     let (c, s) = (ex * inv, ey * inv);
-    let (dx, dy) = (p[0] - g[0], p[1] - g[1]);
+    let (dx, dy) = (p[0] - g.xi[0], p[1] - g.xi[1]);
     (
         LocalPoint {
             along: c * dx + s * dy,
@@ -214,7 +261,7 @@ impl Contact {
             edge: self.edge,
             element: e.element,
             local: e.local,
-            point: [g[0] + self.w * g[2], g[1] + self.w * g[3]],
+            point: [g.xi[0] + self.w * g.e[0], g.xi[1] + self.w * g.e[1]],
             normal: [-self.s, self.c],
             penetration: self.penetration,
             normal_force: self.normal_force,
@@ -358,8 +405,8 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
     let mut lost = 0usize;
     for pr in run.iter_mut() {
         let g = &inp.geom[pr.edge as usize];
-        let (ex, ey) = (g[2], g[3]);
-        let (dx, dy) = (xp[0] - g[0], xp[1] - g[1]);
+        let [ex, ey] = g.e;
+        let (dx, dy) = (xp[0] - g.xi[0], xp[1] - g.xi[1]);
         let b = ex * dy - ey * dx;
         pr.flags &= ACTIVE;
         let active = pr.flags != 0;
@@ -489,13 +536,13 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         let (ei, ej) = (edge.i as usize, edge.j as usize);
         let g = &inp.geom[pr.edge as usize];
         let (lp, c, s) = frame_of(inp.x[p], g);
-        let w = (lp.along * g[5]).clamp(0.0, 1.0);
+        let w = (lp.along * g.inv_length).clamp(0.0, 1.0);
         let (dui, duj, dup) = (inp.du[ei], inp.du[ej], inp.du[p]);
         let dcx = dup[0] - ((1.0 - w) * dui[0] + w * duj[0]);
         let dcy = dup[1] - ((1.0 - w) * dui[1] + w * duj[1]);
         let du_s = c * dcx + s * dcy;
         let du_n = -s * dcx + c * dcy;
-        let law = &inp.laws[mat_p * inp.n_materials + inp.surface.edge_material(pr.edge) as usize];
+        let law = &inp.laws[mat_p * inp.n_materials + g.material as usize];
 
         let (f_n, mut f_s) = if has_history(pr) {
             (pr.f_n + law.k_n * du_n, pr.f_s + law.k_s * du_s)
@@ -518,7 +565,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
                 trib = 0.0;
                 for e in inp.surface.node_edge_ids(cand) {
                     if e != crate::surface::NONE {
-                        trib += 0.5 * inp.geom[e as usize][4];
+                        trib += 0.5 * inp.geom[e as usize].length;
                     }
                 }
             }
@@ -623,51 +670,6 @@ fn keep_one_face(run: &mut [Pair], inp: &StepInput) {
 /// ends (nearly every node: a node of a fully separated mesh touches about four).
 const CONFLICT_CACHE: usize = 8;
 
-/// What [`conflicts`] reads of a touching pair's edge, gathered once per pair: the greedy
-/// loop of steps 2 and 4 compares every kept pair with every other touching one, and
-/// reading each edge, its end groups and positions once instead of once per comparison
-/// took 9% off the narrow phase (fully separated grid, 1e5 edges). [`conflicts`] stays
-/// the rule as written; [`EdgeEnds::conflicts`] is the same test on the gathered values.
-#[derive(Debug, Clone, Copy, Default)]
-struct EdgeEnds {
-    element: u32,
-    group_i: u32,
-    group_j: u32,
-    x_i: [f64; 2],
-    x_j: [f64; 2],
-    length: f64,
-}
-
-impl EdgeEnds {
-    #[inline]
-    fn of(pr: &Pair, inp: &StepInput) -> EdgeEnds {
-        let e = inp.edge(pr);
-        let (i, j) = (e.i as usize, e.j as usize);
-        EdgeEnds {
-            element: e.element,
-            group_i: inp.group[i],
-            group_j: inp.group[j],
-            x_i: inp.x[i],
-            x_j: inp.x[j],
-            length: inp.geom[pr.edge as usize][4],
-        }
-    }
-
-    /// [`conflicts`] from the gathered ends (the same decision).
-    #[inline]
-    fn conflicts(&self, other: &EdgeEnds, tol: f64) -> bool {
-        if self.element == other.element {
-            return true;
-        }
-        let vt = tol * self.length.max(other.length);
-        let same = |ga: u32, pa: [f64; 2], gb: u32, pb: [f64; 2]| {
-            ga == gb || ((pa[0] - pb[0]).abs() <= vt && (pa[1] - pb[1]).abs() <= vt)
-        };
-        same(self.group_j, self.x_j, other.group_i, other.x_i)
-            || same(self.group_i, self.x_i, other.group_j, other.x_j)
-    }
-}
-
 /// Steps 2 and 4 (one face per element, one of two consecutive edges) for a run of at
 /// most [`CONFLICT_CACHE`] touching pairs: greedily, in priority order (history first,
 /// within [`SWITCH_DEPTH`], then least penetration, then edge order), a touching pair
@@ -683,7 +685,7 @@ fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
     let mut key = [0.0f64; CONFLICT_CACHE];
     // Bit `t`: touching pair `t` has history.
     let mut history = 0u32;
-    let mut ends = [EdgeEnds::default(); CONFLICT_CACHE];
+    let mut edge = [0u32; CONFLICT_CACHE];
     let mut n = 0;
     for (k, pr) in run.iter().enumerate() {
         if pr.flags & TOUCH == 0 {
@@ -694,7 +696,7 @@ fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
         index[n] = k as u8;
         key[n] = if h { pen - switch } else { pen };
         history |= (h as u32) << n;
-        ends[n] = EdgeEnds::of(pr, inp);
+        edge[n] = pr.edge;
         n += 1;
     }
     let mut open = (1u32 << n) - 1;
@@ -719,7 +721,8 @@ fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
         while rest != 0 {
             let t = rest.trailing_zeros() as usize;
             rest &= rest - 1;
-            if ends[b].conflicts(&ends[t], tol) {
+            let (gb, gt) = (&inp.geom[edge[b] as usize], &inp.geom[edge[t] as usize]);
+            if edges_conflict(gb, gt, tol) {
                 open &= !(1 << t);
                 run[index[t] as usize].flags &= !(TOUCH | UNSURE);
             }
@@ -731,13 +734,22 @@ fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
 /// belong to one element, or are consecutive (the end of one and the start of the other
 /// are one surface vertex: one junction, or coincident).
 fn conflicts(a: &Pair, b: &Pair, inp: &StepInput) -> bool {
-    let (ea, eb) = (inp.edge(a), inp.edge(b));
-    if ea.element == eb.element {
+    let (ga, gb) = (&inp.geom[a.edge as usize], &inp.geom[b.edge as usize]);
+    edges_conflict(ga, gb, inp.vertex_tolerance)
+}
+
+/// [`conflicts`] on the two edges' records (`tol`: the vertex tolerance, relative to the
+/// longer edge).
+#[inline]
+fn edges_conflict(a: &EdgeGeom, b: &EdgeGeom, tol: f64) -> bool {
+    if a.element == b.element {
         return true;
     }
-    let (la, lb) = (inp.geom[a.edge as usize][4], inp.geom[b.edge as usize][4]);
-    let vt = inp.vertex_tolerance * la.max(lb);
-    inp.same_vertex(ea.j, eb.i, vt) || inp.same_vertex(ea.i, eb.j, vt)
+    let vt = tol * a.length.max(b.length);
+    let same = |ga: u32, pa: [f64; 2], gb: u32, pb: [f64; 2]| {
+        ga == gb || ((pa[0] - pb[0]).abs() <= vt && (pa[1] - pb[1]).abs() <= vt)
+    };
+    same(a.group_j, a.xj(), b.group_i, b.xi) || same(a.group_i, a.xi, b.group_j, b.xj())
 }
 
 /// Step 1, the gap of a reflex vertex: `run[k]` is `OUT` beyond one end of its edge, and

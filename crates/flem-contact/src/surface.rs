@@ -195,6 +195,11 @@ impl Surface {
         self.edge_material[e as usize]
     }
 
+    /// Material of the element owning each exposed edge, in edge order.
+    pub(crate) fn edge_materials(&self) -> &[u32] {
+        &self.edge_material
+    }
+
     /// The (at most two) exposed edges at candidate `c`, `NONE` where absent.
     pub(crate) fn node_edge_ids(&self, c: u32) -> [u32; 2] {
         self.node_edges[c as usize]

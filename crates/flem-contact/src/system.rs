@@ -252,14 +252,16 @@ impl ContactSystem {
         }
 
         let edges = self.surface.edges();
-        self.geom.resize(edges.len(), [0.0; 6]);
+        let materials = self.surface.edge_materials();
+        self.geom.resize(edges.len(), EdgeGeom::default());
         if parallel && edges.len() >= PAR_MIN_EDGES {
             self.geom
                 .par_chunks_mut(GEOM_CHUNK)
                 .zip(edges.par_chunks(GEOM_CHUNK))
-                .for_each(|(g, e)| edge_geometry(e, x, g));
+                .zip(materials.par_chunks(GEOM_CHUNK))
+                .for_each(|((g, e), m)| edge_geometry(e, m, x, group, g));
         } else {
-            edge_geometry(edges, x, &mut self.geom);
+            edge_geometry(edges, materials, x, group, &mut self.geom);
         }
 
         let inp = StepInput {
