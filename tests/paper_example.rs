@@ -9,12 +9,16 @@
 //! penetrations within the penalty range. The residual after the peak is *not* the
 //! frictional `sigma_n tan(phi_j) W` in this model, and the coarse plane does not separate
 //! (see the README of the example: the continuum yields through the upper half before a
-//! joint forms), so those are reported, not asserted. The refined model (second test)
-//! separates points, which then move individually.
+//! joint forms), so those are reported, not asserted; a second test checks why the plane
+//! does not separate (its corners on the yield surface, their eq. 4 mean inside the
+//! trigger). The refined model (third test) separates points, which then move
+//! individually.
 
 mod common;
 
-use common::run_shipped;
+use common::{build, run_all, run_shipped};
+use flem::core::separation::{corner_stress, group_stress};
+use flem::core::Par;
 use flem::io::output::H5Reader;
 
 const Q: f64 = 25987.6;
@@ -145,6 +149,72 @@ fn paper_example_coarse_runs_and_matches_the_estimates() {
         // than a conflicting one before it switches (the node-c corner, README).
         assert!(max_f / 1.614e6 < 0.004, "penetration {} m", max_f / 1.614e6);
     }
+}
+
+/// Mohr-Coulomb utilisation of a stress (tension positive; `szz` taken among the
+/// principal stresses, as the separation trigger does): the radius of the largest Mohr
+/// circle over the shear strength at its centre. 1 on the yield surface.
+fn utilisation(s: [f64; 4]) -> f64 {
+    let (c, phi) = (9806.65f64, 30f64.to_radians());
+    let (m, r) = (
+        0.5 * (s[0] + s[1]),
+        (0.25 * (s[0] - s[1]).powi(2) + s[2] * s[2]).sqrt(),
+    );
+    let mut p = [m - r, m + r, s[3]];
+    p.sort_by(f64::total_cmp);
+    0.5 * (p[2] - p[0]) / (c * phi.cos() - 0.5 * (p[2] + p[0]) * phi.sin())
+}
+
+/// Why the coarse plane does not separate (README of the example, "Few separations"):
+/// along y = 10 cm the corner stresses of the four elements at each junction lie on
+/// their yield surface, or within 2% of it, while the point's stress by eq. (4), their
+/// mean, stays inside it by more than the trigger's 1e-3. The mean of stress tensors of
+/// different orientations on a convex criterion lies strictly inside it, so with
+/// perfectly plastic elements (Table 1) eq. (4) cannot fire on a plane where the
+/// elements on either side flow differently. Checked over every step of the push at the
+/// interior junctions x = 15-30 cm: some corner reaches the surface (>= 0.995; the corner
+/// stress is a blend of the element's sub-zones, each on its surface), the mean
+/// comes within 2% of it (>= 0.98; so the plane is at failure, not far from it) and
+/// never reaches the trigger (< 0.999), and no point separates.
+#[test]
+fn the_coarse_plane_is_at_failure_at_its_corners_but_inside_the_trigger_by_eq_4() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/paper_example/paper_example.toml"
+    ))
+    .unwrap();
+    let (_, _, mut built) = build(&text);
+    let model = &built.model;
+    let n_groups = model.groups.len();
+    let plane: Vec<usize> = (0..n_groups)
+        .filter(|&g| {
+            let m = model.groups.members_of(g);
+            let p = model.nodes.reference[m[0] as usize];
+            m.len() == 4 && (p[1] - 0.1).abs() < 1e-9 && p[0] > 0.14 && p[0] < 0.31
+        })
+        .collect();
+    assert_eq!(plane.len(), 4, "junctions at x = 15, 20, 25, 30 cm");
+    let (mut mean_max, mut corner_max) = (vec![0.0f64; 4], vec![0.0f64; 4]);
+    run_all(&mut built, Par::Rayon, |model, state, info| {
+        if info.stage != 1 {
+            return;
+        }
+        assert_eq!(model.groups.len(), n_groups, "a point separated");
+        for (k, &g) in plane.iter().enumerate() {
+            mean_max[k] = mean_max[k].max(utilisation(group_stress(model, state, g)));
+            for &en in model.groups.members_of(g) {
+                let (e, c) = (en as usize / 4, en as usize % 4);
+                corner_max[k] = corner_max[k].max(utilisation(corner_stress(model, state, e, c)));
+            }
+        }
+    });
+    println!("plane x = 15..30 cm, largest over the push: mean (eq. 4) {mean_max:?}, corner {corner_max:?}");
+    assert!(corner_max.iter().all(|&u| u >= 0.995), "{corner_max:?}");
+    assert!(mean_max.iter().all(|&u| u < 0.999), "{mean_max:?}");
+    assert!(
+        mean_max.iter().copied().fold(0.0, f64::max) >= 0.98,
+        "{mean_max:?}"
+    );
 }
 
 /// The refined model (32 x 16): points separate in the shear zone, and the element nodes
