@@ -166,8 +166,9 @@ pub(crate) struct EdgeGeom {
     pub inv_length: f64,
     /// Owning element.
     pub element: u32,
-    /// Junction (group) of `i` and of `j`.
+    /// Junction (group) of `i`.
     pub group_i: u32,
+    /// Junction (group) of `j`.
     pub group_j: u32,
     /// Material of the owning element.
     pub material: u32,
@@ -313,12 +314,16 @@ impl StepInput<'_> {
     #[inline]
     fn same_vertex(&self, a: u32, b: u32, tol: f64) -> bool {
         let (a, b) = (a as usize, b as usize);
-        if self.group[a] == self.group[b] {
-            return true;
-        }
-        let (pa, pb) = (self.x[a], self.x[b]);
-        (pa[0] - pb[0]).abs() <= tol && (pa[1] - pb[1]).abs() <= tol
+        same_point(self.group[a], self.x[a], self.group[b], self.x[b], tol)
     }
+}
+
+/// The rule of [`StepInput::same_vertex`] on values already read: two element nodes (of
+/// junctions `ga`, `gb`, at `pa`, `pb`) are one surface vertex when they are one
+/// junction, or coincide to within `tol` in each coordinate.
+#[inline]
+fn same_point(ga: u32, pa: [f64; 2], gb: u32, pb: [f64; 2], tol: f64) -> bool {
+    ga == gb || ((pa[0] - pb[0]).abs() <= tol && (pa[1] - pb[1]).abs() <= tol)
 }
 
 /// Whether `xp` lies inside the (convex, counter-clockwise) element owning exposed edge
@@ -680,7 +685,8 @@ fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
     let switch = SWITCH_DEPTH * inp.depth_limit;
     let tol = inp.vertex_tolerance;
     // Per touching pair, in run order: its index, its ranking key, whether it has
-    // history, its edge's ends, and whether it is still in play.
+    // history, its edge (whose record the conflict rule reads), and whether it is still
+    // in play.
     let mut index = [0u8; CONFLICT_CACHE];
     let mut key = [0.0f64; CONFLICT_CACHE];
     // Bit `t`: touching pair `t` has history.
@@ -746,10 +752,8 @@ fn edges_conflict(a: &EdgeGeom, b: &EdgeGeom, tol: f64) -> bool {
         return true;
     }
     let vt = tol * a.length.max(b.length);
-    let same = |ga: u32, pa: [f64; 2], gb: u32, pb: [f64; 2]| {
-        ga == gb || ((pa[0] - pb[0]).abs() <= vt && (pa[1] - pb[1]).abs() <= vt)
-    };
-    same(a.group_j, a.xj(), b.group_i, b.xi) || same(a.group_i, a.xi, b.group_j, b.xj())
+    same_point(a.group_j, a.xj(), b.group_i, b.xi, vt)
+        || same_point(a.group_i, a.xi, b.group_j, b.xj(), vt)
 }
 
 /// Step 1, the gap of a reflex vertex: `run[k]` is `OUT` beyond one end of its edge, and
