@@ -23,6 +23,33 @@ const GEOM_CHUNK: usize = 4096;
 /// depends on the pair list only, never on the number of threads.
 const CHUNK_PAIRS: usize = 1024;
 
+/// The narrow phase prefetches the edge records (the step's [`EdgeGeom`] and the
+/// [`Edge`]) of the pairs up to this many past the end of the node it works on, about two
+/// nodes ahead. The pairs are in node order but their edges are scattered over the
+/// surface, and the loads of those records were where the kernel waited most (perf, 1e5
+/// edges, one thread). Measured with the bench's grid, one thread, prefetching on and
+/// off in alternated batches of one process: 5-10% less time per edge at 1e5 edges,
+/// 11-18% at 1e6, and 2-3% more at 1e4, where everything is in cache and only the
+/// prefetches' own instructions count. 8 pairs gained less; prefetching also the
+/// displacement increments of the edges' nodes gained nothing more.
+const PREFETCH_AHEAD: usize = 12;
+
+/// Asks the processor to bring the cache line of `p` into the first-level cache.
+#[inline(always)]
+#[allow(unsafe_code)]
+fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint: it never dereferences its address (any address is
+    // allowed, and it cannot fault), and `sse`, which provides it, is part of every
+    // x86_64 target. The `unsafe` is for the measured gain given at `PREFETCH_AHEAD`:
+    // the standard library's prefetch is not stable.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch(p.cast::<i8>(), std::arch::x86_64::_MM_HINT_T0)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 /// A run of whole nodes of the sorted pair list, with the narrow phase's output for it.
 #[derive(Debug, Clone, Default)]
 struct Chunk {
@@ -282,8 +309,25 @@ impl ContactSystem {
             ch.out.contacts.clear();
             ch.out.broken = 0;
             ch.out.handovers = 0;
-            for run in ch.pairs.chunk_by_mut(|a, b| a.node == b.node) {
-                update_node_pairs(run, &inp, &mut ch.out);
+            let pairs = &mut ch.pairs[..];
+            let n = pairs.len();
+            // Pairs whose edge records are prefetched already (see `PREFETCH_AHEAD`).
+            let mut ahead = 0;
+            let mut start = 0;
+            while start < n {
+                let node = pairs[start].node;
+                let end = pairs[start..]
+                    .iter()
+                    .position(|p| p.node != node)
+                    .map_or(n, |len| start + len);
+                let to = (end + PREFETCH_AHEAD).min(n);
+                for pr in &pairs[ahead.min(to)..to] {
+                    prefetch(inp.geom.as_ptr().wrapping_add(pr.edge as usize));
+                    prefetch(edges.as_ptr().wrapping_add(pr.edge as usize));
+                }
+                ahead = ahead.max(to);
+                update_node_pairs(&mut pairs[start..end], &inp, &mut ch.out);
+                start = end;
             }
         };
         let chunks = &mut self.chunks[..self.n_chunks];
