@@ -28,7 +28,7 @@ const CHUNK_PAIRS: usize = 1024;
 /// nodes ahead. The pairs are in node order but their edges are scattered over the
 /// surface, and the loads of those records were where the kernel waited most (perf, 1e5
 /// edges, one thread). Measured with the bench's grid, one thread, prefetching on and
-/// off in alternated batches of one process: 5-10% less time per edge at 1e5 edges,
+/// off in alternated batches of one process: 4-13% less time per edge at 1e5 edges,
 /// 11-18% at 1e6, and 2-3% more at 1e4, where everything is in cache and only the
 /// prefetches' own instructions count. 8 pairs gained less; prefetching also the
 /// displacement increments of the edges' nodes gained nothing more.
