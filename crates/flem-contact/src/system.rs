@@ -34,7 +34,7 @@ const CHUNK_PAIRS: usize = 1024;
 /// displacement increments of the edges' nodes gained nothing more.
 const PREFETCH_AHEAD: usize = 12;
 
-/// Asks the processor to bring the cache line of `p` into the first-level cache.
+/// Asks the processor to bring the cache line of `p` into its caches (all levels).
 #[inline(always)]
 #[allow(unsafe_code)]
 fn prefetch<T>(p: *const T) {
@@ -311,7 +311,8 @@ impl ContactSystem {
             ch.out.handovers = 0;
             let pairs = &mut ch.pairs[..];
             let n = pairs.len();
-            // Pairs whose edge records are prefetched already (see `PREFETCH_AHEAD`).
+            // Pairs before this one have their edge records prefetched (see
+            // `PREFETCH_AHEAD`); it only moves forward, as `end` does.
             let mut ahead = 0;
             let mut start = 0;
             while start < n {
@@ -321,11 +322,11 @@ impl ContactSystem {
                     .position(|p| p.node != node)
                     .map_or(n, |len| start + len);
                 let to = (end + PREFETCH_AHEAD).min(n);
-                for pr in &pairs[ahead.min(to)..to] {
+                for pr in &pairs[ahead..to] {
                     prefetch(inp.geom.as_ptr().wrapping_add(pr.edge as usize));
                     prefetch(edges.as_ptr().wrapping_add(pr.edge as usize));
                 }
-                ahead = ahead.max(to);
+                ahead = to;
                 update_node_pairs(&mut pairs[start..end], &inp, &mut ch.out);
                 start = end;
             }
