@@ -31,18 +31,18 @@ impl HistoryEntry {
 /// Appends the history of every pair in contact to `out`, in pair order (which is key
 /// order).
 pub(crate) fn extract<'a>(
-    pairs: impl IntoIterator<Item = &'a Pair>,
+    pairs: impl IntoIterator<Item = (u32, &'a Pair)>,
     edges: &[Edge],
     out: &mut Vec<HistoryEntry>,
 ) {
     out.extend(
         pairs
             .into_iter()
-            .filter(|p| p.flags & ACTIVE != 0)
-            .map(|p| {
+            .filter(|(_, p)| p.flags & ACTIVE != 0)
+            .map(|(node, p)| {
                 let e = &edges[p.edge as usize];
                 HistoryEntry {
-                    node: p.node,
+                    node,
                     element: e.element,
                     local: e.local,
                     normal_force: p.f_n,
@@ -56,14 +56,14 @@ pub(crate) fn extract<'a>(
 /// two sorted lists. Entries without a pair are dropped: a pair that is not even a
 /// broad-phase candidate cannot be touching.
 pub(crate) fn merge<'a>(
-    pairs: impl IntoIterator<Item = &'a mut Pair>,
+    pairs: impl IntoIterator<Item = (u32, &'a mut Pair)>,
     edges: &[Edge],
     src: &[HistoryEntry],
 ) {
     let mut s = 0;
-    for p in pairs {
+    for (node, p) in pairs {
         let e = &edges[p.edge as usize];
-        let key = (p.node, e.element, e.local);
+        let key = (node, e.element, e.local);
         while s < src.len() && src[s].key() < key {
             s += 1;
         }

@@ -128,12 +128,12 @@ pub(crate) const HANDED: u16 = 16;
 /// Pair flag: gave its history to the consecutive edge this step.
 pub(crate) const DONATED: u16 = 32;
 
-/// One candidate (node, edge) pair with its contact history (32 bytes a pair: the hot
-/// touch test reads the edge's geometry from the per-step [`EdgeGeom`] table).
+/// One candidate (node, edge) pair with its contact history: 24 bytes a pair, the
+/// node kept once per run of its pairs (the pair list is the largest stream the narrow
+/// phase reads, and the hot touch test reads the edge's geometry from the per-step
+/// [`EdgeGeom`] table).
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Pair {
-    /// Element node `p`.
-    pub node: u32,
     /// Index into the surface's exposed edges.
     pub edge: u32,
     /// Normal spring force [N/m] (history; >= 0).
@@ -211,7 +211,7 @@ pub(crate) fn edge_geometry(
 }
 
 /// Eq. (5) from an edge's [`EdgeGeom`], and the unit direction `(c, s)` with it.
-#[inline]
+#[inline(always)]
 fn frame_of(p: [f64; 2], g: &EdgeGeom) -> (LocalPoint, f64, f64) {
     let ([ex, ey], length, inv) = (g.e, g.length, g.inv_length);
     let (c, s) = (ex * inv, ey * inv);
@@ -304,9 +304,10 @@ impl StepInput<'_> {
         &self.surface.edges()[pr.edge as usize]
     }
 
+    /// Node `xp` in the frame of the edge of pair `pr`.
     #[inline]
-    fn frame(&self, pr: &Pair) -> LocalPoint {
-        frame_of(self.x[pr.node as usize], &self.geom[pr.edge as usize]).0
+    fn frame(&self, pr: &Pair, xp: [f64; 2]) -> LocalPoint {
+        frame_of(xp, &self.geom[pr.edge as usize]).0
     }
 
     /// Whether element nodes `a` and `b` are the same surface vertex: one junction, or
@@ -321,7 +322,7 @@ impl StepInput<'_> {
 /// The rule of [`StepInput::same_vertex`] on values already read: two element nodes (of
 /// junctions `ga`, `gb`, at `pa`, `pb`) are one surface vertex when they are one
 /// junction, or coincide to within `tol` in each coordinate.
-#[inline]
+#[inline(always)]
 fn same_point(ga: u32, pa: [f64; 2], gb: u32, pb: [f64; 2], tol: f64) -> bool {
     ga == gb || ((pa[0] - pb[0]).abs() <= tol && (pa[1] - pb[1]).abs() <= tol)
 }
@@ -362,7 +363,7 @@ const UNSURE: u16 = 256;
 
 /// Settles an [`UNSURE`] pair: it keeps `TOUCH` only if `p` lies inside the edge's element.
 /// Returns whether it still touches.
-#[inline]
+#[inline(always)]
 fn settle(pr: &mut Pair, inp: &StepInput, xp: [f64; 2]) -> bool {
     if pr.flags & UNSURE != 0 {
         pr.flags &= !UNSURE;
@@ -386,6 +387,8 @@ pub(crate) mod test_hooks {
         pub static EAGER: Cell<bool> = const { Cell::new(false) };
         /// Pairs that the lazy check found outside their edge's element.
         pub static REJECTED: Cell<usize> = const { Cell::new(0) };
+        /// Run the narrow phase's baseline build even where the processor has AVX2.
+        pub static BASELINE_BUILD: Cell<bool> = const { Cell::new(false) };
     }
 }
 
@@ -396,14 +399,17 @@ const SWITCH_DEPTH: f64 = 0.25;
 /// Runs of at most this many pairs keep their penetrations on the stack for step 4.
 const PEN_CACHE: usize = 32;
 
-/// Steps 1-8 of the module doc for the pairs of one node (`run`, all with the same
-/// `node`, in edge order). Writes only into `run`.
-pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut ChunkOut) {
+/// Steps 1-8 of the module doc for the pairs of one node (`run`: the pairs of element
+/// node `node`, in edge order). Writes only into `run`. Inlined into each build of the
+/// narrow phase's loop (see `system::narrow_chunk_avx2`), with the helpers of its common
+/// path.
+#[inline(always)]
+pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, out: &mut ChunkOut) {
     let tol = inp.vertex_tolerance;
     // 1. Touch test; clear the last step's transient flags. Unnormalised (no square root,
     // no division): `a = x' L`, `b = y' L`, `l2 = L^2`; most candidate pairs do not touch.
     let depth2 = inp.depth_limit * inp.depth_limit;
-    let xp = inp.x[run[0].node as usize];
+    let xp = inp.x[node as usize];
     let mut touching = 0usize;
     let mut outside = 0usize;
     // Pairs in contact that no longer touch: the donors of step 3.
@@ -461,7 +467,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         for k in 0..run.len() {
             let active = run[k].flags & ACTIVE != 0;
             if run[k].flags & OUT != 0
-                && in_reflex_gap(run, k, inp)
+                && in_reflex_gap(run, k, xp, inp)
                 && (active || inside_element(inp, run[k].edge, xp, tol))
             {
                 run[k].flags |= TOUCH;
@@ -484,7 +490,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
             if !donors || run[k].flags & (TOUCH | ACTIVE) != TOUCH {
                 continue;
             }
-            if let Some(m) = find_donor(run, k, inp) {
+            if let Some(m) = find_donor(run, k, xp, inp) {
                 if !settle(&mut run[k], inp, xp) {
                     continue;
                 }
@@ -504,10 +510,10 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
                 // path on every node (a copy of the run: allocates, in those builds only).
                 #[cfg(debug_assertions)]
                 let mut general = run.to_vec();
-                keep_one_face_cached(run, inp);
+                keep_one_face_cached(run, xp, inp);
                 #[cfg(debug_assertions)]
                 {
-                    keep_one_face(&mut general, inp);
+                    keep_one_face(&mut general, xp, inp);
                     debug_assert!(
                         general
                             .iter()
@@ -517,16 +523,13 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
                     );
                 }
             } else {
-                keep_one_face(run, inp);
+                keep_one_face(run, xp, inp);
             }
         }
     }
     // 5-8. Force law.
-    let p = run[0].node as usize;
-    let cand = inp
-        .surface
-        .candidate_index(run[0].node)
-        .expect("candidate node");
+    let p = node as usize;
+    let cand = inp.surface.candidate_index(node).expect("candidate node");
     let mat_p = inp.surface.node_material(cand) as usize;
     let mut trib = f64::NAN; // tributary length, computed once and only if needed
     for pr in run.iter_mut() {
@@ -602,7 +605,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
         pr.flags |= ACTIVE;
         let f_applied = f_applied.max(0.0);
         out.contacts.push(Contact {
-            node: pr.node,
+            node,
             edge: pr.edge,
             sliding: pr.flags & SLIDING != 0,
             w,
@@ -617,8 +620,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], inp: &StepInput, out: &mut Chu
 
 /// Steps 2 and 4 for a run with more than [`CONFLICT_CACHE`] touching pairs (see
 /// [`keep_one_face_cached`], which decides the same).
-fn keep_one_face(run: &mut [Pair], inp: &StepInput) {
-    let xp = inp.x[run[0].node as usize];
+fn keep_one_face(run: &mut [Pair], xp: [f64; 2], inp: &StepInput) {
     let has_history = |pr: &Pair| pr.flags & (ACTIVE | HANDED) != 0;
     // Penetrations of the touching pairs, made once (the greedy loop below reads
     // them once per kept pair).
@@ -628,7 +630,7 @@ fn keep_one_face(run: &mut [Pair], inp: &StepInput) {
     if cached {
         for (pen, pr) in pens.iter_mut().zip(run.iter()) {
             if pr.flags & TOUCH != 0 {
-                *pen = inp.frame(pr).normal;
+                *pen = inp.frame(pr, xp).normal;
             }
         }
     }
@@ -641,7 +643,7 @@ fn keep_one_face(run: &mut [Pair], inp: &StepInput) {
             let pen = if cached {
                 pens[k]
             } else {
-                inp.frame(&run[k]).normal
+                inp.frame(&run[k], xp).normal
             };
             let h = has_history(&run[k]);
             // History first, within `SWITCH_DEPTH` (see the module docs, step 4):
@@ -680,8 +682,8 @@ const CONFLICT_CACHE: usize = 8;
 /// within [`SWITCH_DEPTH`], then least penetration, then edge order), a touching pair
 /// is kept unless it conflicts with one kept already. The same arithmetic and order as
 /// [`keep_one_face`], on a table of the touching pairs.
-fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
-    let xp = inp.x[run[0].node as usize];
+#[inline(always)]
+fn keep_one_face_cached(run: &mut [Pair], xp: [f64; 2], inp: &StepInput) {
     let switch = SWITCH_DEPTH * inp.depth_limit;
     let tol = inp.vertex_tolerance;
     // Per touching pair, in run order: its index, its ranking key, whether it has
@@ -697,7 +699,7 @@ fn keep_one_face_cached(run: &mut [Pair], inp: &StepInput) {
         if pr.flags & TOUCH == 0 {
             continue;
         }
-        let pen = inp.frame(pr).normal;
+        let pen = inp.frame(pr, xp).normal;
         let h = pr.flags & (ACTIVE | HANDED) != 0;
         index[n] = k as u8;
         key[n] = if h { pen - switch } else { pen };
@@ -746,7 +748,7 @@ fn conflicts(a: &Pair, b: &Pair, inp: &StepInput) -> bool {
 
 /// [`conflicts`] on the two edges' records (`tol`: the vertex tolerance, relative to the
 /// longer edge).
-#[inline]
+#[inline(always)]
 fn edges_conflict(a: &EdgeGeom, b: &EdgeGeom, tol: f64) -> bool {
     if a.element == b.element {
         return true;
@@ -759,8 +761,8 @@ fn edges_conflict(a: &EdgeGeom, b: &EdgeGeom, tol: f64) -> bool {
 /// Step 1, the gap of a reflex vertex: `run[k]` is `OUT` beyond one end of its edge, and
 /// the consecutive edge at that end is `OUT` beyond its other end (`p` has crossed both
 /// lines and lies in the wedge between their normals at the shared vertex).
-fn in_reflex_gap(run: &[Pair], k: usize, inp: &StepInput) -> bool {
-    let lk = inp.frame(&run[k]);
+fn in_reflex_gap(run: &[Pair], k: usize, xp: [f64; 2], inp: &StepInput) -> bool {
+    let lk = inp.frame(&run[k], xp);
     let ek = inp.edge(&run[k]);
     let beyond_j = lk.along > 0.5 * lk.length;
     let tol = inp.vertex_tolerance;
@@ -768,7 +770,7 @@ fn in_reflex_gap(run: &[Pair], k: usize, inp: &StepInput) -> bool {
         if m == k || run[m].flags & OUT == 0 {
             return false;
         }
-        let lm = inp.frame(&run[m]);
+        let lm = inp.frame(&run[m], xp);
         let em = inp.edge(&run[m]);
         let vt = tol * lk.length.max(lm.length);
         if beyond_j {
@@ -781,16 +783,16 @@ fn in_reflex_gap(run: &[Pair], k: usize, inp: &StepInput) -> bool {
 
 /// The pair of this node that was in contact, has just slid off one end of its edge, and
 /// whose edge continues into `ek` at that end (step 3). `k` is the receiving pair.
-fn find_donor(run: &[Pair], k: usize, inp: &StepInput) -> Option<usize> {
+fn find_donor(run: &[Pair], k: usize, xp: [f64; 2], inp: &StepInput) -> Option<usize> {
     let tol = inp.vertex_tolerance;
     let ek = inp.edge(&run[k]);
-    let len_k = inp.frame(&run[k]).length;
+    let len_k = inp.frame(&run[k], xp).length;
     (0..run.len()).find(|&m| {
         let d = &run[m];
         if m == k || d.flags & (ACTIVE | TOUCH | DONATED) != ACTIVE {
             return false;
         }
-        let lm = inp.frame(d);
+        let lm = inp.frame(d, xp);
         let em = inp.edge(d);
         let tm = tol * lm.length;
         let vt = tm.max(tol * len_k);

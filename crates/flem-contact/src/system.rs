@@ -54,7 +54,42 @@ fn prefetch<T>(p: *const T) {
 #[derive(Debug, Clone, Default)]
 struct Chunk {
     pairs: Vec<Pair>,
+    /// The nodes of `pairs`, in order: each with the end of its pairs (the start is the
+    /// previous node's end). Made with the pair list, so that no step looks for the
+    /// boundaries, and the pairs need not carry their node.
+    nodes: Vec<NodeRun>,
     out: ChunkOut,
+}
+
+/// One node of a [`Chunk`]: its pairs end before `end`.
+#[derive(Debug, Clone, Copy)]
+struct NodeRun {
+    node: u32,
+    end: u32,
+}
+
+impl Chunk {
+    /// The chunk's pairs, each with its node, in order.
+    fn node_pairs(&self) -> impl Iterator<Item = (u32, &Pair)> + '_ {
+        let mut start = 0;
+        self.nodes.iter().flat_map(move |r| {
+            let run = &self.pairs[start..r.end as usize];
+            start = r.end as usize;
+            run.iter().map(move |p| (r.node, p))
+        })
+    }
+
+    /// As [`node_pairs`](Self::node_pairs), mutable.
+    fn node_pairs_mut(&mut self) -> impl Iterator<Item = (u32, &mut Pair)> + '_ {
+        let mut rest = &mut self.pairs[..];
+        let mut start = 0;
+        self.nodes.iter().flat_map(move |r| {
+            let (run, tail) = std::mem::take(&mut rest).split_at_mut(r.end as usize - start);
+            rest = tail;
+            start = r.end as usize;
+            run.iter_mut().map(move |p| (r.node, p))
+        })
+    }
 }
 
 /// One contact of the current step.
@@ -305,32 +340,7 @@ impl ContactSystem {
             depth_limit: self.config.depth_limit(),
             vertex_tolerance: self.config.vertex_tolerance(),
         };
-        let work = |ch: &mut Chunk| {
-            ch.out.contacts.clear();
-            ch.out.broken = 0;
-            ch.out.handovers = 0;
-            let pairs = &mut ch.pairs[..];
-            let n = pairs.len();
-            // Pairs before this one have their edge records prefetched (see
-            // `PREFETCH_AHEAD`); it only moves forward, as `end` does.
-            let mut ahead = 0;
-            let mut start = 0;
-            while start < n {
-                let node = pairs[start].node;
-                let end = pairs[start..]
-                    .iter()
-                    .position(|p| p.node != node)
-                    .map_or(n, |len| start + len);
-                let to = (end + PREFETCH_AHEAD).min(n);
-                for pr in &pairs[ahead..to] {
-                    prefetch(inp.geom.as_ptr().wrapping_add(pr.edge as usize));
-                    prefetch(edges.as_ptr().wrapping_add(pr.edge as usize));
-                }
-                ahead = to;
-                update_node_pairs(&mut pairs[start..end], &inp, &mut ch.out);
-                start = end;
-            }
-        };
+        let work = |ch: &mut Chunk| narrow_chunk(ch, &inp);
         let chunks = &mut self.chunks[..self.n_chunks];
         if parallel && self.n_pairs >= PAR_MIN_PAIRS {
             chunks.par_iter_mut().for_each(work);
@@ -348,8 +358,8 @@ impl ContactSystem {
         Ok(stats)
     }
 
-    /// All candidate pairs, in (node, edge) order.
-    fn pairs(&self) -> impl Iterator<Item = &Pair> + '_ {
+    /// All candidate pairs with their nodes, in (node, edge) order.
+    fn pairs(&self) -> impl Iterator<Item = (u32, &Pair)> + '_ {
         all_pairs(&self.chunks[..self.n_chunks])
     }
 
@@ -405,19 +415,27 @@ impl ContactSystem {
                     self.chunks.push(Chunk::default());
                 }
                 self.chunks[nc].pairs.clear();
+                self.chunks[nc].nodes.clear();
                 nc += 1;
             }
-            self.chunks[nc - 1].pairs.push(Pair {
-                node,
+            let ch = &mut self.chunks[nc - 1];
+            if node != prev || ch.nodes.is_empty() {
+                ch.nodes.push(NodeRun { node, end: 0 });
+            }
+            ch.pairs.push(Pair {
                 edge: e,
                 ..Pair::default()
             });
+            let end = ch.pairs.len() as u32;
+            if let Some(r) = ch.nodes.last_mut() {
+                r.end = end;
+            }
             prev = node;
         }
         self.n_chunks = nc;
         self.n_pairs = self.raw.len();
         history::merge(
-            self.chunks[..nc].iter_mut().flat_map(|c| &mut c.pairs),
+            self.chunks[..nc].iter_mut().flat_map(Chunk::node_pairs_mut),
             edges,
             &self.pending,
         );
@@ -450,7 +468,7 @@ impl ContactSystem {
 
     /// Candidate (node, edge) pairs of the current list, as (element node, edge index).
     pub fn candidate_pairs(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
-        self.pairs().map(|p| (p.node, p.edge))
+        self.pairs().map(|(node, p)| (node, p.edge))
     }
 
     /// The contact history (pairs in contact at the end of the last step, or the history
@@ -484,7 +502,6 @@ impl ContactSystem {
         for c in &mut self.chunks[..self.n_chunks] {
             for p in &mut c.pairs {
                 *p = Pair {
-                    node: p.node,
                     edge: p.edge,
                     ..Pair::default()
                 };
@@ -513,9 +530,83 @@ impl ContactSystem {
     }
 }
 
-/// The pairs of `chunks`, in order.
-fn all_pairs(chunks: &[Chunk]) -> impl Iterator<Item = &Pair> + '_ {
-    chunks.iter().flat_map(|c| &c.pairs)
+/// The narrow phase of one chunk, node by node, into its output: [`narrow_chunk_avx2`]
+/// where the processor has AVX2, else the build for the target's baseline.
+fn narrow_chunk(ch: &mut Chunk, inp: &StepInput) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: `narrow_chunk_avx2` needs nothing but a processor with AVX2, which
+        // `has_avx2` has just detected. The `unsafe` is for the measured gain given at
+        // `narrow_chunk_avx2`.
+        #[allow(unsafe_code)]
+        unsafe {
+            narrow_chunk_avx2(ch, inp)
+        };
+        return;
+    }
+    narrow_chunk_body(ch, inp);
+}
+
+/// Whether this processor has AVX2 (the detection is made once and cached by the
+/// standard library). Tests can turn it off for their thread, to compare the two builds.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn has_avx2() -> bool {
+    #[cfg(test)]
+    if crate::narrow::test_hooks::BASELINE_BUILD.get() {
+        return false;
+    }
+    std::arch::is_x86_feature_detected!("avx2")
+}
+
+/// [`narrow_chunk_body`] compiled for processors with AVX2 (nearly every x86_64
+/// processor since 2013-2015; the build's target, x86_64's baseline, has SSE2 only).
+///
+/// Why: the kernel is scalar double-precision arithmetic, and in the baseline's
+/// two-operand SSE2 code about a tenth of its instructions are register copies; with the
+/// three-operand AVX encoding they go. Measured with the bench's grid at 1e5 edges, one
+/// thread, the two builds alternated in batches of one process (five processes): 11%
+/// fewer instructions in the narrow phase (cachegrind), 4-8% less time per edge by the
+/// least batch, 1-19% by the median.
+///
+/// The same arithmetic: AVX2 without FMA changes how the instructions are encoded, never
+/// a rounding (Rust does not contract `a * b + c` into a fused multiply-add), so the
+/// forces are the same bit for bit with either build (tested), on any x86_64 processor.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn narrow_chunk_avx2(ch: &mut Chunk, inp: &StepInput) {
+    narrow_chunk_body(ch, inp);
+}
+
+/// The narrow phase of one chunk (inlined into each build of it).
+#[inline(always)]
+fn narrow_chunk_body(ch: &mut Chunk, inp: &StepInput) {
+    ch.out.contacts.clear();
+    ch.out.broken = 0;
+    ch.out.handovers = 0;
+    let (geom, edges) = (inp.geom, inp.surface.edges());
+    let pairs = &mut ch.pairs[..];
+    let n = pairs.len();
+    // Pairs before this one have their edge records prefetched (see `PREFETCH_AHEAD`); it
+    // only moves forward, as `end` does.
+    let mut ahead = 0;
+    let mut start = 0;
+    for r in &ch.nodes {
+        let end = r.end as usize;
+        let to = (end + PREFETCH_AHEAD).min(n);
+        for pr in &pairs[ahead..to] {
+            prefetch(geom.as_ptr().wrapping_add(pr.edge as usize));
+            prefetch(edges.as_ptr().wrapping_add(pr.edge as usize));
+        }
+        ahead = to;
+        update_node_pairs(&mut pairs[start..end], r.node, inp, &mut ch.out);
+        start = end;
+    }
+}
+
+/// The pairs of `chunks` with their nodes, in order.
+fn all_pairs(chunks: &[Chunk]) -> impl Iterator<Item = (u32, &Pair)> + '_ {
+    chunks.iter().flat_map(Chunk::node_pairs)
 }
 
 fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), ContactError> {
@@ -558,7 +649,7 @@ fn scatter(chunks: &[Chunk], edges: &[Edge], force: &mut [[f64; 2]], stats: &mut
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::narrow::test_hooks::{EAGER, REJECTED};
+    use crate::narrow::test_hooks::{BASELINE_BUILD, EAGER, REJECTED};
     use crate::ContactParams;
 
     /// Connectivity, materials, junctions and positions of a mesh.
@@ -630,6 +721,28 @@ mod tests {
         }
         EAGER.set(false);
         out
+    }
+
+    #[test]
+    fn the_avx2_build_of_the_narrow_phase_gives_the_same_forces_bit_for_bit() {
+        #[cfg(target_arch = "x86_64")]
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("this processor has no AVX2: both runs use the baseline build");
+        }
+        let (side, steps) = (12, 800);
+        let dispatched = run(false, side, steps);
+        BASELINE_BUILD.set(true);
+        let baseline = run(false, side, steps);
+        BASELINE_BUILD.set(false);
+        for (s, (a, b)) in dispatched.iter().zip(&baseline).enumerate() {
+            for (k, (fa, fb)) in a.iter().zip(b).enumerate() {
+                assert!(
+                    fa[0].to_bits() == fb[0].to_bits() && fa[1].to_bits() == fb[1].to_bits(),
+                    "step {s}, node {k}: AVX2 build {fa:?}, baseline build {fb:?}"
+                );
+            }
+        }
+        assert!(dispatched.iter().flatten().any(|f| f[0] != 0.0));
     }
 
     #[test]
