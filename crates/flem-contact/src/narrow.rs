@@ -351,6 +351,10 @@ fn inside_element(inp: &StepInput, edge: u32, xp: [f64; 2], tol: f64) -> bool {
 const OUT: u16 = 64;
 /// Pair flag (transient, reuses `OUT`'s bit once the gap is resolved): kept by step 4.
 const KEPT: u16 = 64;
+/// Pair flag (transient, with `OUT`): the end `p` lies beyond is `j` (without it, `i`).
+/// The touch test knows it from the sign of `x'`; the reflex-gap test reads it instead of
+/// forming the frames of the pairs again.
+const OUT_J: u16 = 128;
 
 /// Pair flag (transient): touching by eq. (6), without history, and not yet checked to lie
 /// inside the edge's element. That check (`inside_element`, four cross products over the
@@ -452,9 +456,13 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
             lost -= active as usize;
         } else {
             // Beyond an end: within `depth_limit` of that vertex?
-            let o = if a < 0.0 { a } else { a - l2 };
+            let (o, out) = if a < 0.0 {
+                (a, OUT)
+            } else {
+                (a - l2, OUT | OUT_J)
+            };
             if o * o + b * b <= dl2 {
-                pr.flags |= OUT;
+                pr.flags |= out;
                 outside += 1;
             }
         }
@@ -467,7 +475,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
         for k in 0..run.len() {
             let active = run[k].flags & ACTIVE != 0;
             if run[k].flags & OUT != 0
-                && in_reflex_gap(run, k, xp, inp)
+                && in_reflex_gap(run, k, inp)
                 && (active || inside_element(inp, run[k].edge, xp, tol))
             {
                 run[k].flags |= TOUCH;
@@ -478,7 +486,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
     }
     if outside > 0 {
         for pr in run.iter_mut() {
-            pr.flags &= !OUT;
+            pr.flags &= !(OUT | OUT_J);
         }
     }
     let has_history = |pr: &Pair| pr.flags & (ACTIVE | HANDED) != 0;
@@ -760,25 +768,31 @@ fn edges_conflict(a: &EdgeGeom, b: &EdgeGeom, tol: f64) -> bool {
 
 /// Step 1, the gap of a reflex vertex: `run[k]` is `OUT` beyond one end of its edge, and
 /// the consecutive edge at that end is `OUT` beyond its other end (`p` has crossed both
-/// lines and lies in the wedge between their normals at the shared vertex).
-fn in_reflex_gap(run: &[Pair], k: usize, xp: [f64; 2], inp: &StepInput) -> bool {
-    let lk = inp.frame(&run[k], xp);
+/// lines and lies in the wedge between their normals at the shared vertex). Which end
+/// each `OUT` pair lies beyond is its `OUT_J` flag.
+#[inline(always)]
+fn in_reflex_gap(run: &[Pair], k: usize, inp: &StepInput) -> bool {
     let ek = inp.edge(&run[k]);
-    let beyond_j = lk.along > 0.5 * lk.length;
+    let len_k = inp.geom[run[k].edge as usize].length;
+    let beyond_j = run[k].flags & OUT_J != 0;
     let tol = inp.vertex_tolerance;
-    (0..run.len()).any(|m| {
-        if m == k || run[m].flags & OUT == 0 {
-            return false;
+    for (m, pm) in run.iter().enumerate() {
+        // The other end: `m` is `OUT` before its start if `k` is beyond its end.
+        if m == k || pm.flags & OUT == 0 || (pm.flags & OUT_J != 0) == beyond_j {
+            continue;
         }
-        let lm = inp.frame(&run[m], xp);
-        let em = inp.edge(&run[m]);
-        let vt = tol * lk.length.max(lm.length);
-        if beyond_j {
-            lm.along < 0.5 * lm.length && inp.same_vertex(ek.j, em.i, vt)
+        let em = inp.edge(pm);
+        let vt = tol * len_k.max(inp.geom[pm.edge as usize].length);
+        let shared = if beyond_j {
+            inp.same_vertex(ek.j, em.i, vt)
         } else {
-            lm.along > 0.5 * lm.length && inp.same_vertex(ek.i, em.j, vt)
+            inp.same_vertex(ek.i, em.j, vt)
+        };
+        if shared {
+            return true;
         }
-    })
+    }
+    false
 }
 
 /// The pair of this node that was in contact, has just slid off one end of its edge, and
