@@ -333,7 +333,7 @@ fn same_point(ga: u32, pa: [f64; 2], gb: u32, pb: [f64; 2], tol: f64) -> bool {
 /// strip perpendicular to a slightly rotated neighbouring edge (a block sliding on a
 /// base caught the base nodes passing under its corner so, at a depth of a quarter of
 /// an element, and was shot off). A node that has really crossed the edge is inside.
-#[inline]
+#[inline(always)]
 fn inside_element(inp: &StepInput, edge: u32, xp: [f64; 2], tol: f64) -> bool {
     let c = inp.surface.edge_element_nodes(edge);
     (0..4).all(|k| {
