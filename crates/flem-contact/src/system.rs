@@ -71,25 +71,23 @@ struct NodeRun {
 impl Chunk {
     /// The chunk's pairs, each with its node, in order.
     fn node_pairs(&self) -> impl Iterator<Item = (u32, &Pair)> + '_ {
-        let mut start = 0;
-        self.nodes.iter().flat_map(move |r| {
-            let run = &self.pairs[start..r.end as usize];
-            start = r.end as usize;
-            run.iter().map(move |p| (r.node, p))
-        })
+        node_of_each_pair(&self.nodes).zip(&self.pairs)
     }
 
     /// As [`node_pairs`](Self::node_pairs), mutable.
     fn node_pairs_mut(&mut self) -> impl Iterator<Item = (u32, &mut Pair)> + '_ {
-        let mut rest = &mut self.pairs[..];
-        let mut start = 0;
-        self.nodes.iter().flat_map(move |r| {
-            let (run, tail) = std::mem::take(&mut rest).split_at_mut(r.end as usize - start);
-            rest = tail;
-            start = r.end as usize;
-            run.iter_mut().map(move |p| (r.node, p))
-        })
+        node_of_each_pair(&self.nodes).zip(&mut self.pairs)
     }
+}
+
+/// The node of each pair of a chunk whose nodes are `nodes`, in pair order.
+fn node_of_each_pair(nodes: &[NodeRun]) -> impl Iterator<Item = u32> + '_ {
+    let mut start = 0;
+    nodes.iter().flat_map(move |r| {
+        let len = (r.end - start) as usize;
+        start = r.end;
+        std::iter::repeat_n(r.node, len)
+    })
 }
 
 /// One contact of the current step.
