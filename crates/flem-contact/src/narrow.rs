@@ -400,25 +400,44 @@ pub(crate) mod test_hooks {
 /// than that one by more than this fraction of the depth limit.
 const SWITCH_DEPTH: f64 = 0.25;
 
-/// Runs of at most this many pairs keep their penetrations on the stack for step 4.
-const PEN_CACHE: usize = 32;
+/// The element node whose pairs a run holds, and its index among the surface's candidate
+/// nodes (both known when the pair list is made).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct NodeOfRun {
+    pub node: u32,
+    pub cand: u32,
+}
 
 /// Steps 1-8 of the module doc for the pairs of one node (`run`: the pairs of element
-/// node `node`, in edge order). Writes only into `run`. Inlined into each build of the
+/// node `node`, in edge order; `ab`: scratch, at least one entry per pair, for the touch
+/// test's `[x' L, y' L]`). Writes only into `run` and `ab`. Inlined into each build of the
 /// narrow phase's loop (see `system::narrow_chunk_avx2`), with the helpers of its common
 /// path.
 #[inline(always)]
-pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, out: &mut ChunkOut) {
+pub(crate) fn update_node_pairs(
+    run: &mut [Pair],
+    ab: &mut [[f64; 2]],
+    node: NodeOfRun,
+    inp: &StepInput,
+    out: &mut ChunkOut,
+) {
+    let NodeOfRun { node, cand } = node;
     let tol = inp.vertex_tolerance;
     // 1. Touch test; clear the last step's transient flags. Unnormalised (no square root,
     // no division): `a = x' L`, `b = y' L`, `l2 = L^2`; most candidate pairs do not touch.
     let depth2 = inp.depth_limit * inp.depth_limit;
     let xp = inp.x[node as usize];
     let mut touching = 0usize;
+    // The touching pairs as steps 2 and 4 rank them, made here while their `y'` is at
+    // hand (made again, below, only if the reflex gap or a handover changes them).
+    let switch = SWITCH_DEPTH * inp.depth_limit;
+    let mut table = Touching::default();
     let mut outside = 0usize;
     // Pairs in contact that no longer touch: the donors of step 3.
     let mut lost = 0usize;
-    for pr in run.iter_mut() {
+    let ab = &mut ab[..run.len()];
+    for k in 0..run.len() {
+        let pr = &mut run[k];
         let g = &inp.geom[pr.edge as usize];
         let [ex, ey] = g.e;
         let (dx, dy) = (xp[0] - g.xi[0], xp[1] - g.xi[1]);
@@ -438,6 +457,9 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
             continue;
         }
         let a = ex * dx + ey * dy;
+        // Kept for the steps below, which read it for every touching pair (and the
+        // reflex gap for `OUT` pairs): no pair's frame is formed twice.
+        ab[k] = [a, b];
         let t = tol * l2;
         if a >= -t && a <= l2 + t {
             // Without history, inside the element is checked only if it comes to matter.
@@ -454,6 +476,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
             pr.flags |= f;
             touching += 1;
             lost -= active as usize;
+            table.push(k, pr.edge, b * g.inv_length, active, switch);
         } else {
             // Beyond an end: within `depth_limit` of that vertex?
             let (o, out) = if a < 0.0 {
@@ -467,6 +490,8 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
             }
         }
     }
+    // The table no longer matches the touching pairs (or their history).
+    let mut stale = false;
     if outside > 1 {
         // The gap of a reflex vertex: `p` is beyond the end of one edge and before the start
         // of the next (both crossed); it touches the one(s) whose element it is in (or that
@@ -481,6 +506,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
                 run[k].flags |= TOUCH;
                 touching += 1;
                 lost -= active as usize;
+                stale = true;
             }
         }
     }
@@ -499,6 +525,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
                 continue;
             }
             if let Some(m) = find_donor(run, k, xp, inp) {
+                stale = true;
                 if !settle(&mut run[k], inp, xp) {
                     continue;
                 }
@@ -518,10 +545,13 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
                 // path on every node (a copy of the run: allocates, in those builds only).
                 #[cfg(debug_assertions)]
                 let mut general = run.to_vec();
-                keep_one_face_cached(run, xp, inp);
+                if stale {
+                    table = Touching::of(run, ab, inp, switch);
+                }
+                keep_one_face_cached(run, &table, xp, inp);
                 #[cfg(debug_assertions)]
                 {
-                    keep_one_face(&mut general, xp, inp);
+                    keep_one_face(&mut general, ab, xp, inp);
                     debug_assert!(
                         general
                             .iter()
@@ -531,16 +561,16 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
                     );
                 }
             } else {
-                keep_one_face(run, xp, inp);
+                keep_one_face(run, ab, xp, inp);
             }
         }
     }
     // 5-8. Force law.
     let p = node as usize;
-    let cand = inp.surface.candidate_index(node).expect("candidate node");
     let mat_p = inp.surface.node_material(cand) as usize;
     let mut trib = f64::NAN; // tributary length, computed once and only if needed
-    for pr in run.iter_mut() {
+    for k in 0..run.len() {
+        let pr = &mut run[k];
         if pr.flags & TOUCH == 0 || !settle(pr, inp, xp) {
             // Pairs not in contact now keep no history.
             pr.flags &= !ACTIVE;
@@ -551,8 +581,12 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
         let edge = inp.edge(pr);
         let (ei, ej) = (edge.i as usize, edge.j as usize);
         let g = &inp.geom[pr.edge as usize];
-        let (lp, c, s) = frame_of(inp.x[p], g);
-        let w = (lp.along * g.inv_length).clamp(0.0, 1.0);
+        // The frame (eq. 5) from the touch test's `x' L` and `y' L`.
+        let [a, b] = ab[k];
+        let inv = g.inv_length;
+        let (c, s) = (g.e[0] * inv, g.e[1] * inv);
+        let (along, normal) = (a * inv, b * inv);
+        let w = (along * inv).clamp(0.0, 1.0);
         let (dui, duj, dup) = (inp.du[ei], inp.du[ej], inp.du[p]);
         let dcx = dup[0] - ((1.0 - w) * dui[0] + w * duj[0]);
         let dcy = dup[1] - ((1.0 - w) * dui[1] + w * duj[1]);
@@ -563,7 +597,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
         let (f_n, mut f_s) = if has_history(pr) {
             (pr.f_n + law.k_n * du_n, pr.f_s + law.k_s * du_s)
         } else {
-            (law.k_n * lp.normal, 0.0)
+            (law.k_n * normal, 0.0)
         };
         if f_n < 0.0 {
             // 6. A pull breaks the contact.
@@ -619,7 +653,7 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
             w,
             c,
             s,
-            penetration: lp.normal,
+            penetration: normal,
             normal_force: f_applied,
             shear_force: f_s,
         });
@@ -628,31 +662,16 @@ pub(crate) fn update_node_pairs(run: &mut [Pair], node: u32, inp: &StepInput, ou
 
 /// Steps 2 and 4 for a run with more than [`CONFLICT_CACHE`] touching pairs (see
 /// [`keep_one_face_cached`], which decides the same).
-fn keep_one_face(run: &mut [Pair], xp: [f64; 2], inp: &StepInput) {
+fn keep_one_face(run: &mut [Pair], ab: &[[f64; 2]], xp: [f64; 2], inp: &StepInput) {
     let has_history = |pr: &Pair| pr.flags & (ACTIVE | HANDED) != 0;
-    // Penetrations of the touching pairs, made once (the greedy loop below reads
-    // them once per kept pair).
-    let mut pens = [0.0f64; PEN_CACHE];
-    let cached = run.len() <= PEN_CACHE;
     let switch = SWITCH_DEPTH * inp.depth_limit;
-    if cached {
-        for (pen, pr) in pens.iter_mut().zip(run.iter()) {
-            if pr.flags & TOUCH != 0 {
-                *pen = inp.frame(pr, xp).normal;
-            }
-        }
-    }
     loop {
         let mut best: Option<(usize, bool, f64)> = None;
         for k in 0..run.len() {
             if run[k].flags & (TOUCH | KEPT) != TOUCH {
                 continue;
             }
-            let pen = if cached {
-                pens[k]
-            } else {
-                inp.frame(&run[k], xp).normal
-            };
+            let pen = penetration(&run[k], ab[k], inp);
             let h = has_history(&run[k]);
             // History first, within `SWITCH_DEPTH` (see the module docs, step 4):
             // compared by penetration less that allowance for a pair with history.
@@ -681,6 +700,56 @@ fn keep_one_face(run: &mut [Pair], xp: [f64; 2], inp: &StepInput) {
     }
 }
 
+/// The touching pairs of one node as steps 2 and 4 rank them: the first
+/// [`CONFLICT_CACHE`] in run order (`n` counts them all).
+#[derive(Default)]
+struct Touching {
+    n: usize,
+    /// Index in the run.
+    index: [u32; CONFLICT_CACHE],
+    /// Ranking key: `y'`, less [`SWITCH_DEPTH`] of the depth limit with history.
+    key: [f64; CONFLICT_CACHE],
+    /// Bit `t`: pair `t` has history.
+    history: u32,
+    /// The pair's edge, whose record the conflict rule reads.
+    edge: [u32; CONFLICT_CACHE],
+}
+
+impl Touching {
+    /// Adds touching pair `k` of edge `edge`, penetration `pen`, with history `h`.
+    #[inline(always)]
+    fn push(&mut self, k: usize, edge: u32, pen: f64, h: bool, switch: f64) {
+        let n = self.n;
+        if n < CONFLICT_CACHE {
+            self.index[n] = k as u32;
+            self.key[n] = if h { pen - switch } else { pen };
+            self.history |= (h as u32) << n;
+            self.edge[n] = edge;
+        }
+        self.n = n + 1;
+    }
+
+    /// The table of the touching pairs of `run` as they are now (after the reflex gap or
+    /// a handover changed them).
+    #[inline(never)]
+    fn of(run: &[Pair], ab: &[[f64; 2]], inp: &StepInput, switch: f64) -> Self {
+        let mut t = Touching::default();
+        for (k, pr) in run.iter().enumerate() {
+            if pr.flags & TOUCH != 0 {
+                let h = pr.flags & (ACTIVE | HANDED) != 0;
+                t.push(k, pr.edge, penetration(pr, ab[k], inp), h, switch);
+            }
+        }
+        t
+    }
+}
+
+/// `y'` of a touching pair from its touch test's `[x' L, y' L]`.
+#[inline(always)]
+fn penetration(pr: &Pair, ab: [f64; 2], inp: &StepInput) -> f64 {
+    ab[1] * inp.geom[pr.edge as usize].inv_length
+}
+
 /// At most this many touching pairs of a node are resolved from a table of their edges'
 /// ends (nearly every node: a node of a fully separated mesh touches about four).
 const CONFLICT_CACHE: usize = 8;
@@ -691,30 +760,15 @@ const CONFLICT_CACHE: usize = 8;
 /// is kept unless it conflicts with one kept already. The same arithmetic and order as
 /// [`keep_one_face`], on a table of the touching pairs.
 #[inline(always)]
-fn keep_one_face_cached(run: &mut [Pair], xp: [f64; 2], inp: &StepInput) {
-    let switch = SWITCH_DEPTH * inp.depth_limit;
+fn keep_one_face_cached(run: &mut [Pair], table: &Touching, xp: [f64; 2], inp: &StepInput) {
     let tol = inp.vertex_tolerance;
-    // Per touching pair, in run order: its index, its ranking key, whether it has
-    // history, its edge (whose record the conflict rule reads), and whether it is still
-    // in play.
-    let mut index = [0u8; CONFLICT_CACHE];
-    let mut key = [0.0f64; CONFLICT_CACHE];
-    // Bit `t`: touching pair `t` has history.
-    let mut history = 0u32;
-    let mut edge = [0u32; CONFLICT_CACHE];
-    let mut n = 0;
-    for (k, pr) in run.iter().enumerate() {
-        if pr.flags & TOUCH == 0 {
-            continue;
-        }
-        let pen = inp.frame(pr, xp).normal;
-        let h = pr.flags & (ACTIVE | HANDED) != 0;
-        index[n] = k as u8;
-        key[n] = if h { pen - switch } else { pen };
-        history |= (h as u32) << n;
-        edge[n] = pr.edge;
-        n += 1;
-    }
+    let Touching {
+        n,
+        ref index,
+        ref key,
+        history,
+        ref edge,
+    } = *table;
     let mut open = (1u32 << n) - 1;
     while open != 0 {
         // The best open pair (the first of equals in run order): `open` is not empty.

@@ -5,7 +5,9 @@ use std::sync::{Mutex, OnceLock};
 use rayon::prelude::*;
 
 use crate::history::{self, HistoryEntry};
-use crate::narrow::{edge_geometry, update_node_pairs, ChunkOut, EdgeGeom, Pair, StepInput};
+use crate::narrow::{
+    edge_geometry, update_node_pairs, ChunkOut, EdgeGeom, NodeOfRun, Pair, StepInput,
+};
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
 
@@ -58,13 +60,16 @@ struct Chunk {
     /// previous node's end). Made with the pair list, so that no step looks for the
     /// boundaries, and the pairs need not carry their node.
     nodes: Vec<NodeRun>,
+    /// Scratch of the narrow phase, as long as the chunk's longest run of one node's
+    /// pairs (sized with the pair list: the step allocates nothing).
+    scratch: Vec<[f64; 2]>,
     out: ChunkOut,
 }
 
 /// One node of a [`Chunk`]: its pairs end before `end`.
 #[derive(Debug, Clone, Copy)]
 struct NodeRun {
-    node: u32,
+    node: NodeOfRun,
     end: u32,
 }
 
@@ -86,7 +91,7 @@ fn node_of_each_pair(nodes: &[NodeRun]) -> impl Iterator<Item = u32> + '_ {
     nodes.iter().flat_map(move |r| {
         let len = (r.end - start) as usize;
         start = r.end;
-        std::iter::repeat_n(r.node, len)
+        std::iter::repeat_n(r.node.node, len)
     })
 }
 
@@ -418,7 +423,10 @@ impl ContactSystem {
             }
             let ch = &mut self.chunks[nc - 1];
             if node != prev || ch.nodes.is_empty() {
-                ch.nodes.push(NodeRun { node, end: 0 });
+                ch.nodes.push(NodeRun {
+                    node: NodeOfRun { node, cand: c },
+                    end: 0,
+                });
             }
             ch.pairs.push(Pair {
                 edge: e,
@@ -429,6 +437,15 @@ impl ContactSystem {
                 r.end = end;
             }
             prev = node;
+        }
+        for ch in &mut self.chunks[..nc] {
+            let mut start = 0;
+            let longest = ch.nodes.iter().fold(0, |m, r| {
+                let len = r.end - start;
+                start = r.end;
+                m.max(len as usize)
+            });
+            ch.scratch.resize(longest, [0.0; 2]);
         }
         self.n_chunks = nc;
         self.n_pairs = self.raw.len();
@@ -597,7 +614,8 @@ fn narrow_chunk_body(ch: &mut Chunk, inp: &StepInput) {
             prefetch(edges.as_ptr().wrapping_add(pr.edge as usize));
         }
         ahead = to;
-        update_node_pairs(&mut pairs[start..end], r.node, inp, &mut ch.out);
+        let ab = &mut ch.scratch[..end - start];
+        update_node_pairs(&mut pairs[start..end], ab, r.node, inp, &mut ch.out);
         start = end;
     }
 }
