@@ -183,16 +183,44 @@ impl EdgeGeom {
     }
 }
 
-/// Fills `geom` (one entry per exposed edge) at positions `x` with junctions `group`;
+/// What the force law reads of an exposed edge's two ends, gathered once per step in edge
+/// order: the displacement increments and the lumped masses of `i` and `j`. The law of a
+/// contact reads this one record (fetched ahead with the edge's [`EdgeGeom`]) instead of
+/// the edge's ends and then their entries in two per-node arrays, lines that no prefetch
+/// reached. 64 bytes, one cache line.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+pub(crate) struct EdgeKin {
+    /// `du_i`, `du_j` [m].
+    pub du: [[f64; 2]; 2],
+    /// `m_i`, `m_j` [kg/m].
+    pub mass: [f64; 2],
+}
+
+/// The per-node arrays that [`edge_geometry`] gathers per edge.
+pub(crate) struct NodeArrays<'a> {
+    pub x: &'a [[f64; 2]],
+    pub du: &'a [[f64; 2]],
+    pub mass: &'a [f64],
+    pub group: &'a [u32],
+}
+
+/// Fills `geom` and `kin` (one entry each per exposed edge) from the per-node arrays `n`;
 /// `material` is the surface's material per edge.
 pub(crate) fn edge_geometry(
     edges: &[Edge],
     material: &[u32],
-    x: &[[f64; 2]],
-    group: &[u32],
+    n: &NodeArrays,
     geom: &mut [EdgeGeom],
+    kin: &mut [EdgeKin],
 ) {
-    for ((g, e), &m) in geom.iter_mut().zip(edges).zip(material) {
+    let (x, group) = (n.x, n.group);
+    for (((g, k), e), &m) in geom.iter_mut().zip(kin.iter_mut()).zip(edges).zip(material) {
+        let (i, j) = (e.i as usize, e.j as usize);
+        *k = EdgeKin {
+            du: [n.du[i], n.du[j]],
+            mass: [n.mass[i], n.mass[j]],
+        };
         let (xi, xj) = (x[e.i as usize], x[e.j as usize]);
         let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
         // `sqrt` of the sum of squares, as `Surface::tributary_length` forms it.
@@ -292,6 +320,7 @@ pub(crate) struct StepInput<'a> {
     pub inv_dt: f64,
     pub surface: &'a Surface,
     pub geom: &'a [EdgeGeom],
+    pub kin: &'a [EdgeKin],
     pub laws: &'a [Law],
     pub n_materials: usize,
     pub depth_limit: f64,
@@ -578,16 +607,15 @@ pub(crate) fn update_node_pairs(
             pr.f_s = 0.0;
             continue;
         }
-        let edge = inp.edge(pr);
-        let (ei, ej) = (edge.i as usize, edge.j as usize);
         let g = &inp.geom[pr.edge as usize];
+        let kin = &inp.kin[pr.edge as usize];
         // The frame (eq. 5) from the touch test's `x' L` and `y' L`.
         let [a, b] = ab[k];
         let inv = g.inv_length;
         let (c, s) = (g.e[0] * inv, g.e[1] * inv);
         let (along, normal) = (a * inv, b * inv);
         let w = (along * inv).clamp(0.0, 1.0);
-        let (dui, duj, dup) = (inp.du[ei], inp.du[ej], inp.du[p]);
+        let ([dui, duj], dup) = (kin.du, inp.du[p]);
         let dcx = dup[0] - ((1.0 - w) * dui[0] + w * duj[0]);
         let dcy = dup[1] - ((1.0 - w) * dui[1] + w * duj[1]);
         let du_s = c * dcx + s * dcy;
@@ -632,7 +660,7 @@ pub(crate) fn update_node_pairs(
         let mut f_applied = f_n;
         if law.zeta > 0.0 && inp.dt > 0.0 {
             let m_p = inp.mass[p];
-            let m_e = (1.0 - w) * inp.mass[ei] + w * inp.mass[ej];
+            let m_e = (1.0 - w) * kin.mass[0] + w * kin.mass[1];
             let m_sum = m_p + m_e;
             if m_sum > 0.0 {
                 // `2 zeta sqrt(k_n m_eff) du_n / dt`, with `2 zeta sqrt(k_n)` and `1 / dt`
@@ -826,27 +854,34 @@ fn edges_conflict(a: &EdgeGeom, b: &EdgeGeom, tol: f64) -> bool {
 /// each `OUT` pair lies beyond is its `OUT_J` flag.
 #[inline(always)]
 fn in_reflex_gap(run: &[Pair], k: usize, inp: &StepInput) -> bool {
-    let ek = inp.edge(&run[k]);
-    let len_k = inp.geom[run[k].edge as usize].length;
+    // From the step's edge records, which the touch test has just read (the shared vertex
+    // compared as `edges_conflict` does; the edges and the per-node arrays were lines
+    // that nothing had fetched: this test was a sixth of the narrow phase's time in the
+    // bench's compressed grid, where most nodes lie beyond the ends of two edges).
+    let gk = &inp.geom[run[k].edge as usize];
     let beyond_j = run[k].flags & OUT_J != 0;
     let tol = inp.vertex_tolerance;
-    for (m, pm) in run.iter().enumerate() {
-        // The other end: `m` is `OUT` before its start if `k` is beyond its end.
-        if m == k || pm.flags & OUT == 0 || (pm.flags & OUT_J != 0) == beyond_j {
-            continue;
+    // The end of `k` that `p` lies beyond.
+    let (gv, v) = if beyond_j {
+        (gk.group_j, gk.xj())
+    } else {
+        (gk.group_i, gk.xi)
+    };
+    run.iter().any(|pm| {
+        // The other end: `m` is `OUT` before its start if `k` is beyond its end (so `m`
+        // is never `k`).
+        if pm.flags & OUT == 0 || (pm.flags & OUT_J != 0) == beyond_j {
+            return false;
         }
-        let em = inp.edge(pm);
-        let vt = tol * len_k.max(inp.geom[pm.edge as usize].length);
-        let shared = if beyond_j {
-            inp.same_vertex(ek.j, em.i, vt)
+        let gm = &inp.geom[pm.edge as usize];
+        let vt = tol * gk.length.max(gm.length);
+        let (gw, w) = if beyond_j {
+            (gm.group_i, gm.xi)
         } else {
-            inp.same_vertex(ek.i, em.j, vt)
+            (gm.group_j, gm.xj())
         };
-        if shared {
-            return true;
-        }
-    }
-    false
+        same_point(gv, v, gw, w, vt)
+    })
 }
 
 /// The pair of this node that was in contact, has just slid off one end of its edge, and

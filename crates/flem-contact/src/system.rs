@@ -6,7 +6,8 @@ use rayon::prelude::*;
 
 use crate::history::{self, HistoryEntry};
 use crate::narrow::{
-    edge_geometry, update_node_pairs, ChunkOut, EdgeGeom, NodeOfRun, Pair, StepInput,
+    edge_geometry, update_node_pairs, ChunkOut, EdgeGeom, EdgeKin, NodeArrays, NodeOfRun, Pair,
+    StepInput,
 };
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
@@ -25,9 +26,9 @@ const GEOM_CHUNK: usize = 4096;
 /// depends on the pair list only, never on the number of threads.
 const CHUNK_PAIRS: usize = 1024;
 
-/// The narrow phase prefetches the edge records (the step's [`EdgeGeom`] and the
-/// [`Edge`]) of the pairs up to this many past the end of the node it works on, about two
-/// nodes ahead. The pairs are in node order but their edges are scattered over the
+/// The narrow phase prefetches the edge records (the step's [`EdgeGeom`] and
+/// [`EdgeKin`]) of the pairs up to this many past the end of the node it works on, about
+/// two nodes ahead. The pairs are in node order but their edges are scattered over the
 /// surface, and the loads of those records were where the kernel waited most (perf, 1e5
 /// edges, one thread). Measured with the bench's grid, one thread, prefetching on and
 /// off in alternated batches of one process: 4-13% less time per edge at 1e5 edges,
@@ -166,6 +167,8 @@ pub struct ContactSystem {
     n_pairs: usize,
     /// Per-step edge geometry (one entry per exposed edge).
     geom: Vec<EdgeGeom>,
+    /// Per-step kinematics of the exposed edges' ends (one entry per exposed edge).
+    kin: Vec<EdgeKin>,
     raw: Vec<u64>,
     /// History waiting to be merged into the next pair list.
     pending: Vec<HistoryEntry>,
@@ -208,6 +211,7 @@ impl ContactSystem {
             n_chunks: 0,
             n_pairs: 0,
             geom: Vec::new(),
+            kin: Vec::new(),
             raw: Vec::new(),
             pending: Vec::new(),
             pending_set: false,
@@ -319,14 +323,17 @@ impl ContactSystem {
         let edges = self.surface.edges();
         let materials = self.surface.edge_materials();
         self.geom.resize(edges.len(), EdgeGeom::default());
+        self.kin.resize(edges.len(), EdgeKin::default());
+        let nodes = NodeArrays { x, du, mass, group };
         if parallel && edges.len() >= PAR_MIN_EDGES {
             self.geom
                 .par_chunks_mut(GEOM_CHUNK)
+                .zip(self.kin.par_chunks_mut(GEOM_CHUNK))
                 .zip(edges.par_chunks(GEOM_CHUNK))
                 .zip(materials.par_chunks(GEOM_CHUNK))
-                .for_each(|((g, e), m)| edge_geometry(e, m, x, group, g));
+                .for_each(|(((g, k), e), m)| edge_geometry(e, m, &nodes, g, k));
         } else {
-            edge_geometry(edges, materials, x, group, &mut self.geom);
+            edge_geometry(edges, materials, &nodes, &mut self.geom, &mut self.kin);
         }
 
         let inp = StepInput {
@@ -338,6 +345,7 @@ impl ContactSystem {
             inv_dt: 1.0 / dt,
             surface: &self.surface,
             geom: &self.geom,
+            kin: &self.kin,
             laws: &self.laws,
             n_materials: self.config.n_materials(),
             depth_limit: self.config.depth_limit(),
@@ -599,7 +607,7 @@ fn narrow_chunk_body(ch: &mut Chunk, inp: &StepInput) {
     ch.out.contacts.clear();
     ch.out.broken = 0;
     ch.out.handovers = 0;
-    let (geom, edges) = (inp.geom, inp.surface.edges());
+    let (geom, kin) = (inp.geom, inp.kin);
     let pairs = &mut ch.pairs[..];
     let n = pairs.len();
     // Pairs before this one have their edge records prefetched (see `PREFETCH_AHEAD`); it
@@ -611,7 +619,7 @@ fn narrow_chunk_body(ch: &mut Chunk, inp: &StepInput) {
         let to = (end + PREFETCH_AHEAD).min(n);
         for pr in &pairs[ahead..to] {
             prefetch(geom.as_ptr().wrapping_add(pr.edge as usize));
-            prefetch(edges.as_ptr().wrapping_add(pr.edge as usize));
+            prefetch(kin.as_ptr().wrapping_add(pr.edge as usize));
         }
         ahead = to;
         let ab = &mut ch.scratch[..end - start];
