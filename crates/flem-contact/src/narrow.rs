@@ -195,6 +195,8 @@ pub(crate) struct EdgeKin {
     pub du: [[f64; 2]; 2],
     /// `m_i`, `m_j` [kg/m].
     pub mass: [f64; 2],
+    /// The element nodes `i`, `j` (which the contact hands on to the scatter).
+    pub ends: [u32; 2],
 }
 
 /// The per-node arrays that [`edge_geometry`] gathers per edge.
@@ -220,6 +222,7 @@ pub(crate) fn edge_geometry(
         *k = EdgeKin {
             du: [n.du[i], n.du[j]],
             mass: [n.mass[i], n.mass[j]],
+            ends: [e.i, e.j],
         };
         let (xi, xj) = (x[e.i as usize], x[e.j as usize]);
         let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
@@ -255,7 +258,7 @@ fn frame_of(p: [f64; 2], g: &EdgeGeom) -> (LocalPoint, f64, f64) {
     )
 }
 
-/// One contact of a step as the narrow phase leaves it for the scatter (64 bytes: what the
+/// One contact of a step as the narrow phase leaves it for the scatter (72 bytes: what the
 /// scatter needs, plus the penetration and the sliding flag; the rest of its
 /// [`ContactRecord`] is made from the edge and the step's edge table only when asked for,
 /// by [`Contact::record`]).
@@ -265,6 +268,8 @@ pub(crate) struct Contact {
     pub node: u32,
     /// Index of the edge in the surface's exposed edges.
     pub edge: u32,
+    /// The edge's nodes `i`, `j` (so that the scatter reads no edge record).
+    pub ends: [u32; 2],
     /// The shear force is at the Coulomb limit.
     pub sliding: bool,
     /// Weight of `j` at the contact point, `x'/L` clamped to `[0, 1]`.
@@ -677,6 +682,7 @@ pub(crate) fn update_node_pairs(
         out.contacts.push(Contact {
             node,
             edge: pr.edge,
+            ends: kin.ends,
             sliding: pr.flags & SLIDING != 0,
             w,
             c,

@@ -37,6 +37,10 @@ const CHUNK_PAIRS: usize = 1024;
 /// displacement increments of the edges' nodes gained nothing more.
 const PREFETCH_AHEAD: usize = 12;
 
+/// The scatter prefetches the force entries of the edge nodes of the contact this many
+/// ahead.
+const SCATTER_AHEAD: usize = 8;
+
 /// Asks the processor to bring the cache line of `p` into its caches (all levels).
 #[inline(always)]
 #[allow(unsafe_code)]
@@ -364,7 +368,7 @@ impl ContactSystem {
             refreshed,
             ..ContactStats::default()
         };
-        scatter(chunks, self.surface.edges(), force, &mut stats);
+        scatter(chunks, force, &mut stats);
         self.n_contacts = stats.contacts;
         Ok(stats)
     }
@@ -647,13 +651,18 @@ fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), Cont
 
 /// Eqs. (10)-(15): each contact's force into `force`, sequentially in pair order (so the
 /// sums are the same for any number of threads).
-fn scatter(chunks: &[Chunk], edges: &[Edge], force: &mut [[f64; 2]], stats: &mut ContactStats) {
+fn scatter(chunks: &[Chunk], force: &mut [[f64; 2]], stats: &mut ContactStats) {
     for ch in chunks {
         stats.broken += ch.out.broken;
         stats.handovers += ch.out.handovers;
-        for ct in &ch.out.contacts {
-            let e = &edges[ct.edge as usize];
-            let (p, i, j) = (ct.node as usize, e.i as usize, e.j as usize);
+        let contacts = &ch.out.contacts;
+        for (k, ct) in contacts.iter().enumerate() {
+            // The edge's nodes are scattered over the arrays: their force entries are
+            // fetched a few contacts ahead (see `SCATTER_AHEAD`).
+            if let Some(ahead) = contacts.get(k + SCATTER_AHEAD) {
+                prefetch(force.as_ptr().wrapping_add(ahead.ends[0] as usize));
+            }
+            let (p, i, j) = (ct.node as usize, ct.ends[0] as usize, ct.ends[1] as usize);
             let (c, s) = (ct.c, ct.s);
             let (f_s, f_n) = (ct.shear_force, ct.normal_force);
             let f = [f_s * c - f_n * s, f_s * s + f_n * c];
