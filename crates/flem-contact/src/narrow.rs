@@ -150,9 +150,10 @@ pub(crate) struct Pair {
 /// per-pair arithmetic would form), the length `L` and `1 / L`, so that no pair needs a
 /// square root or a division; and what the conflict rule and the force law ask of the
 /// edge (its element, the junctions of its ends, its material). 64 bytes, one cache
-/// line: the touch test, the conflict table and the law of a pair read this record only
-/// (the conflict table used to gather the edge, its ends' groups and positions from four
-/// other arrays, for each of the about four touching pairs of a node).
+/// line: the touch test, the conflict table and the reflex-vertex test of a pair read
+/// this record only, and the law this one and the edge's [`EdgeKin`] (the conflict table
+/// used to gather the edge, its ends' groups and positions from four other arrays, for
+/// each of the about four touching pairs of a node).
 #[derive(Debug, Clone, Copy, Default)]
 #[repr(C, align(64))]
 pub(crate) struct EdgeGeom {
