@@ -8,60 +8,10 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use flem_contact::{BroadPhase, ContactConfig, ContactParams, ContactSystem, Surface};
+use flem_contact::{BroadPhase, ContactSystem, Surface};
 
-struct Grid {
-    elements: Vec<[u32; 4]>,
-    material: Vec<u32>,
-    group: Vec<u32>,
-    x: Vec<[f64; 2]>,
-    mass: Vec<f64>,
-}
-
-fn grid(n: usize) -> Grid {
-    let (h, pitch) = (1.0, 0.99);
-    let mut seed = 0x9e3779b97f4a7c15u64;
-    let mut rnd = move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    };
-    let mut g = Grid {
-        elements: Vec::new(),
-        material: Vec::new(),
-        group: Vec::new(),
-        x: Vec::new(),
-        mass: Vec::new(),
-    };
-    for j in 0..n {
-        for i in 0..n {
-            let n0 = g.x.len() as u32;
-            g.elements.push([n0, n0 + 1, n0 + 2, n0 + 3]);
-            g.material.push(0);
-            let (x0, y0) = (i as f64 * pitch, j as f64 * pitch);
-            for (dx, dy) in [(0.0, 0.0), (h, 0.0), (h, h), (0.0, h)] {
-                g.group.push(g.x.len() as u32);
-                g.x.push([x0 + dx + 0.004 * rnd(), y0 + dy + 0.004 * rnd()]);
-                g.mass.push(0.25);
-            }
-        }
-    }
-    g
-}
-
-fn config(parallel: bool) -> ContactConfig {
-    let p = ContactParams {
-        normal_stiffness: 1.614e6,
-        shear_stiffness: 4.03e5,
-        friction: 30f64.to_radians(),
-        cohesion: 9806.65,
-        damping_ratio: 0.1,
-    };
-    let mut c = ContactConfig::uniform(0.02, 0.1, p).unwrap();
-    c.parallel = parallel;
-    c
-}
+mod common;
+use common::{config, grid};
 
 /// Elements per side for about 1e4, 1e5, 1e6 exposed edges (4 per element).
 const SIDES: [usize; 3] = [50, 158, 500];
