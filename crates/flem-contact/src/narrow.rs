@@ -182,6 +182,22 @@ impl EdgeGeom {
     pub fn xj(&self) -> [f64; 2] {
         [self.xi[0] + self.e[0], self.xi[1] + self.e[1]]
     }
+
+    /// The junction and position of end `j` (`at_j`) or `i`.
+    #[inline(always)]
+    fn end(&self, at_j: bool) -> (u32, [f64; 2]) {
+        if at_j {
+            (self.group_j, self.xj())
+        } else {
+            (self.group_i, self.xi)
+        }
+    }
+
+    /// `y'` of a node from the touch test's `y' L` (`b`).
+    #[inline(always)]
+    fn normal_of(&self, b: f64) -> f64 {
+        b * self.inv_length
+    }
 }
 
 /// What the force law reads of an exposed edge's two ends, gathered once per step in edge
@@ -511,7 +527,7 @@ pub(crate) fn update_node_pairs(
             pr.flags |= f;
             touching += 1;
             lost -= active as usize;
-            table.push(k, pr.edge, b * g.inv_length, active, switch);
+            table.push(k, pr.edge, g.normal_of(b), active, switch);
         } else {
             // Beyond an end: within `depth_limit` of that vertex?
             let (o, out) = if a < 0.0 {
@@ -619,7 +635,7 @@ pub(crate) fn update_node_pairs(
         let [a, b] = ab[k];
         let inv = g.inv_length;
         let (c, s) = (g.e[0] * inv, g.e[1] * inv);
-        let (along, normal) = (a * inv, b * inv);
+        let (along, normal) = (a * inv, g.normal_of(b));
         let w = (along * inv).clamp(0.0, 1.0);
         let ([dui, duj], dup) = (kin.du, inp.du[p]);
         let dcx = dup[0] - ((1.0 - w) * dui[0] + w * duj[0]);
@@ -710,7 +726,7 @@ fn keep_one_face(run: &mut [Pair], ab: &[[f64; 2]], xp: [f64; 2], inp: &StepInpu
             let h = has_history(&run[k]);
             // History first, within `SWITCH_DEPTH` (see the module docs, step 4):
             // compared by penetration less that allowance for a pair with history.
-            let key = if h { pen - switch } else { pen };
+            let key = rank_key(pen, h, switch);
             let better = match best {
                 None => true,
                 Some((_, bh, bk)) => key < bk || (key == bk && h && !bh),
@@ -757,7 +773,7 @@ impl Touching {
         let n = self.n;
         if n < CONFLICT_CACHE {
             self.index[n] = k as u32;
-            self.key[n] = if h { pen - switch } else { pen };
+            self.key[n] = rank_key(pen, h, switch);
             self.history |= (h as u32) << n;
             self.edge[n] = edge;
         }
@@ -782,7 +798,18 @@ impl Touching {
 /// `y'` of a touching pair from its touch test's `[x' L, y' L]`.
 #[inline(always)]
 fn penetration(pr: &Pair, ab: [f64; 2], inp: &StepInput) -> f64 {
-    ab[1] * inp.geom[pr.edge as usize].inv_length
+    inp.geom[pr.edge as usize].normal_of(ab[1])
+}
+
+/// The ranking key of a touching pair in steps 2 and 4 (the least first): its
+/// penetration `pen`, less `switch` if it has history (see [`SWITCH_DEPTH`]).
+#[inline(always)]
+fn rank_key(pen: f64, history: bool, switch: f64) -> f64 {
+    if history {
+        pen - switch
+    } else {
+        pen
+    }
 }
 
 /// At most this many touching pairs of a node are resolved from a table of their edges'
@@ -847,12 +874,16 @@ fn conflicts(a: &Pair, b: &Pair, inp: &StepInput) -> bool {
 /// longer edge).
 #[inline(always)]
 fn edges_conflict(a: &EdgeGeom, b: &EdgeGeom, tol: f64) -> bool {
-    if a.element == b.element {
-        return true;
-    }
-    let vt = tol * a.length.max(b.length);
-    same_point(a.group_j, a.xj(), b.group_i, b.xi, vt)
-        || same_point(a.group_i, a.xi, b.group_j, b.xj(), vt)
+    a.element == b.element || meet_at(a, true, b, tol) || meet_at(a, false, b, tol)
+}
+
+/// Whether end `j` (`at_j`) or `i` of edge `a` and the other end of edge `b` are one
+/// surface vertex: one junction, or coincident to within `tol` relative to the longer
+/// edge (`b` continues `a` there, or precedes it).
+#[inline(always)]
+fn meet_at(a: &EdgeGeom, at_j: bool, b: &EdgeGeom, tol: f64) -> bool {
+    let ((ga, pa), (gb, pb)) = (a.end(at_j), b.end(!at_j));
+    same_point(ga, pa, gb, pb, tol * a.length.max(b.length))
 }
 
 /// Step 1, the gap of a reflex vertex: `run[k]` is `OUT` beyond one end of its edge, and
@@ -866,28 +897,19 @@ fn in_reflex_gap(run: &[Pair], k: usize, inp: &StepInput) -> bool {
     // that nothing had fetched: this test was a sixth of the narrow phase's time in the
     // bench's compressed grid, where most nodes lie beyond the ends of two edges).
     let gk = &inp.geom[run[k].edge as usize];
-    let beyond_j = run[k].flags & OUT_J != 0;
-    let tol = inp.vertex_tolerance;
     // The end of `k` that `p` lies beyond.
-    let (gv, v) = if beyond_j {
-        (gk.group_j, gk.xj())
-    } else {
-        (gk.group_i, gk.xi)
-    };
+    let beyond_j = run[k].flags & OUT_J != 0;
     run.iter().any(|pm| {
         // The other end: `m` is `OUT` before its start if `k` is beyond its end (so `m`
         // is never `k`).
-        if pm.flags & OUT == 0 || (pm.flags & OUT_J != 0) == beyond_j {
-            return false;
-        }
-        let gm = &inp.geom[pm.edge as usize];
-        let vt = tol * gk.length.max(gm.length);
-        let (gw, w) = if beyond_j {
-            (gm.group_i, gm.xi)
-        } else {
-            (gm.group_j, gm.xj())
-        };
-        same_point(gv, v, gw, w, vt)
+        pm.flags & OUT != 0
+            && (pm.flags & OUT_J != 0) != beyond_j
+            && meet_at(
+                gk,
+                beyond_j,
+                &inp.geom[pm.edge as usize],
+                inp.vertex_tolerance,
+            )
     })
 }
 

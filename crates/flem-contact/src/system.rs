@@ -1,5 +1,6 @@
 //! The contact system: surface, broad phase, pair list with history, and the per-step call.
 
+use std::ops::Range;
 use std::sync::{Mutex, OnceLock};
 
 use rayon::prelude::*;
@@ -90,14 +91,19 @@ impl Chunk {
     }
 }
 
+/// The runs of a chunk whose nodes are `nodes`: each node with the range of its pairs.
+fn runs(nodes: &[NodeRun]) -> impl Iterator<Item = (NodeOfRun, Range<usize>)> + '_ {
+    let mut start = 0;
+    nodes.iter().map(move |r| {
+        let run = start..r.end as usize;
+        start = run.end;
+        (r.node, run)
+    })
+}
+
 /// The node of each pair of a chunk whose nodes are `nodes`, in pair order.
 fn node_of_each_pair(nodes: &[NodeRun]) -> impl Iterator<Item = u32> + '_ {
-    let mut start = 0;
-    nodes.iter().flat_map(move |r| {
-        let len = (r.end - start) as usize;
-        start = r.end;
-        std::iter::repeat_n(r.node.node, len)
-    })
+    runs(nodes).flat_map(|(n, run)| std::iter::repeat_n(n.node, run.len()))
 }
 
 /// One contact of the current step.
@@ -451,13 +457,8 @@ impl ContactSystem {
             prev = node;
         }
         for ch in &mut self.chunks[..nc] {
-            let mut start = 0;
-            let longest = ch.nodes.iter().fold(0, |m, r| {
-                let len = r.end - start;
-                start = r.end;
-                m.max(len as usize)
-            });
-            ch.scratch.resize(longest, [0.0; 2]);
+            let longest = runs(&ch.nodes).map(|(_, run)| run.len()).max();
+            ch.scratch.resize(longest.unwrap_or(0), [0.0; 2]);
         }
         self.n_chunks = nc;
         self.n_pairs = self.raw.len();
@@ -617,18 +618,15 @@ fn narrow_chunk_body(ch: &mut Chunk, inp: &StepInput) {
     // Pairs before this one have their edge records prefetched (see `PREFETCH_AHEAD`); it
     // only moves forward, as `end` does.
     let mut ahead = 0;
-    let mut start = 0;
-    for r in &ch.nodes {
-        let end = r.end as usize;
-        let to = (end + PREFETCH_AHEAD).min(n);
+    for (node, run) in runs(&ch.nodes) {
+        let to = (run.end + PREFETCH_AHEAD).min(n);
         for pr in &pairs[ahead..to] {
             prefetch(geom.as_ptr().wrapping_add(pr.edge as usize));
             prefetch(kin.as_ptr().wrapping_add(pr.edge as usize));
         }
         ahead = to;
-        let ab = &mut ch.scratch[..end - start];
-        update_node_pairs(&mut pairs[start..end], ab, r.node, inp, &mut ch.out);
-        start = end;
+        let ab = &mut ch.scratch[..run.len()];
+        update_node_pairs(&mut pairs[run], ab, node, inp, &mut ch.out);
     }
 }
 
