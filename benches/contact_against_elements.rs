@@ -21,7 +21,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use flem::contact::ContactSystem;
-use flem::core::{Par, Solver, State, StepParams};
+use flem::core::{Par, Solver, StepParams};
 
 mod common;
 #[path = "../crates/flem-contact/benches/common/mod.rs"]
@@ -49,10 +49,7 @@ fn main() {
     let mut solver = Solver::new(&model, Par::Rayon);
     solver.prepare(&model, &mut state).unwrap();
     let n_elements = model.n_elements();
-    let yielding = |s: &State| s.plastic.iter().flatten().filter(|&&p| p == 1).count();
-    while yielding(&state) < 4 * n_elements {
-        solver.step(&model, &mut state, &params).unwrap();
-    }
+    common::step_until_yielding(&model, &mut state, &mut solver, &params, 4 * n_elements);
     let mut seq = Solver::new(&model, Par::Seq);
     seq.prepare(&model, &mut state).unwrap();
 

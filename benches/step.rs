@@ -20,6 +20,7 @@ use std::time::Duration;
 mod common;
 use common::{
     drive_in_shear, model_of, model_of_materials, mohr_coulomb, mohr_coulomb_model, sheared_model,
+    step_until_yielding, yielding_in_shear,
 };
 
 /// A gravity-loaded rectangle of `n x n` unit elements on a fixed base.
@@ -158,13 +159,9 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
             };
             let mut solver = Solver::new(&model, Par::Rayon);
             solver.prepare(&model, &mut state).unwrap();
-            // Sub-triangles yielding in shear now, and those of the weak material.
-            let shear_now =
-                |state: &State| state.plastic.iter().flatten().filter(|&&p| p == 1).count();
+            // Until the sub-triangles of the weak material yield in shear.
             let weak = 4 * model.element_material.iter().filter(|&&m| m == 0).count();
-            while shear_now(&state) < weak {
-                solver.step(&model, &mut state, &params).unwrap();
-            }
+            step_until_yielding(&model, &mut state, &mut solver, &params, weak);
             group.bench_function("step/Rayon", |b| {
                 b.iter(|| solver.step(&model, &mut state, &params).unwrap())
             });
@@ -180,7 +177,7 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
                 });
             }
             assert_eq!(
-                shear_now(&state),
+                yielding_in_shear(&state),
                 weak,
                 "the weak sub-triangles yield, only they"
             );

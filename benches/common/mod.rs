@@ -4,7 +4,7 @@
 
 use flem::core::model::{DofKind, NodeCondition};
 use flem::core::mohr_coulomb::MohrCoulombParams;
-use flem::core::{critical_time_step, ElasticParams, Material, Model, State};
+use flem::core::{critical_time_step, ElasticParams, Material, Model, Solver, State, StepParams};
 
 /// The same rectangle of a Mohr-Coulomb material (separation on by default).
 pub fn mohr_coulomb_model(n: u32) -> (Model, State, f64) {
@@ -92,4 +92,22 @@ pub fn drive_in_shear(model: &mut Model, dt: f64) {
         })
         .collect();
     model.set_stage_loads(conditions, vec![], vec![]).unwrap();
+}
+
+/// Sub-triangles yielding in shear (plastic state 1).
+pub fn yielding_in_shear(state: &State) -> usize {
+    state.plastic.iter().flatten().filter(|&&p| p == 1).count()
+}
+
+/// Steps until at least `count` sub-triangles yield in shear.
+pub fn step_until_yielding(
+    model: &Model,
+    state: &mut State,
+    solver: &mut Solver,
+    params: &StepParams,
+    count: usize,
+) {
+    while yielding_in_shear(state) < count {
+        solver.step(model, state, params).unwrap();
+    }
 }
