@@ -329,6 +329,38 @@ pub(crate) struct ChunkOut {
     pub contacts: Vec<Contact>,
     pub broken: usize,
     pub handovers: usize,
+    /// Contacts at the Coulomb limit.
+    pub sliding: usize,
+    /// Largest penetration among the contacts [m] (0 without any).
+    pub max_penetration: f64,
+}
+
+impl ChunkOut {
+    /// Empties it for the next step (keeping the memory of the contacts).
+    pub fn clear(&mut self) {
+        self.contacts.clear();
+        self.broken = 0;
+        self.handovers = 0;
+        self.sliding = 0;
+        self.max_penetration = 0.0;
+    }
+}
+
+/// Eqs. (10)-(15): the force of contact `ct` into `force`. The force on the edge at the
+/// contact point is `F = f_s t + f_N n`; `j` takes `w F`, `i` takes `F - w F` and `p`
+/// takes `-F`.
+#[inline(always)]
+pub(crate) fn apply_contact(force: &mut [[f64; 2]], ct: &Contact) {
+    let (p, i, j) = (ct.node as usize, ct.ends[0] as usize, ct.ends[1] as usize);
+    let (c, s) = (ct.c, ct.s);
+    let (f_s, f_n) = (ct.shear_force, ct.normal_force);
+    let f = [f_s * c - f_n * s, f_s * s + f_n * c];
+    let fj = [ct.w * f[0], ct.w * f[1]];
+    for d in 0..2 {
+        force[p][d] -= f[d];
+        force[i][d] += f[d] - fj[d];
+        force[j][d] += fj[d];
+    }
 }
 
 /// Everything the per-node kernel reads.
@@ -461,16 +493,18 @@ pub(crate) struct NodeOfRun {
 
 /// Steps 1-8 of the module doc for the pairs of one node (`run`: the pairs of element
 /// node `node`, in edge order; `ab`: scratch, at least one entry per pair, for the touch
-/// test's `[x' L, y' L]`). Writes only into `run` and `ab`. Inlined into each build of the
-/// narrow phase's loop (see `system::narrow_chunk_avx2`), with the helpers of its common
-/// path.
+/// test's `[x' L, y' L]`). Writes only into `run`, `ab` and `out`, and with `APPLY` adds
+/// each contact's force into `force` as it is made ([`apply_contact`]; without, `force`
+/// is not touched and may be empty). Inlined into each build of the narrow phase's loop
+/// (see `system::narrow_chunk_avx2`), with the helpers of its common path.
 #[inline(always)]
-pub(crate) fn update_node_pairs(
+pub(crate) fn update_node_pairs<const APPLY: bool>(
     run: &mut [Pair],
     ab: &mut [[f64; 2]],
     node: NodeOfRun,
     inp: &StepInput,
     out: &mut ChunkOut,
+    force: &mut [[f64; 2]],
 ) {
     let NodeOfRun { node, cand } = node;
     let tol = inp.vertex_tolerance;
@@ -696,18 +730,25 @@ pub(crate) fn update_node_pairs(
         pr.f_s = f_s;
         pr.flags |= ACTIVE;
         let f_applied = f_applied.max(0.0);
-        out.contacts.push(Contact {
+        let sliding = pr.flags & SLIDING != 0;
+        out.sliding += sliding as usize;
+        out.max_penetration = out.max_penetration.max(normal);
+        let ct = Contact {
             node,
             edge: pr.edge,
             ends: kin.ends,
-            sliding: pr.flags & SLIDING != 0,
+            sliding,
             w,
             c,
             s,
             penetration: normal,
             normal_force: f_applied,
             shear_force: f_s,
-        });
+        };
+        if APPLY {
+            apply_contact(force, &ct);
+        }
+        out.contacts.push(ct);
     }
 }
 

@@ -7,8 +7,8 @@ use rayon::prelude::*;
 
 use crate::history::{self, HistoryEntry};
 use crate::narrow::{
-    edge_geometry, update_node_pairs, ChunkOut, EdgeGeom, EdgeKin, NodeArrays, NodeOfRun, Pair,
-    StepInput,
+    apply_contact, edge_geometry, update_node_pairs, ChunkOut, EdgeGeom, EdgeKin, NodeArrays,
+    NodeOfRun, Pair, StepInput,
 };
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
@@ -164,7 +164,8 @@ pub struct ContactStats {
 ///    pairs, sorted by (node, edge), history carried over by key;
 /// 2. narrow phase node by node (in parallel: each node writes only its own pairs);
 /// 3. scatter of the pair forces into `force`, sequentially in pair order, so the sums
-///    are the same for any number of threads.
+///    are the same for any number of threads (on one thread the narrow phase adds them
+///    as it makes them, in that same order).
 pub struct ContactSystem {
     config: ContactConfig,
     laws: Vec<Law>,
@@ -361,12 +362,19 @@ impl ContactSystem {
             depth_limit: self.config.depth_limit(),
             vertex_tolerance: self.config.vertex_tolerance(),
         };
-        let work = |ch: &mut Chunk| narrow_chunk(ch, &inp);
         let chunks = &mut self.chunks[..self.n_chunks];
         if parallel && self.n_pairs >= PAR_MIN_PAIRS {
-            chunks.par_iter_mut().for_each(work);
+            chunks
+                .par_iter_mut()
+                .for_each(|ch| narrow_chunk::<false>(ch, &inp, &mut []));
+            scatter(chunks, force);
         } else {
-            chunks.iter_mut().for_each(work);
+            // One thread: each contact's force is added as it is made, in the order the
+            // scatter adds them (chunk by chunk, pair by pair), so the sums are the same
+            // bit for bit; the contacts are not read a second time.
+            for ch in chunks.iter_mut() {
+                narrow_chunk::<true>(ch, &inp, force);
+            }
         }
 
         let mut stats = ContactStats {
@@ -374,7 +382,7 @@ impl ContactSystem {
             refreshed,
             ..ContactStats::default()
         };
-        scatter(chunks, force, &mut stats);
+        tally(chunks, &mut stats);
         self.n_contacts = stats.contacts;
         Ok(stats)
     }
@@ -560,7 +568,7 @@ impl ContactSystem {
 
 /// The narrow phase of one chunk, node by node, into its output: [`narrow_chunk_avx2`]
 /// where the processor has AVX2, else the build for the target's baseline.
-fn narrow_chunk(ch: &mut Chunk, inp: &StepInput) {
+fn narrow_chunk<const APPLY: bool>(ch: &mut Chunk, inp: &StepInput, force: &mut [[f64; 2]]) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: `narrow_chunk_avx2` needs nothing but a processor with AVX2, which
@@ -568,11 +576,11 @@ fn narrow_chunk(ch: &mut Chunk, inp: &StepInput) {
         // `narrow_chunk_avx2`.
         #[allow(unsafe_code)]
         unsafe {
-            narrow_chunk_avx2(ch, inp)
+            narrow_chunk_avx2::<APPLY>(ch, inp, force)
         };
         return;
     }
-    narrow_chunk_body(ch, inp);
+    narrow_chunk_body::<APPLY>(ch, inp, force);
 }
 
 /// Whether this processor has AVX2 (the detection is made once and cached by the
@@ -602,16 +610,14 @@ fn has_avx2() -> bool {
 /// forces are the same bit for bit with either build (tested), on any x86_64 processor.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn narrow_chunk_avx2(ch: &mut Chunk, inp: &StepInput) {
-    narrow_chunk_body(ch, inp);
+fn narrow_chunk_avx2<const APPLY: bool>(ch: &mut Chunk, inp: &StepInput, force: &mut [[f64; 2]]) {
+    narrow_chunk_body::<APPLY>(ch, inp, force);
 }
 
 /// The narrow phase of one chunk (inlined into each build of it).
 #[inline(always)]
-fn narrow_chunk_body(ch: &mut Chunk, inp: &StepInput) {
-    ch.out.contacts.clear();
-    ch.out.broken = 0;
-    ch.out.handovers = 0;
+fn narrow_chunk_body<const APPLY: bool>(ch: &mut Chunk, inp: &StepInput, force: &mut [[f64; 2]]) {
+    ch.out.clear();
     let (geom, kin) = (inp.geom, inp.kin);
     let pairs = &mut ch.pairs[..];
     let n = pairs.len();
@@ -626,7 +632,7 @@ fn narrow_chunk_body(ch: &mut Chunk, inp: &StepInput) {
         }
         ahead = to;
         let ab = &mut ch.scratch[..run.len()];
-        update_node_pairs(&mut pairs[run], ab, node, inp, &mut ch.out);
+        update_node_pairs::<APPLY>(&mut pairs[run], ab, node, inp, &mut ch.out, force);
     }
 }
 
@@ -648,11 +654,10 @@ fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), Cont
 }
 
 /// Eqs. (10)-(15): each contact's force into `force`, sequentially in pair order (so the
-/// sums are the same for any number of threads).
-fn scatter(chunks: &[Chunk], force: &mut [[f64; 2]], stats: &mut ContactStats) {
+/// sums are the same for any number of threads, and the same as the one-thread narrow
+/// phase's, which adds them as it goes).
+fn scatter(chunks: &[Chunk], force: &mut [[f64; 2]]) {
     for ch in chunks {
-        stats.broken += ch.out.broken;
-        stats.handovers += ch.out.handovers;
         let contacts = &ch.out.contacts;
         for (k, ct) in contacts.iter().enumerate() {
             // The edge's nodes are scattered over the arrays: their force entries are
@@ -660,20 +665,21 @@ fn scatter(chunks: &[Chunk], force: &mut [[f64; 2]], stats: &mut ContactStats) {
             if let Some(ahead) = contacts.get(k + SCATTER_AHEAD) {
                 prefetch(force.as_ptr().wrapping_add(ahead.ends[0] as usize));
             }
-            let (p, i, j) = (ct.node as usize, ct.ends[0] as usize, ct.ends[1] as usize);
-            let (c, s) = (ct.c, ct.s);
-            let (f_s, f_n) = (ct.shear_force, ct.normal_force);
-            let f = [f_s * c - f_n * s, f_s * s + f_n * c];
-            let fj = [ct.w * f[0], ct.w * f[1]];
-            for d in 0..2 {
-                force[p][d] -= f[d];
-                force[i][d] += f[d] - fj[d];
-                force[j][d] += fj[d];
-            }
-            stats.sliding += ct.sliding as usize;
-            stats.max_penetration = stats.max_penetration.max(ct.penetration);
+            apply_contact(force, ct);
         }
-        stats.contacts += ch.out.contacts.len();
+    }
+}
+
+/// The step's counters from the chunks' outputs (sums and a maximum: independent of the
+/// order).
+fn tally(chunks: &[Chunk], stats: &mut ContactStats) {
+    for ch in chunks {
+        let o = &ch.out;
+        stats.broken += o.broken;
+        stats.handovers += o.handovers;
+        stats.sliding += o.sliding;
+        stats.max_penetration = stats.max_penetration.max(o.max_penetration);
+        stats.contacts += o.contacts.len();
     }
 }
 
