@@ -600,13 +600,11 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
             pr.flags &= !(OUT | OUT_J);
         }
     }
-    let has_history = |pr: &Pair| pr.flags & (ACTIVE | HANDED) != 0;
-    let donors = lost > 0;
-    if touching > 0 && run.len() > 1 {
+    if lost > 0 && touching > 0 {
         // 3. Handover: a new pair takes the history of the pair that just slid off the end
         // of the consecutive edge (written into its own history fields).
         for k in 0..run.len() {
-            if !donors || run[k].flags & (TOUCH | ACTIVE) != TOUCH {
+            if run[k].flags & (TOUCH | ACTIVE) != TOUCH {
                 continue;
             }
             if let Some(m) = find_donor(run, k, xp, inp) {
@@ -621,52 +619,114 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
                 run[k].f_s = run[m].f_s;
             }
         }
+    }
+    let law = NodeLaw {
+        node,
+        xp,
+        mat_p: inp.surface.node_material(cand) as usize,
+        cand,
+        trib: f64::NAN,
+    };
+    if touching <= CONFLICT_CACHE {
+        if stale {
+            table = Touching::of(run, ab, inp, switch);
+        }
         // 2 and 4. One face per element and one of two consecutive edges: greedily, in
         // priority order (history first, then least penetration, then edge order), a
         // touching pair is kept unless it conflicts with one kept already.
-        if touching > 1 {
-            if touching <= CONFLICT_CACHE {
-                // Builds with debug assertions (the tests) check it against the general
-                // path on every node (a copy of the run: allocates, in those builds only).
-                #[cfg(debug_assertions)]
-                let mut general = run.to_vec();
-                if stale {
-                    table = Touching::of(run, ab, inp, switch);
-                }
-                keep_one_face_cached(run, &table, xp, inp);
-                #[cfg(debug_assertions)]
-                {
-                    keep_one_face(&mut general, ab, xp, inp);
-                    debug_assert!(
-                        general
-                            .iter()
-                            .zip(run.iter())
-                            .all(|(a, b)| a.flags == b.flags),
-                        "the cached conflict resolution departs from the general one"
-                    );
-                }
-            } else {
-                keep_one_face(run, ab, xp, inp);
+        let kept = if touching > 1 {
+            // Builds with debug assertions (the tests) check it against the general path
+            // on every node (a copy of the run: allocates, in those builds only).
+            #[cfg(debug_assertions)]
+            let mut general = run.to_vec();
+            let kept = keep_one_face_cached(run, &table, xp, inp);
+            #[cfg(debug_assertions)]
+            {
+                keep_one_face(&mut general, ab, xp, inp);
+                debug_assert!(
+                    general
+                        .iter()
+                        .zip(run.iter())
+                        .all(|(a, b)| a.flags == b.flags),
+                    "the cached conflict resolution departs from the general one"
+                );
+            }
+            kept
+        } else {
+            (1u32 << table.n) - 1
+        };
+        // 5-8. Force law, for the pairs kept only (in run order: the table is).
+        let mut law = law;
+        let mut rest = kept;
+        while rest != 0 {
+            let k = table.index[rest.trailing_zeros() as usize] as usize;
+            rest &= rest - 1;
+            law.apply::<APPLY>(&mut run[k], ab[k], inp, out, force);
+        }
+        // Pairs not in contact now keep no history: only pairs that had one need
+        // clearing (the others hold none), those that lost their touch (`lost`) or their
+        // conflict.
+        if lost > 0 || table.history & !kept != 0 {
+            clear_history_of_the_untouched(run);
+        }
+    } else {
+        keep_one_face(run, ab, xp, inp);
+        let mut law = law;
+        for k in 0..run.len() {
+            if run[k].flags & TOUCH != 0 {
+                law.apply::<APPLY>(&mut run[k], ab[k], inp, out, force);
             }
         }
+        clear_history_of_the_untouched(run);
     }
-    // 5-8. Force law.
-    let p = node as usize;
-    let mat_p = inp.surface.node_material(cand) as usize;
-    let mut trib = f64::NAN; // tributary length, computed once and only if needed
-    for k in 0..run.len() {
-        let pr = &mut run[k];
-        if pr.flags & TOUCH == 0 || !settle(pr, inp, xp) {
-            // Pairs not in contact now keep no history.
+}
+
+/// Pairs that carry no force this step (not touching, ruled out, or broken) keep no
+/// history.
+#[inline(never)]
+fn clear_history_of_the_untouched(run: &mut [Pair]) {
+    for pr in run.iter_mut() {
+        if pr.flags & TOUCH == 0 {
             pr.flags &= !ACTIVE;
             pr.f_n = 0.0;
             pr.f_s = 0.0;
-            continue;
         }
+    }
+}
+
+/// What the force law of one node's pairs shares: the node, its material and its
+/// tributary length (computed once, on first need).
+struct NodeLaw {
+    node: u32,
+    xp: [f64; 2],
+    mat_p: usize,
+    cand: u32,
+    /// The node's tributary length [m], NaN until a cohesive law asks for it.
+    trib: f64,
+}
+
+impl NodeLaw {
+    /// Steps 5-8 of the module doc for touching pair `pr` (with its touch test's
+    /// `[x' L, y' L]`, `ab`): its forces, its history, its contact in `out` (and with
+    /// `APPLY` its force in `force`). A pair that lies outside the edge's element
+    /// (unsure until now) or is pulled apart loses its touch.
+    #[inline(always)]
+    fn apply<const APPLY: bool>(
+        &mut self,
+        pr: &mut Pair,
+        ab: [f64; 2],
+        inp: &StepInput,
+        out: &mut ChunkOut,
+        force: &mut [[f64; 2]],
+    ) {
+        if !settle(pr, inp, self.xp) {
+            return;
+        }
+        let p = self.node as usize;
         let g = &inp.geom[pr.edge as usize];
         let kin = &inp.kin[pr.edge as usize];
         // The frame (eq. 5) from the touch test's `x' L` and `y' L`.
-        let [a, b] = ab[k];
+        let [a, b] = ab;
         let inv = g.inv_length;
         let (c, s) = (g.e[0] * inv, g.e[1] * inv);
         let (along, normal) = (a * inv, g.normal_of(b));
@@ -676,9 +736,9 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
         let dcy = dup[1] - ((1.0 - w) * dui[1] + w * duj[1]);
         let du_s = c * dcx + s * dcy;
         let du_n = -s * dcx + c * dcy;
-        let law = &inp.laws[mat_p * inp.n_materials + g.material as usize];
+        let law = &inp.laws[self.mat_p * inp.n_materials + g.material as usize];
 
-        let (f_n, mut f_s) = if has_history(pr) {
+        let (f_n, mut f_s) = if pr.flags & (ACTIVE | HANDED) != 0 {
             (pr.f_n + law.k_n * du_n, pr.f_s + law.k_s * du_s)
         } else {
             (law.k_n * normal, 0.0)
@@ -689,21 +749,22 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
             pr.f_n = 0.0;
             pr.f_s = 0.0;
             out.broken += 1;
-            continue;
+            return;
         }
         // 7. Coulomb limit.
         let cohesion = if law.cohesion > 0.0 {
-            if trib.is_nan() {
+            if self.trib.is_nan() {
                 // Half the summed length of the node's exposed edges (as
                 // `Surface::tributary_length`), from the step's edge table.
-                trib = 0.0;
-                for e in inp.surface.node_edge_ids(cand) {
+                let mut trib = 0.0;
+                for e in inp.surface.node_edge_ids(self.cand) {
                     if e != crate::surface::NONE {
                         trib += 0.5 * inp.geom[e as usize].length;
                     }
                 }
+                self.trib = trib;
             }
-            law.cohesion * trib
+            law.cohesion * self.trib
         } else {
             0.0
         };
@@ -734,7 +795,7 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
         out.sliding += sliding as usize;
         out.max_penetration = out.max_penetration.max(normal);
         let ct = Contact {
-            node,
+            node: self.node,
             edge: pr.edge,
             ends: kin.ends,
             sliding,
@@ -861,9 +922,10 @@ const CONFLICT_CACHE: usize = 8;
 /// most [`CONFLICT_CACHE`] touching pairs: greedily, in priority order (history first,
 /// within [`SWITCH_DEPTH`], then least penetration, then edge order), a touching pair
 /// is kept unless it conflicts with one kept already. The same arithmetic and order as
-/// [`keep_one_face`], on a table of the touching pairs.
+/// [`keep_one_face`], on a table of the touching pairs. Returns the entries kept (bit
+/// `t`: entry `t`).
 #[inline(always)]
-fn keep_one_face_cached(run: &mut [Pair], table: &Touching, xp: [f64; 2], inp: &StepInput) {
+fn keep_one_face_cached(run: &mut [Pair], table: &Touching, xp: [f64; 2], inp: &StepInput) -> u32 {
     let tol = inp.vertex_tolerance;
     let Touching {
         n,
@@ -873,6 +935,7 @@ fn keep_one_face_cached(run: &mut [Pair], table: &Touching, xp: [f64; 2], inp: &
         ref edge,
     } = *table;
     let mut open = (1u32 << n) - 1;
+    let mut kept = 0;
     while open != 0 {
         // The best open pair (the first of equals in run order): `open` is not empty.
         let mut b = open.trailing_zeros() as usize;
@@ -890,6 +953,7 @@ fn keep_one_face_cached(run: &mut [Pair], table: &Touching, xp: [f64; 2], inp: &
         if !settle(&mut run[index[b] as usize], inp, xp) {
             continue;
         }
+        kept |= 1 << b;
         let mut rest = open;
         while rest != 0 {
             let t = rest.trailing_zeros() as usize;
@@ -901,6 +965,7 @@ fn keep_one_face_cached(run: &mut [Pair], table: &Touching, xp: [f64; 2], inp: &
             }
         }
     }
+    kept
 }
 
 /// Whether two pairs of one node may not both carry force (steps 2 and 4): their edges
