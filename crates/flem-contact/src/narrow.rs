@@ -516,7 +516,7 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
     // The touching pairs as steps 2 and 4 rank them, made here while their `y'` is at
     // hand (made again, below, only if the reflex gap or a handover changes them).
     let switch = SWITCH_DEPTH * inp.depth_limit;
-    let mut table = Touching::default();
+    let mut table = Touching::new();
     let mut outside = 0usize;
     // Pairs in contact that no longer touch: the donors of step 3.
     let mut lost = 0usize;
@@ -561,7 +561,7 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
             pr.flags |= f;
             touching += 1;
             lost -= active as usize;
-            table.push(k, pr.edge, g.normal_of(b), active, switch);
+            table.push(k, g, g.normal_of(b), active, switch);
         } else {
             // Beyond an end: within `depth_limit` of that vertex?
             let (o, out) = if a < 0.0 {
@@ -855,8 +855,7 @@ fn keep_one_face(run: &mut [Pair], ab: &[[f64; 2]], xp: [f64; 2], inp: &StepInpu
 
 /// The touching pairs of one node as steps 2 and 4 rank them: the first
 /// [`CONFLICT_CACHE`] in run order (`n` counts them all).
-#[derive(Default)]
-struct Touching {
+struct Touching<'a> {
     n: usize,
     /// Index in the run.
     index: [u32; CONFLICT_CACHE],
@@ -864,20 +863,45 @@ struct Touching {
     key: [f64; CONFLICT_CACHE],
     /// Bit `t`: pair `t` has history.
     history: u32,
-    /// The pair's edge, whose record the conflict rule reads.
-    edge: [u32; CONFLICT_CACHE],
+    /// The record of the pair's edge, which the conflict rule reads (held, not indexed
+    /// again: the touch test has it at hand).
+    geom: [&'a EdgeGeom; CONFLICT_CACHE],
 }
 
-impl Touching {
-    /// Adds touching pair `k` of edge `edge`, penetration `pen`, with history `h`.
+/// What the unused entries of a [`Touching`] refer to (never read).
+const NO_EDGE: EdgeGeom = EdgeGeom {
+    xi: [0.0; 2],
+    e: [0.0; 2],
+    length: 0.0,
+    inv_length: 0.0,
+    element: 0,
+    group_i: 0,
+    group_j: 0,
+    material: 0,
+};
+
+impl<'a> Touching<'a> {
+    /// No touching pair.
     #[inline(always)]
-    fn push(&mut self, k: usize, edge: u32, pen: f64, h: bool, switch: f64) {
+    fn new() -> Self {
+        Touching {
+            n: 0,
+            index: [0; CONFLICT_CACHE],
+            key: [0.0; CONFLICT_CACHE],
+            history: 0,
+            geom: [&NO_EDGE; CONFLICT_CACHE],
+        }
+    }
+
+    /// Adds touching pair `k` of edge record `g`, penetration `pen`, with history `h`.
+    #[inline(always)]
+    fn push(&mut self, k: usize, g: &'a EdgeGeom, pen: f64, h: bool, switch: f64) {
         let n = self.n;
         if n < CONFLICT_CACHE {
             self.index[n] = k as u32;
             self.key[n] = rank_key(pen, h, switch);
             self.history |= (h as u32) << n;
-            self.edge[n] = edge;
+            self.geom[n] = g;
         }
         self.n = n + 1;
     }
@@ -885,12 +909,13 @@ impl Touching {
     /// The table of the touching pairs of `run` as they are now (after the reflex gap or
     /// a handover changed them).
     #[inline(never)]
-    fn of(run: &[Pair], ab: &[[f64; 2]], inp: &StepInput, switch: f64) -> Self {
-        let mut t = Touching::default();
+    fn of(run: &[Pair], ab: &[[f64; 2]], inp: &StepInput<'a>, switch: f64) -> Self {
+        let mut t = Touching::new();
         for (k, pr) in run.iter().enumerate() {
             if pr.flags & TOUCH != 0 {
                 let h = pr.flags & (ACTIVE | HANDED) != 0;
-                t.push(k, pr.edge, penetration(pr, ab[k], inp), h, switch);
+                let g = &inp.geom[pr.edge as usize];
+                t.push(k, g, penetration(pr, ab[k], inp), h, switch);
             }
         }
         t
@@ -932,7 +957,7 @@ fn keep_one_face_cached(run: &mut [Pair], table: &Touching, xp: [f64; 2], inp: &
         ref index,
         ref key,
         history,
-        ref edge,
+        ref geom,
     } = *table;
     let mut open = (1u32 << n) - 1;
     let mut kept = 0;
@@ -958,8 +983,7 @@ fn keep_one_face_cached(run: &mut [Pair], table: &Touching, xp: [f64; 2], inp: &
         while rest != 0 {
             let t = rest.trailing_zeros() as usize;
             rest &= rest - 1;
-            let (gb, gt) = (&inp.geom[edge[b] as usize], &inp.geom[edge[t] as usize]);
-            if edges_conflict(gb, gt, tol) {
+            if edges_conflict(geom[b], geom[t], tol) {
                 open &= !(1 << t);
                 run[index[t] as usize].flags &= !(TOUCH | UNSURE);
             }
