@@ -512,7 +512,6 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
     // no division): `a = x' L`, `b = y' L`, `l2 = L^2`; most candidate pairs do not touch.
     let depth2 = inp.depth_limit * inp.depth_limit;
     let xp = inp.x[node as usize];
-    let mut touching = 0usize;
     // The touching pairs as steps 2 and 4 rank them, made here while their `y'` is at
     // hand (made again, below, only if the reflex gap or a handover changes them).
     let switch = SWITCH_DEPTH * inp.depth_limit;
@@ -559,7 +558,6 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
                 f = TOUCH;
             }
             pr.flags |= f;
-            touching += 1;
             lost -= active as usize;
             table.push(k, g, g.normal_of(b), active, switch);
         } else {
@@ -575,6 +573,8 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
             }
         }
     }
+    // The table counts all the touching pairs (it holds the first few).
+    let mut touching = table.n;
     // The table no longer matches the touching pairs (or their history).
     let mut stale = false;
     if outside > 1 {
