@@ -38,6 +38,11 @@ const CHUNK_PAIRS: usize = 1024;
 /// displacement increments of the edges' nodes gained nothing more.
 const PREFETCH_AHEAD: usize = 12;
 
+/// Chunks per thread in one wave of the parallel narrow phase (the scatter of a wave runs
+/// beside the making of the next): enough that the threads share each wave evenly, few
+/// enough that the last wave's scatter, which runs alone, is short.
+const WAVE_CHUNKS_PER_THREAD: usize = 32;
+
 /// The scatter prefetches the force entries of the edge nodes of the contact this many
 /// ahead.
 const SCATTER_AHEAD: usize = 8;
@@ -364,10 +369,24 @@ impl ContactSystem {
         };
         let chunks = &mut self.chunks[..self.n_chunks];
         if parallel && self.n_pairs >= PAR_MIN_PAIRS {
-            chunks
-                .par_iter_mut()
-                .for_each(|ch| narrow_chunk::<false>(ch, &inp, &mut []));
-            scatter(chunks, force);
+            // In waves of consecutive chunks: the scatter of one wave (sequential, in
+            // chunk order, so the sums are the same for any number of threads) runs on
+            // one thread while the others make the next wave, instead of after the last.
+            let wave = WAVE_CHUNKS_PER_THREAD * rayon::current_num_threads();
+            let (mut made, mut rest) = (&mut [][..], &mut chunks[..]);
+            while !made.is_empty() || !rest.is_empty() {
+                let w = wave.min(rest.len());
+                let (now, later) = std::mem::take(&mut rest).split_at_mut(w);
+                let last = std::mem::take(&mut made);
+                rayon::join(
+                    || scatter(last, force),
+                    || {
+                        now.par_iter_mut()
+                            .for_each(|ch| narrow_chunk::<false>(ch, &inp, &mut []))
+                    },
+                );
+                (made, rest) = (now, later);
+            }
         } else {
             // One thread: each contact's force is added as it is made, in the order the
             // scatter adds them (chunk by chunk, pair by pair), so the sums are the same

@@ -438,7 +438,9 @@ fn compressed_grid(nx: usize, ny: usize) -> Mesh {
 
 #[test]
 fn results_are_bitwise_identical_for_any_thread_count() {
-    let mut mesh = compressed_grid(48, 48);
+    // 64 x 64: about 100 chunks of pairs, so that the parallel narrow phase runs in
+    // more than one wave (of scatter beside narrow phase) on two threads as well.
+    let mut mesh = compressed_grid(64, 64);
     let n = mesh.n();
     let run = |threads: usize, parallel: bool, mesh: &mut Mesh| {
         let mut c =
