@@ -620,7 +620,7 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
             }
         }
     }
-    let law = NodeLaw {
+    let mut law = NodeLaw {
         node,
         xp,
         mat_p: inp.surface.node_material(cand) as usize,
@@ -656,7 +656,6 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
             (1u32 << table.n) - 1
         };
         // 5-8. Force law, for the pairs kept only (in run order: the table is).
-        let mut law = law;
         let mut rest = kept;
         while rest != 0 {
             let k = table.index[rest.trailing_zeros() as usize] as usize;
@@ -671,7 +670,6 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
         }
     } else {
         keep_one_face(run, ab, xp, inp);
-        let mut law = law;
         for k in 0..run.len() {
             if run[k].flags & TOUCH != 0 {
                 law.apply::<APPLY>(&mut run[k], ab[k], inp, out, force);

@@ -40,7 +40,12 @@ const PREFETCH_AHEAD: usize = 12;
 
 /// Chunks per thread in one wave of the parallel narrow phase (the scatter of a wave runs
 /// beside the making of the next): enough that the threads share each wave evenly, few
-/// enough that the last wave's scatter, which runs alone, is short.
+/// enough that the last wave's scatter, which runs alone, is short. The waves change no
+/// sum (the scatter takes the chunks in order whatever their waves), so the size may
+/// follow the number of threads. Measured on two threads, 1e5 edges, alternated runs (very
+/// noisy): 32 the fastest of 2, 8, 32 and 64 by the least run of each in two sets of
+/// three, and 8-16% faster than one scatter after the whole narrow phase by the same
+/// measure.
 const WAVE_CHUNKS_PER_THREAD: usize = 32;
 
 /// The scatter prefetches the force entries of the edge nodes of the contact this many
@@ -591,8 +596,8 @@ fn narrow_chunk<const APPLY: bool>(ch: &mut Chunk, inp: &StepInput, force: &mut 
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: `narrow_chunk_avx2` needs nothing but a processor with AVX2 and the bit
-        // instructions it is built with, which `has_avx2` has just detected. The `unsafe` is for the measured gain given at
-        // `narrow_chunk_avx2`.
+        // instructions it is built with, which `has_avx2` has just detected. The `unsafe`
+        // is for the measured gain given at `narrow_chunk_avx2`.
         #[allow(unsafe_code)]
         unsafe {
             narrow_chunk_avx2::<APPLY>(ch, inp, force)
