@@ -221,40 +221,49 @@ pub(crate) struct NodeArrays<'a> {
     pub x: &'a [[f64; 2]],
     pub du: &'a [[f64; 2]],
     pub mass: &'a [f64],
-    pub group: &'a [u32],
 }
 
-/// Fills `geom` and `kin` (one entry each per exposed edge) from the per-node arrays `n`;
-/// `material` is the surface's material per edge.
-pub(crate) fn edge_geometry(
+/// Fills the parts of `geom` and `kin` (one entry each per exposed edge) that stay from
+/// one topology to the next: each edge's element, material (`material`, per edge), end
+/// junctions (`group`, per element node) and end nodes. Made when the surface is, so that
+/// the step writes only what moves ([`edge_geometry`]).
+pub(crate) fn edge_statics(
     edges: &[Edge],
     material: &[u32],
+    group: &[u32],
+    geom: &mut [EdgeGeom],
+    kin: &mut [EdgeKin],
+) {
+    for (((g, k), e), &m) in geom.iter_mut().zip(kin.iter_mut()).zip(edges).zip(material) {
+        g.element = e.element;
+        g.group_i = group[e.i as usize];
+        g.group_j = group[e.j as usize];
+        g.material = m;
+        k.ends = [e.i, e.j];
+    }
+}
+
+/// Fills the moving parts of `geom` and `kin` (one entry each per exposed edge, their
+/// other parts made by [`edge_statics`]) from the per-node arrays `n`.
+pub(crate) fn edge_geometry(
+    edges: &[Edge],
     n: &NodeArrays,
     geom: &mut [EdgeGeom],
     kin: &mut [EdgeKin],
 ) {
-    let (x, group) = (n.x, n.group);
-    for (((g, k), e), &m) in geom.iter_mut().zip(kin.iter_mut()).zip(edges).zip(material) {
+    let x = n.x;
+    for ((g, k), e) in geom.iter_mut().zip(kin.iter_mut()).zip(edges) {
         let (i, j) = (e.i as usize, e.j as usize);
-        *k = EdgeKin {
-            du: [n.du[i], n.du[j]],
-            mass: [n.mass[i], n.mass[j]],
-            ends: [e.i, e.j],
-        };
-        let (xi, xj) = (x[e.i as usize], x[e.j as usize]);
+        k.du = [n.du[i], n.du[j]];
+        k.mass = [n.mass[i], n.mass[j]];
+        let (xi, xj) = (x[i], x[j]);
         let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
         // `sqrt` of the sum of squares, as `Surface::tributary_length` forms it.
         let len = (ex * ex + ey * ey).sqrt();
-        *g = EdgeGeom {
-            xi,
-            e: [ex, ey],
-            length: len,
-            inv_length: 1.0 / len,
-            element: e.element,
-            group_i: group[e.i as usize],
-            group_j: group[e.j as usize],
-            material: m,
-        };
+        g.xi = xi;
+        g.e = [ex, ey];
+        g.length = len;
+        g.inv_length = 1.0 / len;
     }
 }
 

@@ -7,8 +7,8 @@ use rayon::prelude::*;
 
 use crate::history::{self, HistoryEntry};
 use crate::narrow::{
-    apply_contact, edge_geometry, update_node_pairs, ChunkOut, EdgeGeom, EdgeKin, NodeArrays,
-    NodeOfRun, Pair, StepInput,
+    apply_contact, edge_geometry, edge_statics, update_node_pairs, ChunkOut, EdgeGeom, EdgeKin,
+    NodeArrays, NodeOfRun, Pair, StepInput,
 };
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
@@ -288,6 +288,12 @@ impl ContactSystem {
         // The last step's contacts stay readable over the new topology.
         let _ = self.contacts();
         self.surface = surface;
+        let (edges, materials) = (self.surface.edges(), self.surface.edge_materials());
+        self.geom.clear();
+        self.geom.resize(edges.len(), EdgeGeom::default());
+        self.kin.clear();
+        self.kin.resize(edges.len(), EdgeKin::default());
+        edge_statics(edges, materials, group, &mut self.geom, &mut self.kin);
         self.n_chunks = 0;
         self.n_pairs = 0;
         self.broad.build(&self.surface, x);
@@ -341,20 +347,19 @@ impl ContactSystem {
             self.refresh_pairs(group);
         }
 
+        // The tables' other parts were made with the surface (`group` is the one given
+        // to `update_topology`).
         let edges = self.surface.edges();
-        let materials = self.surface.edge_materials();
-        self.geom.resize(edges.len(), EdgeGeom::default());
-        self.kin.resize(edges.len(), EdgeKin::default());
-        let nodes = NodeArrays { x, du, mass, group };
+        debug_assert!(self.geom.len() == edges.len() && self.kin.len() == edges.len());
+        let nodes = NodeArrays { x, du, mass };
         if parallel && edges.len() >= PAR_MIN_EDGES {
             self.geom
                 .par_chunks_mut(GEOM_CHUNK)
                 .zip(self.kin.par_chunks_mut(GEOM_CHUNK))
                 .zip(edges.par_chunks(GEOM_CHUNK))
-                .zip(materials.par_chunks(GEOM_CHUNK))
-                .for_each(|(((g, k), e), m)| edge_geometry(e, m, &nodes, g, k));
+                .for_each(|((g, k), e)| edge_geometry(e, &nodes, g, k));
         } else {
-            edge_geometry(edges, materials, &nodes, &mut self.geom, &mut self.kin);
+            edge_geometry(edges, &nodes, &mut self.geom, &mut self.kin);
         }
 
         let inp = StepInput {
