@@ -7,7 +7,9 @@
 //!   case, `mohr_coulomb_sheared_99856/element_pass/Seq` there), four passes a batch.
 //! - Contact stage: `ContactSystem::compute` (edge tables, drift check, narrow phase,
 //!   scatter; no refresh) of the contact bench's grid of 158 x 158 separated quads
-//!   (99856 exposed edges, four per element), ten steps a batch.
+//!   (99856 exposed edges, four per element), ten steps a batch, twice: as most steps of
+//!   a run make it, keeping no contacts (no frame due: `set_keep_records(false)`), and as
+//!   a frame's step makes it, keeping them (their records are not made).
 //!
 //! Each batch is timed per element; the two alternate, so that both see the same
 //! machine (a shared machine drifts by tens of percent between runs) and each finds the
@@ -65,25 +67,31 @@ fn main() {
         .unwrap();
     let contact_elements = g.elements.len();
 
-    let (mut element, mut contacts) = (Vec::new(), Vec::new());
+    // Per batch: the element pass, and the contact stage keeping no contacts and keeping
+    // them.
+    let (mut element, mut contacts, mut kept) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..batches {
         let t = Instant::now();
         for _ in 0..ELEMENT_PASSES {
             seq.update_elements(&model, &mut state, dt).unwrap();
         }
         element.push(per_element(t, ELEMENT_PASSES * n_elements));
-        let t = Instant::now();
-        for _ in 0..CONTACT_STEPS {
-            let stats = contact
-                .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
-                .unwrap();
-            assert!(!stats.refreshed, "the grid is at rest: no refresh");
-            black_box(stats);
+        for (keep, times) in [(false, &mut contacts), (true, &mut kept)] {
+            contact.set_keep_records(keep);
+            let t = Instant::now();
+            for _ in 0..CONTACT_STEPS {
+                let stats = contact
+                    .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
+                    .unwrap();
+                assert!(!stats.refreshed, "the grid is at rest: no refresh");
+                black_box(stats);
+            }
+            times.push(per_element(t, CONTACT_STEPS * contact_elements));
         }
-        contacts.push(per_element(t, CONTACT_STEPS * contact_elements));
     }
-    let ratio: Vec<f64> = contacts.iter().zip(&element).map(|(c, e)| c / e).collect();
-    let (e, c, r) = (summary(element), summary(contacts), summary(ratio));
+    let ratio = |c: &[f64]| -> Vec<f64> { c.iter().zip(&element).map(|(c, e)| c / e).collect() };
+    let (r, rk) = (summary(ratio(&contacts)), summary(ratio(&kept)));
+    let (e, c, k) = (summary(element), summary(contacts), summary(kept));
     println!(
         "{n_elements} Mohr-Coulomb elements, every sub-triangle yielding; {} exposed edges \
          ({contact_elements} separated elements, {} candidate pairs, {} contacts); one \
@@ -96,17 +104,22 @@ fn main() {
         "element pass:  least {:.0} ns per element, median {:.0}",
         e.0, e.1
     );
-    println!(
-        "contact stage: least {:.0} ns per element, median {:.0}",
-        c.0, c.1
-    );
-    println!(
-        "contact / element pass: {:.2} by the least batches, {:.2} by the medians, \
-         median of the batch ratios {:.2}",
-        c.0 / e.0,
-        c.1 / e.1,
-        r.1
-    );
+    for (what, c, r) in [
+        ("a step without a frame (no contacts kept)", c, r),
+        ("a frame's step (contacts kept)", k, rk),
+    ] {
+        println!(
+            "contact stage, {what}: least {:.0} ns per element, median {:.0}",
+            c.0, c.1
+        );
+        println!(
+            "  contact / element pass: {:.2} by the least batches, {:.2} by the medians, \
+             median of the batch ratios {:.2}",
+            c.0 / e.0,
+            c.1 / e.1,
+            r.1
+        );
+    }
 }
 
 /// Nanoseconds per element since `t` for `n` element-steps.

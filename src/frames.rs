@@ -121,6 +121,14 @@ impl FrameWriter {
         count <= CONTACTS_ALWAYS_KEPT || self.due(state)
     }
 
+    /// Before a step to `step` at `time`: whether [`wants_contacts`](Self::wants_contacts)
+    /// may say yes after it (`last_count`, the contacts of the step before, stands for the
+    /// step's own; where it is above [`CONTACTS_ALWAYS_KEPT`] and the step's falls to it, that
+    /// step's contacts are missed, as they would be one step later).
+    pub fn may_want_contacts(&self, step: u64, time: f64, last_count: usize) -> bool {
+        last_count <= CONTACTS_ALWAYS_KEPT || self.due_at(step, time)
+    }
+
     /// Keeps the contacts of the current state for a frame of this step (a copy; the
     /// columns are made only when the frame is written).
     pub fn offer_contacts(&mut self, state: &State, records: &[flem_contact::ContactRecord]) {
@@ -131,9 +139,14 @@ impl FrameWriter {
 
     /// Whether the regular interval asks for a frame now.
     pub fn due(&self, state: &State) -> bool {
+        self.due_at(state.step, state.time)
+    }
+
+    /// Whether the regular interval asks for a frame at step `step`, time `time`.
+    fn due_at(&self, step: u64, time: f64) -> bool {
         match self.interval {
-            OutputInterval::Steps(n) => state.step.is_multiple_of(n),
-            OutputInterval::Time(_) => state.time >= self.next_time,
+            OutputInterval::Steps(n) => step.is_multiple_of(n),
+            OutputInterval::Time(_) => time >= self.next_time,
         }
     }
 

@@ -896,6 +896,10 @@ impl StageObserver for RunObserver {
         self.frames.wants_contacts(state, count)
     }
 
+    fn may_want_contacts(&self, step: u64, time: f64, last_count: usize) -> bool {
+        self.frames.may_want_contacts(step, time, last_count)
+    }
+
     fn contacts(
         &mut self,
         _model: &Model,

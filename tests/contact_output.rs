@@ -6,6 +6,10 @@
 use std::path::Path;
 use std::process::Command;
 
+mod common;
+use flem::core::stage::{run_stage, Control, ObserverResult, StageObserver, StepInfo};
+use flem::core::{Model, Par, Solver, State};
+
 const SCENARIO: &str = r#"
 gravity = [0.0, -9.81]
 
@@ -103,4 +107,91 @@ fn frames_hold_the_contact_table_and_forces() {
     // The XDMF lists the contact force for ParaView.
     let xdmf = std::fs::read_to_string(dir.join("block.xdmf")).unwrap();
     assert!(xdmf.contains("contact_force"), "{xdmf}");
+}
+
+/// Asks for the contacts after every step, but says before a step that it may want
+/// them only at the steps that are multiples of `every`.
+struct Picky {
+    every: u64,
+    /// (step, records) of every offer.
+    offered: Vec<(u64, usize)>,
+    /// (step, contacts) of every step.
+    counts: Vec<(u64, usize)>,
+}
+
+impl StageObserver for Picky {
+    fn step_done(&mut self, _: &Model, state: &State, info: &StepInfo) -> ObserverResult<Control> {
+        self.counts.push((state.step, info.contacts));
+        Ok(Control::Continue)
+    }
+    fn wants_contacts(&self, _: &State, _: usize) -> bool {
+        true
+    }
+    fn may_want_contacts(&self, step: u64, _: f64, _: usize) -> bool {
+        step.is_multiple_of(self.every)
+    }
+    fn contacts(
+        &mut self,
+        _: &Model,
+        state: &State,
+        records: &[flem::contact::ContactRecord],
+    ) -> ObserverResult<()> {
+        self.offered.push((state.step, records.len()));
+        Ok(())
+    }
+}
+
+/// Runs the block on its base for 300 steps with a `Picky` observer; returns it and the
+/// state's bits.
+fn settle_picky(every: u64) -> (Picky, Vec<u64>) {
+    let text = SCENARIO
+        .replace("tolerance = 1e-8", "tolerance = 1e-300")
+        .replace("max_steps = 200000", "max_steps = 300");
+    let (_, _, mut built) = common::build(&text);
+    let mut solver = Solver::new(&built.model, Par::Seq);
+    let mut picky = Picky {
+        every,
+        offered: Vec::new(),
+        counts: Vec::new(),
+    };
+    let plan = built.stages[0].clone();
+    run_stage(
+        0,
+        &plan,
+        &mut built.model,
+        &mut built.state,
+        &mut solver,
+        &mut picky,
+        None,
+    )
+    .unwrap();
+    let bits = common::state_bits(&built.model, &built.state);
+    (picky, bits)
+}
+
+#[test]
+fn steps_whose_contacts_nobody_expects_keep_none_and_change_nothing() {
+    let (all, bits_all) = settle_picky(1);
+    let (some, bits_some) = settle_picky(7);
+    assert_eq!(all.counts.len(), 300);
+    assert_eq!(all.counts, some.counts, "the contact counts of every step");
+    // The block starts a gap above its base and lands on it.
+    let touching = all.counts.iter().filter(|c| c.1 > 0).count();
+    assert!(touching > 100, "{touching} of 300 steps in contact");
+    assert!(bits_all == bits_some, "the runs differ");
+    // Offered at the stage's start (step 0) and after every step, or only at the steps
+    // the observer expected, each with all of that step's contacts.
+    assert_eq!(all.offered[0].0, 0);
+    let count_at = |step: u64| all.counts.iter().find(|c| c.0 == step).map_or(0, |c| c.1);
+    let offers = |every: u64| {
+        let mut v = vec![all.offered[0]];
+        v.extend(
+            (1..=300u64)
+                .filter(|s| s % every == 0)
+                .map(|s| (s, count_at(s))),
+        );
+        v
+    };
+    assert_eq!(all.offered, offers(1));
+    assert_eq!(some.offered, offers(7));
 }

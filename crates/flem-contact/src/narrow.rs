@@ -335,7 +335,10 @@ impl Contact {
 /// counters.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct ChunkOut {
+    /// The contacts, where they are kept (see [`update_node_pairs`]'s `KEEP`).
     pub contacts: Vec<Contact>,
+    /// Contacts made (kept in `contacts` or not).
+    pub n_contacts: usize,
     pub broken: usize,
     pub handovers: usize,
     /// Contacts at the Coulomb limit.
@@ -348,6 +351,7 @@ impl ChunkOut {
     /// Empties it for the next step (keeping the memory of the contacts).
     pub fn clear(&mut self) {
         self.contacts.clear();
+        self.n_contacts = 0;
         self.broken = 0;
         self.handovers = 0;
         self.sliding = 0;
@@ -504,10 +508,12 @@ pub(crate) struct NodeOfRun {
 /// node `node`, in edge order; `ab`: scratch, at least one entry per pair, for the touch
 /// test's `[x' L, y' L]`). Writes only into `run`, `ab` and `out`, and with `APPLY` adds
 /// each contact's force into `force` as it is made ([`apply_contact`]; without, `force`
-/// is not touched and may be empty). Inlined into each build of the narrow phase's loop
-/// (see `system::narrow_chunk_avx2`), with the helpers of its common path.
+/// is not touched and may be empty). With `KEEP` the contacts are kept in `out` (for the
+/// scatter, which needs them without `APPLY`, and for the records); without, only counted.
+/// Inlined into each build of the narrow phase's loop (see `system::narrow_chunk_avx2`),
+/// with the helpers of its common path.
 #[inline(always)]
-pub(crate) fn update_node_pairs<const APPLY: bool>(
+pub(crate) fn update_node_pairs<const APPLY: bool, const KEEP: bool>(
     run: &mut [Pair],
     ab: &mut [[f64; 2]],
     node: NodeOfRun,
@@ -515,6 +521,8 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
     out: &mut ChunkOut,
     force: &mut [[f64; 2]],
 ) {
+    // Without `APPLY` the forces are scattered from the kept contacts.
+    const { assert!(APPLY || KEEP) };
     let NodeOfRun { node, cand } = node;
     let tol = inp.vertex_tolerance;
     // 1. Touch test; clear the last step's transient flags. Unnormalised (no square root,
@@ -669,7 +677,7 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
         while rest != 0 {
             let k = table.index[rest.trailing_zeros() as usize] as usize;
             rest &= rest - 1;
-            law.apply::<APPLY>(&mut run[k], ab[k], inp, out, force);
+            law.apply::<APPLY, KEEP>(&mut run[k], ab[k], inp, out, force);
         }
         // Pairs not in contact now keep no history: only pairs that had one need
         // clearing (the others hold none), those that lost their touch (`lost`) or their
@@ -681,7 +689,7 @@ pub(crate) fn update_node_pairs<const APPLY: bool>(
         keep_one_face(run, ab, xp, inp);
         for k in 0..run.len() {
             if run[k].flags & TOUCH != 0 {
-                law.apply::<APPLY>(&mut run[k], ab[k], inp, out, force);
+                law.apply::<APPLY, KEEP>(&mut run[k], ab[k], inp, out, force);
             }
         }
         clear_history_of_the_untouched(run);
@@ -715,10 +723,10 @@ struct NodeLaw {
 impl NodeLaw {
     /// Steps 5-8 of the module doc for touching pair `pr` (with its touch test's
     /// `[x' L, y' L]`, `ab`): its forces, its history, its contact in `out` (and with
-    /// `APPLY` its force in `force`). A pair that lies outside the edge's element
-    /// (unsure until now) or is pulled apart loses its touch.
+    /// `APPLY` its force in `force`; with `KEEP` the contact itself). A pair that lies
+    /// outside the edge's element (unsure until now) or is pulled apart loses its touch.
     #[inline(always)]
-    fn apply<const APPLY: bool>(
+    fn apply<const APPLY: bool, const KEEP: bool>(
         &mut self,
         pr: &mut Pair,
         ab: [f64; 2],
@@ -813,10 +821,13 @@ impl NodeLaw {
             normal_force: f_applied,
             shear_force: f_s,
         };
+        out.n_contacts += 1;
         if APPLY {
             apply_contact(force, &ct);
         }
-        out.contacts.push(ct);
+        if KEEP {
+            out.contacts.push(ct);
+        }
     }
 }
 

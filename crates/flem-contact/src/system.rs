@@ -205,6 +205,11 @@ pub struct ContactSystem {
     /// The memory of the last step's `records`, kept for the next.
     spare: Mutex<Vec<ContactRecord>>,
     n_contacts: usize,
+    /// Whether the next [`compute`](Self::compute) is to keep its contacts for
+    /// [`contacts`](Self::contacts) (see [`set_keep_records`](Self::set_keep_records)).
+    keep_records: bool,
+    /// Whether the last step's contacts were kept (they can be made into records).
+    records_kept: bool,
 }
 
 impl ContactSystem {
@@ -242,6 +247,8 @@ impl ContactSystem {
             records: OnceLock::new(),
             spare: Mutex::new(Vec::new()),
             n_contacts: 0,
+            keep_records: true,
+            records_kept: true,
         }
     }
 
@@ -286,7 +293,7 @@ impl ContactSystem {
             self.pending_set = true;
         }
         // The last step's contacts stay readable over the new topology.
-        let _ = self.contacts();
+        let _ = self.try_contacts();
         self.surface = surface;
         let (edges, materials) = (self.surface.edges(), self.surface.edge_materials());
         self.geom.clear();
@@ -337,7 +344,9 @@ impl ContactSystem {
         }
         self.n_contacts = 0;
         let half = 0.5 * self.config.margin();
-        let parallel = self.config.parallel;
+        // A pool of one thread takes the one-thread path (the same results, bit for bit):
+        // the waves' separate scatter would only cost it a second pass over the contacts.
+        let parallel = self.config.parallel && rayon::current_num_threads() > 1;
         let drifted = self.broad.max_drift_sq(&self.surface, x, parallel) > half * half;
         let refreshed = drifted || self.pairs_stale;
         if drifted {
@@ -378,7 +387,8 @@ impl ContactSystem {
             vertex_tolerance: self.config.vertex_tolerance(),
         };
         let chunks = &mut self.chunks[..self.n_chunks];
-        if parallel && self.n_pairs >= PAR_MIN_PAIRS {
+        let waves = parallel && self.n_pairs >= PAR_MIN_PAIRS;
+        if waves {
             // In waves of consecutive chunks: the scatter of one wave (sequential, in
             // chunk order, so the sums are the same for any number of threads) runs on
             // one thread while the others make the next wave, instead of after the last.
@@ -392,7 +402,7 @@ impl ContactSystem {
                     || scatter(last, force),
                     || {
                         now.par_iter_mut()
-                            .for_each(|ch| narrow_chunk::<false>(ch, &inp, &mut []))
+                            .for_each(|ch| narrow_chunk::<false, true>(ch, &inp, &mut []))
                     },
                 );
                 (made, rest) = (now, later);
@@ -400,9 +410,16 @@ impl ContactSystem {
         } else {
             // One thread: each contact's force is added as it is made, in the order the
             // scatter adds them (chunk by chunk, pair by pair), so the sums are the same
-            // bit for bit; the contacts are not read a second time.
-            for ch in chunks.iter_mut() {
-                narrow_chunk::<true>(ch, &inp, force);
+            // bit for bit; the contacts are not read a second time, and are kept only
+            // if the records are asked for.
+            if self.keep_records {
+                for ch in chunks.iter_mut() {
+                    narrow_chunk::<true, true>(ch, &inp, force);
+                }
+            } else {
+                for ch in chunks.iter_mut() {
+                    narrow_chunk::<true, false>(ch, &inp, force);
+                }
             }
         }
 
@@ -413,6 +430,8 @@ impl ContactSystem {
         };
         tally(chunks, &mut stats);
         self.n_contacts = stats.contacts;
+        // The waves keep the contacts for their scatter in any case.
+        self.records_kept = waves || self.keep_records;
         Ok(stats)
     }
 
@@ -509,11 +528,41 @@ impl ContactSystem {
         self.pairs_stale = false;
     }
 
-    /// The contacts of the last [`compute`](Self::compute), in (node, edge) order.
+    /// Whether the next [`compute`](Self::compute) calls keep their contacts, so that
+    /// [`contacts`](Self::contacts) can make their records (default: yes). A driver that
+    /// knows no one will read a step's contacts (no output frame is due) says no before
+    /// it: on one thread the narrow phase then only counts them instead of storing each
+    /// (72 bytes), about 6% of its time in a fully separated mesh. The forces, the
+    /// history and the counters are the same either way; on several threads the contacts
+    /// are kept regardless (their forces are scattered from them).
+    pub fn set_keep_records(&mut self, keep: bool) {
+        self.keep_records = keep;
+    }
+
+    /// The contacts of the last [`compute`](Self::compute), in (node, edge) order, or
+    /// `None` where that step did not keep them ([`set_keep_records`](Self::set_keep_records)).
     ///
     /// Made from the narrow phase's output on the first call after a step (so a step that
     /// nobody asks about pays nothing for them).
+    pub fn try_contacts(&self) -> Option<&[ContactRecord]> {
+        self.records_kept.then(|| self.records())
+    }
+
+    /// The contacts of the last [`compute`](Self::compute), in (node, edge) order (see
+    /// [`try_contacts`](Self::try_contacts)).
+    ///
+    /// # Panics
+    /// Where the last step did not keep its contacts: call `set_keep_records(true)`
+    /// before the step whose contacts are wanted.
     pub fn contacts(&self) -> &[ContactRecord] {
+        self.try_contacts().expect(
+            "the last contact step did not keep its contacts: call \
+             `set_keep_records(true)` before the step whose contacts are wanted",
+        )
+    }
+
+    /// The records of the last step's kept contacts (made on first call).
+    fn records(&self) -> &[ContactRecord] {
         self.records.get_or_init(|| {
             let mut v = std::mem::take(&mut *self.spare.lock().unwrap_or_else(|e| e.into_inner()));
             v.clear();
@@ -597,7 +646,11 @@ impl ContactSystem {
 
 /// The narrow phase of one chunk, node by node, into its output: [`narrow_chunk_avx2`]
 /// where the processor has AVX2, else the build for the target's baseline.
-fn narrow_chunk<const APPLY: bool>(ch: &mut Chunk, inp: &StepInput, force: &mut [[f64; 2]]) {
+fn narrow_chunk<const APPLY: bool, const KEEP: bool>(
+    ch: &mut Chunk,
+    inp: &StepInput,
+    force: &mut [[f64; 2]],
+) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
         // SAFETY: `narrow_chunk_avx2` needs nothing but a processor with AVX2 and the bit
@@ -605,11 +658,11 @@ fn narrow_chunk<const APPLY: bool>(ch: &mut Chunk, inp: &StepInput, force: &mut 
         // is for the measured gain given at `narrow_chunk_avx2`.
         #[allow(unsafe_code)]
         unsafe {
-            narrow_chunk_avx2::<APPLY>(ch, inp, force)
+            narrow_chunk_avx2::<APPLY, KEEP>(ch, inp, force)
         };
         return;
     }
-    narrow_chunk_body::<APPLY>(ch, inp, force);
+    narrow_chunk_body::<APPLY, KEEP>(ch, inp, force);
 }
 
 /// Whether this processor has AVX2 and the bit instructions (BMI1, BMI2, LZCNT, POPCNT)
@@ -650,13 +703,21 @@ fn has_avx2() -> bool {
 /// forces are the same bit for bit with either build (tested), on any x86_64 processor.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
-fn narrow_chunk_avx2<const APPLY: bool>(ch: &mut Chunk, inp: &StepInput, force: &mut [[f64; 2]]) {
-    narrow_chunk_body::<APPLY>(ch, inp, force);
+fn narrow_chunk_avx2<const APPLY: bool, const KEEP: bool>(
+    ch: &mut Chunk,
+    inp: &StepInput,
+    force: &mut [[f64; 2]],
+) {
+    narrow_chunk_body::<APPLY, KEEP>(ch, inp, force);
 }
 
 /// The narrow phase of one chunk (inlined into each build of it).
 #[inline(always)]
-fn narrow_chunk_body<const APPLY: bool>(ch: &mut Chunk, inp: &StepInput, force: &mut [[f64; 2]]) {
+fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
+    ch: &mut Chunk,
+    inp: &StepInput,
+    force: &mut [[f64; 2]],
+) {
     ch.out.clear();
     let (geom, kin) = (inp.geom, inp.kin);
     let pairs = &mut ch.pairs[..];
@@ -672,7 +733,7 @@ fn narrow_chunk_body<const APPLY: bool>(ch: &mut Chunk, inp: &StepInput, force: 
         }
         ahead = to;
         let ab = &mut ch.scratch[..run.len()];
-        update_node_pairs::<APPLY>(&mut pairs[run], ab, node, inp, &mut ch.out, force);
+        update_node_pairs::<APPLY, KEEP>(&mut pairs[run], ab, node, inp, &mut ch.out, force);
     }
 }
 
@@ -719,7 +780,7 @@ fn tally(chunks: &[Chunk], stats: &mut ContactStats) {
         stats.handovers += o.handovers;
         stats.sliding += o.sliding;
         stats.max_penetration = stats.max_penetration.max(o.max_penetration);
-        stats.contacts += o.contacts.len();
+        stats.contacts += o.n_contacts;
     }
 }
 
@@ -760,6 +821,20 @@ mod tests {
 
     /// Runs the grid sheared and shaken for `steps` steps; returns every step's forces.
     fn run(eager: bool, side: usize, steps: usize) -> Vec<Vec<[f64; 2]>> {
+        run_keeping(eager, side, steps, |_| true).forces
+    }
+
+    /// What [`run_keeping`] saw: per step the forces, the counters and the number of
+    /// contact records (`None` where none were kept); the history at the end.
+    struct Seen {
+        forces: Vec<Vec<[f64; 2]>>,
+        stats: Vec<ContactStats>,
+        records: Vec<Option<usize>>,
+        history: Vec<HistoryEntry>,
+    }
+
+    /// [`run`], keeping the contact records at the steps `keep` says.
+    fn run_keeping(eager: bool, side: usize, steps: usize, keep: impl Fn(usize) -> bool) -> Seen {
         let (elements, material, group, mut x) = shaken_grid(side);
         let p = |cohesion: f64, zeta: f64| ContactParams {
             normal_stiffness: 1.614e6,
@@ -777,7 +852,12 @@ mod tests {
         let n = x.len();
         let mass: Vec<f64> = (0..n).map(|k| 0.2 + 0.01 * (k % 7) as f64).collect();
         let mut du = vec![[0.0; 2]; n];
-        let mut out = Vec::with_capacity(steps);
+        let mut seen = Seen {
+            forces: Vec::with_capacity(steps),
+            stats: Vec::with_capacity(steps),
+            records: Vec::with_capacity(steps),
+            history: Vec::new(),
+        };
         EAGER.set(eager);
         for s in 0..steps {
             let t = s as f64 * 1e-3;
@@ -792,12 +872,69 @@ mod tests {
                 x[k] = [px + du[k][0], py + du[k][1]];
             }
             let mut force = vec![[0.0; 2]; n];
-            sys.compute(&x, &du, &mass, &group, 1e-4, &mut force)
+            sys.set_keep_records(keep(s));
+            let stats = sys
+                .compute(&x, &du, &mass, &group, 1e-4, &mut force)
                 .unwrap();
-            out.push(force);
+            seen.forces.push(force);
+            seen.stats.push(stats);
+            seen.records
+                .push(sys.try_contacts().map(<[ContactRecord]>::len));
         }
         EAGER.set(false);
-        out
+        seen.history = sys.history();
+        seen
+    }
+
+    #[test]
+    fn steps_that_keep_no_contact_records_give_the_same_forces_counters_and_history() {
+        let (side, steps) = (12, 600);
+        let kept = run_keeping(false, side, steps, |_| true);
+        let some = run_keeping(false, side, steps, |s| s % 3 == 0);
+        for s in 0..steps {
+            for (k, (fa, fb)) in kept.forces[s].iter().zip(&some.forces[s]).enumerate() {
+                assert!(
+                    fa[0].to_bits() == fb[0].to_bits() && fa[1].to_bits() == fb[1].to_bits(),
+                    "step {s}, node {k}: records kept {fa:?}, not kept {fb:?}"
+                );
+            }
+            let st = kept.stats[s];
+            assert_eq!(st, some.stats[s], "step {s}: counters");
+            assert_eq!(kept.records[s], Some(st.contacts), "step {s}: records kept");
+            let expected = (s % 3 == 0).then_some(st.contacts);
+            assert_eq!(
+                some.records[s], expected,
+                "step {s}: records asked for or not"
+            );
+        }
+        assert_eq!(kept.history, some.history);
+        assert!(kept.stats.iter().all(|st| st.contacts > 100));
+    }
+
+    #[test]
+    #[should_panic(expected = "did not keep its contacts")]
+    fn contacts_of_a_step_that_kept_none_are_refused_with_the_fix() {
+        let (elements, _, group, x) = shaken_grid(4);
+        let params = ContactParams {
+            normal_stiffness: 1e6,
+            shear_stiffness: 1e6,
+            friction: 0.5,
+            cohesion: 0.0,
+            damping_ratio: 0.0,
+        };
+        let mut cfg = ContactConfig::new(0.02, 0.1, 1, vec![params]).unwrap();
+        cfg.parallel = false;
+        let mut sys = ContactSystem::new(cfg);
+        sys.update_topology(&elements, &vec![0; elements.len()], &group, &x)
+            .unwrap();
+        let n = x.len();
+        let (du, mass, mut force) = (vec![[0.0; 2]; n], vec![1.0; n], vec![[0.0; 2]; n]);
+        sys.set_keep_records(false);
+        let st = sys
+            .compute(&x, &du, &mass, &group, 1e-4, &mut force)
+            .unwrap();
+        assert!(st.contacts > 0 && sys.try_contacts().is_none());
+        let _ = sys.contacts();
     }
 
     #[test]

@@ -125,8 +125,22 @@ impl ContactStage {
 
     /// The contacts of the last step, in (node, edge) order (built on the first call
     /// after a step).
+    ///
+    /// # Panics
+    /// Where that step kept no contacts (see [`set_keep_records`](Self::set_keep_records)).
     pub fn contacts(&self) -> &[ContactRecord] {
         self.system.contacts()
+    }
+
+    /// The contacts of the last step, or `None` where it kept none.
+    pub fn try_contacts(&self) -> Option<&[ContactRecord]> {
+        self.system.try_contacts()
+    }
+
+    /// Whether the following steps keep their contacts for [`contacts`](Self::contacts)
+    /// (default: yes; see `flem_contact::ContactSystem::set_keep_records`).
+    pub fn set_keep_records(&mut self, keep: bool) {
+        self.system.set_keep_records(keep);
     }
 
     /// The contact history (for checkpoints).

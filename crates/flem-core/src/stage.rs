@@ -138,6 +138,14 @@ pub trait StageObserver {
     fn wants_contacts(&self, _state: &State, _count: usize) -> bool {
         false
     }
+    /// Asked before each step: whether [`wants_contacts`](Self::wants_contacts) may say
+    /// yes after it, for the state it leads to (step `step`, time `time`; `last_count`:
+    /// the contacts of the step before). Where the answer is no, the step keeps no
+    /// contacts (on one thread that saves storing each, about 6% of the contact stage),
+    /// and an observer that then wants them is not offered them. The default: yes.
+    fn may_want_contacts(&self, _step: u64, _time: f64, _last_count: usize) -> bool {
+        true
+    }
     /// After every step of a model with contact (before `step_done`, and once at the
     /// start of a stage, after the forces are prepared) where
     /// [`wants_contacts`](Self::wants_contacts) says so, the contacts of that state. The
@@ -243,6 +251,10 @@ pub fn run_stage(
         state.reset_velocity();
     }
     solver.resize(model);
+    // The contacts of the prepared forces are offered whatever the last step kept.
+    if let Some(c) = solver.contact_mut() {
+        c.set_keep_records(true);
+    }
     solver.prepare(model, state)?;
     offer_contacts(solver, model, state, observer)?;
     observer
@@ -356,6 +368,7 @@ fn stage_steps(
                     track_unbalanced: check,
                     ..params
                 };
+                keep_contacts_if_wanted(solver, state, state.time + p.dt, observer);
                 let report = solver.step(model, state, &p)?;
                 outcome.steps += 1;
                 separate(model, state, solver, observer, &mut scratch)?;
@@ -400,6 +413,7 @@ fn stage_steps(
                     dt: t_target - state.time,
                     ..params
                 };
+                keep_contacts_if_wanted(solver, state, t_target, observer);
                 let report = solver.step(model, state, &p)?;
                 state.time = t_target;
                 outcome.steps += 1;
@@ -439,10 +453,28 @@ fn offer_contacts(
 ) -> std::result::Result<(), RunError> {
     match solver.contact() {
         // The records are built only for an observer that wants them now.
-        Some(c) if observer.wants_contacts(state, c.contact_count()) => observer
-            .contacts(model, state, c.contacts())
-            .map_err(RunError::Observer),
+        Some(c) if observer.wants_contacts(state, c.contact_count()) => match c.try_contacts() {
+            Some(records) => observer
+                .contacts(model, state, records)
+                .map_err(RunError::Observer),
+            // The observer said before the step that it would not want them.
+            None => Ok(()),
+        },
         _ => Ok(()),
+    }
+}
+
+/// Before a step from `state` to time `time`: tells the contact stage whether to keep the
+/// step's contacts, as the observer expects to want them.
+fn keep_contacts_if_wanted(
+    solver: &mut Solver,
+    state: &State,
+    time: f64,
+    observer: &dyn StageObserver,
+) {
+    if let Some(c) = solver.contact_mut() {
+        let keep = observer.may_want_contacts(state.step + 1, time, c.contact_count());
+        c.set_keep_records(keep);
     }
 }
 
