@@ -369,6 +369,8 @@ pub(crate) fn apply_contact(force: &mut [[f64; 2]], ct: &Contact) {
     let (f_s, f_n) = (ct.shear_force, ct.normal_force);
     let f = [f_s * c - f_n * s, f_s * s + f_n * c];
     let fj = [ct.w * f[0], ct.w * f[1]];
+    let n = force.len();
+    assert!(p < n && i < n && j < n);
     for d in 0..2 {
         force[p][d] -= f[d];
         force[i][d] += f[d] - fj[d];
@@ -392,9 +394,38 @@ pub(crate) struct StepInput<'a> {
     pub n_materials: usize,
     pub depth_limit: f64,
     pub vertex_tolerance: f64,
+    /// Some law has cohesion (the force law then needs the nodes' tributary lengths).
+    pub any_cohesion: bool,
 }
 
-impl StepInput<'_> {
+impl<'a> StepInput<'a> {
+    /// The step's geometry record of exposed edge `e`, in the kernel's two hottest reads
+    /// (the touch test and the law) without a bounds check.
+    ///
+    /// Why: the check is two instructions on each of a node's six candidate pairs and its
+    /// two contacts; without it the narrow phase runs 1.5% fewer instructions and about
+    /// 1.4% faster (cachegrind; ten alternated runs of the bench's grid, 1e5 edges).
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn geom_of(&self, e: u32) -> &'a EdgeGeom {
+        debug_assert!((e as usize) < self.geom.len());
+        // SAFETY: `e` is a pair's edge. Every pair in use was made by the last refresh
+        // of the pair list, which indexes the surface's edges with it (checked); the
+        // system's `compute` asserts that the tables hold one entry per edge of that
+        // surface, and a new surface (`update_topology`) empties the pair list until the
+        // next refresh.
+        unsafe { self.geom.get_unchecked(e as usize) }
+    }
+
+    /// As [`geom_of`](Self::geom_of), the ends' kinematics of edge `e`.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn kin_of(&self, e: u32) -> &'a EdgeKin {
+        debug_assert!((e as usize) < self.kin.len());
+        // SAFETY: as in `geom_of`: `kin` has one entry per edge too.
+        unsafe { self.kin.get_unchecked(e as usize) }
+    }
+
     #[inline]
     fn edge(&self, pr: &Pair) -> &Edge {
         &self.surface.edges()[pr.edge as usize]
@@ -513,11 +544,12 @@ pub(crate) struct NodeOfRun {
 /// Inlined into each build of the narrow phase's loop (see `system::narrow_chunk_avx2`),
 /// with the helpers of its common path.
 #[inline(always)]
-pub(crate) fn update_node_pairs<const APPLY: bool, const KEEP: bool>(
+pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
     run: &mut [Pair],
     ab: &mut [[f64; 2]],
+    table: &mut Touching<'a>,
     node: NodeOfRun,
-    inp: &StepInput,
+    inp: &StepInput<'a>,
     out: &mut ChunkOut,
     force: &mut [[f64; 2]],
 ) {
@@ -532,14 +564,14 @@ pub(crate) fn update_node_pairs<const APPLY: bool, const KEEP: bool>(
     // The touching pairs as steps 2 and 4 rank them, made here while their `y'` is at
     // hand (made again, below, only if the reflex gap or a handover changes them).
     let switch = SWITCH_DEPTH * inp.depth_limit;
-    let mut table = Touching::new();
+    table.clear();
     let mut outside = 0usize;
     // Pairs in contact that no longer touch: the donors of step 3.
     let mut lost = 0usize;
     let ab = &mut ab[..run.len()];
     for k in 0..run.len() {
         let pr = &mut run[k];
-        let g = &inp.geom[pr.edge as usize];
+        let g = inp.geom_of(pr.edge);
         let [ex, ey] = g.e;
         let (dx, dy) = (xp[0] - g.xi[0], xp[1] - g.xi[1]);
         let b = ex * dy - ey * dx;
@@ -612,11 +644,9 @@ pub(crate) fn update_node_pairs<const APPLY: bool, const KEEP: bool>(
             }
         }
     }
-    if outside > 0 {
-        for pr in run.iter_mut() {
-            pr.flags &= !(OUT | OUT_J);
-        }
-    }
+    // From here on only the general conflict choice reads the bits of `OUT` and `OUT_J`
+    // (as `KEPT`): it clears them first. Elsewhere they stay until the next step's touch
+    // test clears every transient flag.
     if lost > 0 && touching > 0 {
         // 3. Handover: a new pair takes the history of the pair that just slid off the end
         // of the consecutive edge (written into its own history fields).
@@ -641,12 +671,19 @@ pub(crate) fn update_node_pairs<const APPLY: bool, const KEEP: bool>(
         node,
         xp,
         mat_p: inp.surface.node_material(cand) as usize,
-        cand,
-        trib: f64::NAN,
+        du: inp.du[node as usize],
+        mass: inp.mass[node as usize],
+        // Made once per node, before its contacts (made where it matters only: a
+        // cohesionless law multiplies it by zero).
+        trib: if inp.any_cohesion && touching > 0 {
+            tributary_length(inp, cand)
+        } else {
+            0.0
+        },
     };
     if touching <= CONFLICT_CACHE {
         if stale {
-            table = Touching::of(run, ab, inp, switch);
+            table.remake(run, ab, inp, switch);
         }
         // 2 and 4. One face per element and one of two consecutive edges: greedily, in
         // priority order (history first, then least penetration, then edge order), a
@@ -656,15 +693,17 @@ pub(crate) fn update_node_pairs<const APPLY: bool, const KEEP: bool>(
             // on every node (a copy of the run: allocates, in those builds only).
             #[cfg(debug_assertions)]
             let mut general = run.to_vec();
-            let kept = keep_one_face_cached(run, &table, xp, inp);
+            let kept = keep_one_face_cached(run, table, xp, inp);
             #[cfg(debug_assertions)]
             {
+                clear_out_flags(&mut general);
                 keep_one_face(&mut general, ab, xp, inp);
+                let lasting = !(OUT | OUT_J);
                 debug_assert!(
                     general
                         .iter()
                         .zip(run.iter())
-                        .all(|(a, b)| a.flags == b.flags),
+                        .all(|(a, b)| a.flags == b.flags & lasting),
                     "the cached conflict resolution departs from the general one"
                 );
             }
@@ -686,6 +725,7 @@ pub(crate) fn update_node_pairs<const APPLY: bool, const KEEP: bool>(
             clear_history_of_the_untouched(run);
         }
     } else {
+        clear_out_flags(run);
         keep_one_face(run, ab, xp, inp);
         for k in 0..run.len() {
             if run[k].flags & TOUCH != 0 {
@@ -693,6 +733,28 @@ pub(crate) fn update_node_pairs<const APPLY: bool, const KEEP: bool>(
             }
         }
         clear_history_of_the_untouched(run);
+    }
+}
+
+/// Half the summed length of candidate node `cand`'s exposed edges (as
+/// `Surface::tributary_length`), from the step's edge table: the length over which the
+/// joint's cohesion acts.
+#[inline(always)]
+fn tributary_length(inp: &StepInput, cand: u32) -> f64 {
+    let mut trib = 0.0;
+    for e in inp.surface.node_edge_ids(cand) {
+        if e != crate::surface::NONE {
+            trib += 0.5 * inp.geom[e as usize].length;
+        }
+    }
+    trib
+}
+
+/// Clears the reflex-gap test's `OUT` and `OUT_J` (for [`keep_one_face`], whose `KEPT`
+/// is `OUT`'s bit).
+fn clear_out_flags(run: &mut [Pair]) {
+    for pr in run.iter_mut() {
+        pr.flags &= !(OUT | OUT_J);
     }
 }
 
@@ -710,13 +772,15 @@ fn clear_history_of_the_untouched(run: &mut [Pair]) {
 }
 
 /// What the force law of one node's pairs shares: the node, its material and its
-/// tributary length (computed once, on first need).
+/// tributary length.
 struct NodeLaw {
     node: u32,
     xp: [f64; 2],
     mat_p: usize,
-    cand: u32,
-    /// The node's tributary length [m], NaN until a cohesive law asks for it.
+    /// Its displacement increment [m] and lumped mass [kg/m].
+    du: [f64; 2],
+    mass: f64,
+    /// The node's tributary length [m].
     trib: f64,
 }
 
@@ -737,16 +801,14 @@ impl NodeLaw {
         if !settle(pr, inp, self.xp) {
             return;
         }
-        let p = self.node as usize;
-        let g = &inp.geom[pr.edge as usize];
-        let kin = &inp.kin[pr.edge as usize];
+        let (g, kin) = (inp.geom_of(pr.edge), inp.kin_of(pr.edge));
         // The frame (eq. 5) from the touch test's `x' L` and `y' L`.
         let [a, b] = ab;
         let inv = g.inv_length;
         let (c, s) = (g.e[0] * inv, g.e[1] * inv);
         let (along, normal) = (a * inv, g.normal_of(b));
         let w = (along * inv).clamp(0.0, 1.0);
-        let ([dui, duj], dup) = (kin.du, inp.du[p]);
+        let ([dui, duj], dup) = (kin.du, self.du);
         let dcx = dup[0] - ((1.0 - w) * dui[0] + w * duj[0]);
         let dcy = dup[1] - ((1.0 - w) * dui[1] + w * duj[1]);
         let du_s = c * dcx + s * dcy;
@@ -767,22 +829,7 @@ impl NodeLaw {
             return;
         }
         // 7. Coulomb limit.
-        let cohesion = if law.cohesion > 0.0 {
-            if self.trib.is_nan() {
-                // Half the summed length of the node's exposed edges (as
-                // `Surface::tributary_length`), from the step's edge table.
-                let mut trib = 0.0;
-                for e in inp.surface.node_edge_ids(self.cand) {
-                    if e != crate::surface::NONE {
-                        trib += 0.5 * inp.geom[e as usize].length;
-                    }
-                }
-                self.trib = trib;
-            }
-            law.cohesion * self.trib
-        } else {
-            0.0
-        };
+        let cohesion = law.cohesion * self.trib;
         let f_max = f_n * law.tan_phi + cohesion;
         if f_s.abs() > f_max {
             f_s = f_max.copysign(f_s);
@@ -791,7 +838,7 @@ impl NodeLaw {
         // 8. Dashpot (not in the history).
         let mut f_applied = f_n;
         if law.zeta > 0.0 && inp.dt > 0.0 {
-            let m_p = inp.mass[p];
+            let m_p = self.mass;
             let m_e = (1.0 - w) * kin.mass[0] + w * kin.mass[1];
             let m_sum = m_p + m_e;
             if m_sum > 0.0 {
@@ -873,7 +920,7 @@ fn keep_one_face(run: &mut [Pair], ab: &[[f64; 2]], xp: [f64; 2], inp: &StepInpu
 
 /// The touching pairs of one node as steps 2 and 4 rank them: the first
 /// [`CONFLICT_CACHE`] in run order (`n` counts them all).
-struct Touching<'a> {
+pub(crate) struct Touching<'a> {
     n: usize,
     /// Index in the run.
     index: [u32; CONFLICT_CACHE],
@@ -899,9 +946,10 @@ const NO_EDGE: EdgeGeom = EdgeGeom {
 };
 
 impl<'a> Touching<'a> {
-    /// No touching pair.
+    /// No touching pair (made once per chunk: each node [`clear`](Self::clear)s it,
+    /// without writing its arrays).
     #[inline(always)]
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Touching {
             n: 0,
             index: [0; CONFLICT_CACHE],
@@ -909,6 +957,13 @@ impl<'a> Touching<'a> {
             history: 0,
             geom: [&NO_EDGE; CONFLICT_CACHE],
         }
+    }
+
+    /// Empties it (the entries beyond `n` are never read).
+    #[inline(always)]
+    fn clear(&mut self) {
+        self.n = 0;
+        self.history = 0;
     }
 
     /// Adds touching pair `k` of edge record `g`, penetration `pen`, with history `h`.
@@ -927,16 +982,15 @@ impl<'a> Touching<'a> {
     /// The table of the touching pairs of `run` as they are now (after the reflex gap or
     /// a handover changed them).
     #[inline(never)]
-    fn of(run: &[Pair], ab: &[[f64; 2]], inp: &StepInput<'a>, switch: f64) -> Self {
-        let mut t = Touching::new();
+    fn remake(&mut self, run: &[Pair], ab: &[[f64; 2]], inp: &StepInput<'a>, switch: f64) {
+        self.clear();
         for (k, pr) in run.iter().enumerate() {
             if pr.flags & TOUCH != 0 {
                 let h = pr.flags & (ACTIVE | HANDED) != 0;
                 let g = &inp.geom[pr.edge as usize];
-                t.push(k, g, penetration(pr, ab[k], inp), h, switch);
+                self.push(k, g, penetration(pr, ab[k], inp), h, switch);
             }
         }
-        t
     }
 }
 

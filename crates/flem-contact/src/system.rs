@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use crate::history::{self, HistoryEntry};
 use crate::narrow::{
     apply_contact, edge_geometry, edge_statics, update_node_pairs, ChunkOut, EdgeGeom, EdgeKin,
-    NodeArrays, NodeOfRun, Pair, StepInput,
+    NodeArrays, NodeOfRun, Pair, StepInput, Touching,
 };
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
@@ -359,7 +359,8 @@ impl ContactSystem {
         // The tables' other parts were made with the surface (`group` is the one given
         // to `update_topology`).
         let edges = self.surface.edges();
-        debug_assert!(self.geom.len() == edges.len() && self.kin.len() == edges.len());
+        // The narrow phase reads the tables unchecked by pair edge: see `StepInput::geom_of`.
+        assert!(self.geom.len() == edges.len() && self.kin.len() == edges.len());
         let nodes = NodeArrays { x, du, mass };
         if parallel && edges.len() >= PAR_MIN_EDGES {
             self.geom
@@ -385,6 +386,7 @@ impl ContactSystem {
             n_materials: self.config.n_materials(),
             depth_limit: self.config.depth_limit(),
             vertex_tolerance: self.config.vertex_tolerance(),
+            any_cohesion: self.laws.iter().any(|l| l.cohesion > 0.0),
         };
         let chunks = &mut self.chunks[..self.n_chunks];
         let waves = parallel && self.n_pairs >= PAR_MIN_PAIRS;
@@ -725,6 +727,8 @@ fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
     // Pairs before this one have their edge records prefetched (see `PREFETCH_AHEAD`); it
     // only moves forward, as `end` does.
     let mut ahead = 0;
+    // The touching pairs of a node, for its conflict choice (see `update_node_pairs`).
+    let mut table = Touching::new();
     for (node, run) in runs(&ch.nodes) {
         let to = (run.end + PREFETCH_AHEAD).min(n);
         for pr in &pairs[ahead..to] {
@@ -733,7 +737,15 @@ fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
         }
         ahead = to;
         let ab = &mut ch.scratch[..run.len()];
-        update_node_pairs::<APPLY, KEEP>(&mut pairs[run], ab, node, inp, &mut ch.out, force);
+        update_node_pairs::<APPLY, KEEP>(
+            &mut pairs[run],
+            ab,
+            &mut table,
+            node,
+            inp,
+            &mut ch.out,
+            force,
+        );
     }
 }
 
