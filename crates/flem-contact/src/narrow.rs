@@ -564,7 +564,8 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
     // The touching pairs as steps 2 and 4 rank them, made here while their `y'` is at
     // hand (made again, below, only if the reflex gap or a handover changes them).
     let switch = SWITCH_DEPTH * inp.depth_limit;
-    table.clear();
+    // The touching pairs (the table holds the first few) and the table's history bits.
+    let (mut touching, mut history) = (0usize, 0u32);
     let mut outside = 0usize;
     // Pairs in contact that no longer touch: the donors of step 3.
     let mut lost = 0usize;
@@ -608,7 +609,8 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
             }
             pr.flags |= f;
             lost -= active as usize;
-            table.push(k, g, g.normal_of(b), active, switch);
+            history |= table.put(touching, k, g, g.normal_of(b), active, switch);
+            touching += 1;
         } else {
             // Beyond an end: within `depth_limit` of that vertex?
             let (o, out) = if a < 0.0 {
@@ -622,8 +624,7 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
             }
         }
     }
-    // The table counts all the touching pairs (it holds the first few).
-    let mut touching = table.n;
+    (table.n, table.history) = (touching, history);
     // The table no longer matches the touching pairs (or their history).
     let mut stale = false;
     if outside > 1 {
@@ -969,14 +970,22 @@ impl<'a> Touching<'a> {
     /// Adds touching pair `k` of edge record `g`, penetration `pen`, with history `h`.
     #[inline(always)]
     fn push(&mut self, k: usize, g: &'a EdgeGeom, pen: f64, h: bool, switch: f64) {
-        let n = self.n;
+        self.history |= self.put(self.n, k, g, pen, h, switch);
+        self.n += 1;
+    }
+
+    /// [`push`](Self::push) as entry `n`, leaving the count and the history bits to the
+    /// caller (the touch test keeps them in registers): returns the entry's history bit.
+    #[inline(always)]
+    fn put(&mut self, n: usize, k: usize, g: &'a EdgeGeom, pen: f64, h: bool, switch: f64) -> u32 {
         if n < CONFLICT_CACHE {
             self.index[n] = k as u32;
             self.key[n] = rank_key(pen, h, switch);
-            self.history |= (h as u32) << n;
             self.geom[n] = g;
+            (h as u32) << n
+        } else {
+            0
         }
-        self.n = n + 1;
     }
 
     /// The table of the touching pairs of `run` as they are now (after the reflex gap or
