@@ -71,6 +71,9 @@ fn bench(c: &mut Criterion) {
                     st.contacts
                 );
             }
+            // As the steps between output frames make it: no contacts kept for records
+            // (one thread then only counts them; several keep them for their scatter).
+            sys.set_keep_records(false);
             let tag = if parallel { "par" } else { "seq" };
             // A step with no refresh (skin not exceeded), stated per exposed edge and per
             // element of the fully separated grid (4 exposed edges each), to set beside
