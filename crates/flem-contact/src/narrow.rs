@@ -404,7 +404,7 @@ impl<'a> StepInput<'a> {
     ///
     /// Why: the check is two instructions on each of a node's six candidate pairs and its
     /// two contacts; without it the narrow phase runs 1.5% fewer instructions and about
-    /// 1.4% faster (cachegrind; ten alternated runs of the bench's grid, 1e5 edges).
+    /// 1.4% faster (cachegrind; eight alternated runs of the bench's grid, 1e5 edges).
     #[inline(always)]
     #[allow(unsafe_code)]
     fn geom_of(&self, e: u32) -> &'a EdgeGeom {
