@@ -179,6 +179,8 @@ pub struct ContactStats {
 pub struct ContactSystem {
     config: ContactConfig,
     laws: Vec<Law>,
+    /// Some law has cohesion (the force law then needs the nodes' tributary lengths).
+    any_cohesion: bool,
     surface: Surface,
     broad: BroadPhase,
     /// The sorted candidate pair list, cut into chunks of whole nodes; only the first
@@ -228,9 +230,11 @@ impl ContactSystem {
             config.depth_limit(),
             config.vertex_tolerance(),
         );
+        let any_cohesion = laws.iter().any(|l| l.cohesion > 0.0);
         ContactSystem {
             config,
             laws,
+            any_cohesion,
             surface: Surface::new(),
             broad,
             chunks: Vec::new(),
@@ -386,7 +390,7 @@ impl ContactSystem {
             n_materials: self.config.n_materials(),
             depth_limit: self.config.depth_limit(),
             vertex_tolerance: self.config.vertex_tolerance(),
-            any_cohesion: self.laws.iter().any(|l| l.cohesion > 0.0),
+            any_cohesion: self.any_cohesion,
         };
         let chunks = &mut self.chunks[..self.n_chunks];
         let waves = parallel && self.n_pairs >= PAR_MIN_PAIRS;
