@@ -5,16 +5,20 @@
 //! - Element pass: `update_elements` of the 316 x 316 Mohr-Coulomb rectangle of the
 //!   `step` bench, driven in pure shear until every sub-triangle yields (its dearest
 //!   case, `mohr_coulomb_sheared_99856/element_pass/Seq` there), four passes a batch.
-//! - Contact stage: `ContactSystem::compute` (edge tables, drift check, narrow phase,
-//!   scatter; no refresh) of the contact bench's grid of 158 x 158 separated quads
-//!   (99856 exposed edges, four per element), ten steps a batch, twice: as most steps of
-//!   a run make it, keeping no contacts (no frame due: `set_keep_records(false)`), and as
-//!   a frame's step makes it, keeping them (their records are not made).
+//! - Contact stage: `ContactSystem::compute` (edge tables, drift check, narrow phase
+//!   with its forces; no refresh) of the contact bench's grid of 158 x 158 separated
+//!   quads (99856 exposed edges, four per element), ten steps a batch, twice: as most
+//!   steps of a run make it, keeping no contacts (no frame due:
+//!   `set_keep_records(false)`), and as a frame's step makes it, keeping them (their
+//!   records are not made).
 //!
-//! Each batch is timed per element; the two alternate, so that both see the same
-//! machine (a shared machine drifts by tens of percent between runs) and each finds the
-//! caches as the other left them, as in a step. Prints the least and the median batch of
-//! each and their ratios. Criterion is not used: it measures one function at a time.
+//! Both on one thread (`Par::Seq`, a contact configuration without `parallel`), then,
+//! where rayon's pool has several threads, both again on all of them (`Par::Rayon`,
+//! `parallel`; the steps without a frame only). Each batch is timed per element; the
+//! two alternate, so that both see the same machine (a shared machine drifts by tens of
+//! percent between runs) and each finds the caches as the other left them, as in a
+//! step. Prints the least and the median batch of each and their ratios. Criterion is
+//! not used: it measures one function at a time.
 //!
 //! Run: `cargo bench --bench contact_against_elements` (add a number of batches, 15 by
 //! default).
@@ -56,60 +60,97 @@ fn main() {
     seq.prepare(&model, &mut state).unwrap();
 
     let g = contact_grid::grid(158);
-    let mut contact = ContactSystem::new(contact_grid::config(false));
-    contact
-        .update_topology(&g.elements, &g.material, &g.group, &g.x)
-        .unwrap();
     let du = vec![[0.0; 2]; g.x.len()];
     let mut force = vec![[0.0; 2]; g.x.len()];
+    let contact_of = |parallel: bool| {
+        let mut c = ContactSystem::new(contact_grid::config(parallel));
+        c.update_topology(&g.elements, &g.material, &g.group, &g.x)
+            .unwrap();
+        c
+    };
+    let (mut contact, mut contact_par) = (contact_of(false), contact_of(true));
     let first = contact
+        .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
+        .unwrap();
+    contact_par
         .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
         .unwrap();
     let contact_elements = g.elements.len();
 
     // Per batch: the element pass, and the contact stage keeping no contacts and keeping
-    // them.
-    let (mut element, mut contacts, mut kept) = (Vec::new(), Vec::new(), Vec::new());
-    for _ in 0..batches {
+    // them, on one thread; then, where the pool has several threads, the parallel
+    // element pass and contact stage (which keeps its contacts for its scatter anyway).
+    let threads = rayon::current_num_threads();
+    let mut element_pass = |solver: &mut Solver| {
         let t = Instant::now();
         for _ in 0..ELEMENT_PASSES {
-            seq.update_elements(&model, &mut state, dt).unwrap();
+            solver.update_elements(&model, &mut state, dt).unwrap();
         }
-        element.push(per_element(t, ELEMENT_PASSES * n_elements));
-        for (keep, times) in [(false, &mut contacts), (true, &mut kept)] {
-            contact.set_keep_records(keep);
-            let t = Instant::now();
-            for _ in 0..CONTACT_STEPS {
-                let stats = contact
-                    .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
-                    .unwrap();
-                assert!(!stats.refreshed, "the grid is at rest: no refresh");
-                black_box(stats);
-            }
-            times.push(per_element(t, CONTACT_STEPS * contact_elements));
+        per_element(t, ELEMENT_PASSES * n_elements)
+    };
+    let mut contact_stage = |contact: &mut ContactSystem, keep: bool| {
+        contact.set_keep_records(keep);
+        let t = Instant::now();
+        for _ in 0..CONTACT_STEPS {
+            let stats = contact
+                .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
+                .unwrap();
+            assert!(!stats.refreshed, "the grid is at rest: no refresh");
+            black_box(stats);
+        }
+        per_element(t, CONTACT_STEPS * contact_elements)
+    };
+    let mut one = [(); 3].map(|_| Vec::new());
+    let mut all = [(); 2].map(|_| Vec::new());
+    for _ in 0..batches {
+        one[0].push(element_pass(&mut seq));
+        one[1].push(contact_stage(&mut contact, false));
+        one[2].push(contact_stage(&mut contact, true));
+        if threads > 1 {
+            all[0].push(element_pass(&mut solver));
+            all[1].push(contact_stage(&mut contact_par, false));
         }
     }
-    let ratio = |c: &[f64]| -> Vec<f64> { c.iter().zip(&element).map(|(c, e)| c / e).collect() };
-    let (r, rk) = (summary(ratio(&contacts)), summary(ratio(&kept)));
-    let (e, c, k) = (summary(element), summary(contacts), summary(kept));
     println!(
         "{n_elements} Mohr-Coulomb elements, every sub-triangle yielding; {} exposed edges \
-         ({contact_elements} separated elements, {} candidate pairs, {} contacts); one \
-         thread, {batches} alternated batches",
+         ({contact_elements} separated elements, {} candidate pairs, {} contacts); \
+         {batches} alternated batches",
         4 * contact_elements,
         first.candidate_pairs,
         first.contacts,
     );
+    let [element, contacts, kept] = &one;
+    report(
+        "one thread",
+        element,
+        &[
+            ("a step without a frame (no contacts kept)", contacts),
+            ("a frame's step (contacts kept)", kept),
+        ],
+    );
+    if threads > 1 {
+        let [element, contacts] = &all;
+        report(
+            &format!("{threads} threads"),
+            element,
+            &[("a step without a frame", contacts)],
+        );
+    }
+}
+
+/// Prints the least and the median batch of the element pass and of each contact stage,
+/// and their ratios.
+fn report(threads: &str, element: &[f64], stages: &[(&str, &Vec<f64>)]) {
+    let e = summary(element.to_vec());
     println!(
-        "element pass:  least {:.0} ns per element, median {:.0}",
+        "{threads}: element pass: least {:.0} ns per element, median {:.0}",
         e.0, e.1
     );
-    for (what, c, r) in [
-        ("a step without a frame (no contacts kept)", c, r),
-        ("a frame's step (contacts kept)", k, rk),
-    ] {
+    for (what, c) in stages {
+        let ratios = c.iter().zip(element).map(|(c, e)| c / e).collect();
+        let (c, r) = (summary(c.to_vec()), summary(ratios));
         println!(
-            "contact stage, {what}: least {:.0} ns per element, median {:.0}",
+            "{threads}: contact stage, {what}: least {:.0} ns per element, median {:.0}",
             c.0, c.1
         );
         println!(

@@ -26,8 +26,11 @@
 //!   two calls the time step makes.
 //!
 //! Results are bitwise identical for any number of threads: pairs are processed per node
-//! (each writes only its own entries) and forces are summed sequentially in sorted pair
-//! order.
+//! (each writes only its own pairs), and each force entry receives its terms in an order
+//! fixed by the pair list: the list's blocks of chunks are coloured at each refresh so
+//! that blocks of one colour (run in parallel) write disjoint entries, and the colours
+//! run one after another; a list that colours badly is summed sequentially in sorted
+//! pair order instead.
 
 mod broad;
 mod error;

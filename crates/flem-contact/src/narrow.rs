@@ -63,6 +63,8 @@
 //! `-F` (eqs. 13-15): `p` is pushed back out of the element (towards `-y'`) and the pair's
 //! forces sum to zero to round-off.
 
+use std::marker::PhantomData;
+
 use crate::params::Law;
 use crate::{ContactRecord, Edge, Surface};
 
@@ -284,50 +286,64 @@ fn frame_of(p: [f64; 2], g: &EdgeGeom) -> (LocalPoint, f64, f64) {
     )
 }
 
-/// One contact of a step as the narrow phase leaves it for the scatter (72 bytes: what the
-/// scatter needs, plus the penetration and the sliding flag; the rest of its
-/// [`ContactRecord`] is made from the edge and the step's edge table only when asked for,
-/// by [`Contact::record`]).
+/// One contact of a step as the narrow phase leaves it for the force law's sums: what
+/// [`apply_contact`] needs (kept, 56 bytes, only by the waves, for their scatter; the
+/// records are made from the pairs and the [`ContactNote`]s).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Contact {
     /// Element node `p`.
     pub node: u32,
-    /// Index of the edge in the surface's exposed edges.
-    pub edge: u32,
     /// The edge's nodes `i`, `j` (so that the scatter reads no edge record).
     pub ends: [u32; 2],
-    /// The shear force is at the Coulomb limit.
-    pub sliding: bool,
     /// Weight of `j` at the contact point, `x'/L` clamped to `[0, 1]`.
     pub w: f64,
     /// The edge's unit direction `(c, s)`.
     pub c: f64,
     pub s: f64,
-    /// Penetration `y'` [m].
-    pub penetration: f64,
     /// Applied normal force (spring and dashpot, >= 0) [N/m].
     pub normal_force: f64,
     /// Shear force along the edge [N/m].
     pub shear_force: f64,
 }
 
-impl Contact {
-    /// The full record, with the edge's element and local index from `edges` and the
-    /// contact point from the step's edge table `geom`.
-    pub fn record(&self, edges: &[Edge], geom: &[EdgeGeom]) -> ContactRecord {
-        let (e, g) = (&edges[self.edge as usize], &geom[self.edge as usize]);
-        ContactRecord {
-            node: self.node,
-            edge: self.edge,
-            element: e.element,
-            local: e.local,
-            point: [g.xi[0] + self.w * g.e[0], g.xi[1] + self.w * g.e[1]],
-            normal: [-self.s, self.c],
-            penetration: self.penetration,
-            normal_force: self.normal_force,
-            shear_force: self.shear_force,
-            sliding: self.sliding,
-        }
+/// What a contact's record needs beyond its pair, its node and the step's edge table,
+/// kept by the narrow phase of a step whose records are wanted (on any path): 24 bytes
+/// a contact (the pair holds the edge, the shear force and the sliding flag; the
+/// contacts are the pairs left `ACTIVE`, in pair order).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ContactNote {
+    /// Weight of `j` at the contact point, `x'/L` clamped to `[0, 1]`.
+    pub w: f64,
+    /// Penetration `y'` [m].
+    pub penetration: f64,
+    /// Applied normal force (spring and dashpot, >= 0) [N/m].
+    pub normal_force: f64,
+}
+
+/// The record of the contact of pair `pr` of node `node` (a pair left `ACTIVE` by the
+/// step) with its note, from `edges` and the step's edge table `geom`: the values the
+/// force law made (the unit direction formed as it forms it).
+pub(crate) fn record_of_pair(
+    node: u32,
+    pr: &Pair,
+    note: &ContactNote,
+    edges: &[Edge],
+    geom: &[EdgeGeom],
+) -> ContactRecord {
+    let (e, g) = (&edges[pr.edge as usize], &geom[pr.edge as usize]);
+    // The unit direction as the force law forms it.
+    let (c, s) = (g.e[0] * g.inv_length, g.e[1] * g.inv_length);
+    ContactRecord {
+        node,
+        edge: pr.edge,
+        element: e.element,
+        local: e.local,
+        point: [g.xi[0] + note.w * g.e[0], g.xi[1] + note.w * g.e[1]],
+        normal: [-s, c],
+        penetration: note.penetration,
+        normal_force: note.normal_force,
+        shear_force: pr.f_s,
+        sliding: pr.flags & SLIDING != 0,
     }
 }
 
@@ -335,8 +351,10 @@ impl Contact {
 /// counters.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct ChunkOut {
-    /// The contacts, where they are kept (see [`update_node_pairs`]'s `KEEP`).
+    /// The contacts, for the scatter (see [`update_node_pairs`]'s `APPLY`).
     pub contacts: Vec<Contact>,
+    /// The notes of the contacts, for their records (see [`update_node_pairs`]'s `KEEP`).
+    pub notes: Vec<ContactNote>,
     /// Contacts made (kept in `contacts` or not).
     pub n_contacts: usize,
     pub broken: usize,
@@ -351,6 +369,7 @@ impl ChunkOut {
     /// Empties it for the next step (keeping the memory of the contacts).
     pub fn clear(&mut self) {
         self.contacts.clear();
+        self.notes.clear();
         self.n_contacts = 0;
         self.broken = 0;
         self.handovers = 0;
@@ -359,22 +378,72 @@ impl ChunkOut {
     }
 }
 
+/// The contact forces of a step, one entry per element node, as the narrow phase adds
+/// into them: the caller's `&mut [[f64; 2]]` as a pointer and a length, which the
+/// blocks of chunks of one colour share across threads (see `system::colour_chunks`:
+/// their writes go to disjoint entries, so no entry is written by two threads, and each
+/// receives its terms in an order that does not depend on the threads).
+#[derive(Clone, Copy)]
+pub(crate) struct ForceSink<'a> {
+    ptr: *mut [f64; 2],
+    len: usize,
+    _forces: PhantomData<&'a mut [[f64; 2]]>,
+}
+
+// SAFETY: a sink is only written through (`apply_contact`), and the sinks written at one
+// time on several threads are those of the blocks of one colour, whose writes go to
+// disjoint entries (`system::colour_chunks` proves it of the pair list: no two blocks
+// of one colour have a node or an edge end in common); in the waves only the scatter,
+// on one thread, writes (the narrow phase there adds no force). The borrow it was made
+// from outlives every use (`'a`).
+#[allow(unsafe_code)]
+unsafe impl Send for ForceSink<'_> {}
+#[allow(unsafe_code)]
+unsafe impl Sync for ForceSink<'_> {}
+
+impl<'a> ForceSink<'a> {
+    /// The sink of `force` (borrowed for as long as the sink lives).
+    pub fn new(force: &'a mut [[f64; 2]]) -> Self {
+        ForceSink {
+            ptr: force.as_mut_ptr(),
+            len: force.len(),
+            _forces: PhantomData,
+        }
+    }
+
+    /// The address of the first entry (for prefetch hints).
+    pub fn as_ptr(&self) -> *const [f64; 2] {
+        self.ptr
+    }
+}
+
 /// Eqs. (10)-(15): the force of contact `ct` into `force`. The force on the edge at the
 /// contact point is `F = f_s t + f_N n`; `j` takes `w F`, `i` takes `F - w F` and `p`
 /// takes `-F`.
 #[inline(always)]
-pub(crate) fn apply_contact(force: &mut [[f64; 2]], ct: &Contact) {
+pub(crate) fn apply_contact(force: ForceSink, ct: &Contact) {
     let (p, i, j) = (ct.node as usize, ct.ends[0] as usize, ct.ends[1] as usize);
     let (c, s) = (ct.c, ct.s);
     let (f_s, f_n) = (ct.shear_force, ct.normal_force);
     let f = [f_s * c - f_n * s, f_s * s + f_n * c];
     let fj = [ct.w * f[0], ct.w * f[1]];
-    let n = force.len();
-    assert!(p < n && i < n && j < n);
+    debug_assert!(p < force.len && i < force.len && j < force.len);
+    // SAFETY: `p` is a candidate node and `i`, `j` the ends of an exposed edge of the
+    // surface that made the pair list, all element nodes of it (`Surface::build` checks
+    // every element's nodes against the node count), and the sink holds one entry per
+    // element node (`compute` checks the length of the slice it is made from). No other
+    // thread writes these entries meanwhile (see `ForceSink`).
+    #[allow(unsafe_code)]
+    let (fp, fi, fj_) = unsafe { (force.ptr.add(p), force.ptr.add(i), force.ptr.add(j)) };
     for d in 0..2 {
-        force[p][d] -= f[d];
-        force[i][d] += f[d] - fj[d];
-        force[j][d] += fj[d];
+        // SAFETY: as above; the three may be the same entry, so each is written
+        // through its pointer in turn, never through two live references.
+        #[allow(unsafe_code)]
+        unsafe {
+            (*fp)[d] -= f[d];
+            (*fi)[d] += f[d] - fj[d];
+            (*fj_)[d] += fj[d];
+        }
     }
 }
 
@@ -424,6 +493,40 @@ impl<'a> StepInput<'a> {
         debug_assert!((e as usize) < self.kin.len());
         // SAFETY: as in `geom_of`: `kin` has one entry per edge too.
         unsafe { self.kin.get_unchecked(e as usize) }
+    }
+
+    /// Position, displacement increment and lumped mass of candidate node `node`, read
+    /// once per node without bounds checks (three on every node: 0.4% of the narrow
+    /// phase's instructions).
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn node_of(&self, node: u32) -> ([f64; 2], [f64; 2], f64) {
+        let p = node as usize;
+        debug_assert!(p < self.x.len() && p < self.du.len() && p < self.mass.len());
+        // SAFETY: `node` is a candidate node of the surface that made the pair list, an
+        // element node of it (`Surface::build` checks every element's nodes against the
+        // node count), and `compute` checks that `x`, `du` and `mass` hold one entry
+        // per element node.
+        unsafe {
+            (
+                *self.x.get_unchecked(p),
+                *self.du.get_unchecked(p),
+                *self.mass.get_unchecked(p),
+            )
+        }
+    }
+
+    /// The law between materials `row / n_materials` (the node's, as `row =
+    /// mat_p * n_materials`) and `mat_e` (the edge's), without a bounds check.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn law_of(&self, row: usize, mat_e: u32) -> &'a Law {
+        let k = row + mat_e as usize;
+        debug_assert!(k < self.laws.len());
+        // SAFETY: both materials are below `n_materials` (`update_topology` checks every
+        // element's material, and the surface's edge and node materials are those of
+        // their elements), and `laws` holds `n_materials^2` laws.
+        unsafe { self.laws.get_unchecked(k) }
     }
 
     #[inline]
@@ -539,8 +642,9 @@ pub(crate) struct NodeOfRun {
 /// node `node`, in edge order; `ab`: scratch, at least one entry per pair, for the touch
 /// test's `[x' L, y' L]`). Writes only into `run`, `ab` and `out`, and with `APPLY` adds
 /// each contact's force into `force` as it is made ([`apply_contact`]; without, `force`
-/// is not touched and may be empty). With `KEEP` the contacts are kept in `out` (for the
-/// scatter, which needs them without `APPLY`, and for the records); without, only counted.
+/// is not touched, and the contacts are kept in `out` for the scatter). With `KEEP`,
+/// each contact's note is kept in `out`, for its record ([`ContactNote`]); without, the
+/// contacts are only counted (and, without `APPLY`, kept for the scatter).
 /// Inlined into each build of the narrow phase's loop (see `system::narrow_chunk_avx2`),
 /// with the helpers of its common path.
 #[inline(always)]
@@ -551,16 +655,14 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
     node: NodeOfRun,
     inp: &StepInput<'a>,
     out: &mut ChunkOut,
-    force: &mut [[f64; 2]],
+    force: ForceSink,
 ) {
-    // Without `APPLY` the forces are scattered from the kept contacts.
-    const { assert!(APPLY || KEEP) };
     let NodeOfRun { node, cand } = node;
     let tol = inp.vertex_tolerance;
     // 1. Touch test; clear the last step's transient flags. Unnormalised (no square root,
     // no division): `a = x' L`, `b = y' L`, `l2 = L^2`; most candidate pairs do not touch.
     let depth2 = inp.depth_limit * inp.depth_limit;
-    let xp = inp.x[node as usize];
+    let (xp, du_p, mass_p) = inp.node_of(node);
     // The touching pairs as steps 2 and 4 rank them, made here while their `y'` is at
     // hand (made again, below, only if the reflex gap or a handover changes them).
     let switch = SWITCH_DEPTH * inp.depth_limit;
@@ -671,9 +773,9 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
     let mut law = NodeLaw {
         node,
         xp,
-        mat_p: inp.surface.node_material(cand) as usize,
-        du: inp.du[node as usize],
-        mass: inp.mass[node as usize],
+        law_row: inp.surface.node_material(cand) as usize * inp.n_materials,
+        du: du_p,
+        mass: mass_p,
         // Made once per node, before its contacts (made where it matters only: a
         // cohesionless law multiplies it by zero).
         trib: if inp.any_cohesion && touching > 0 {
@@ -777,7 +879,8 @@ fn clear_history_of_the_untouched(run: &mut [Pair]) {
 struct NodeLaw {
     node: u32,
     xp: [f64; 2],
-    mat_p: usize,
+    /// Its material times the number of materials: its row of the law table.
+    law_row: usize,
     /// Its displacement increment [m] and lumped mass [kg/m].
     du: [f64; 2],
     mass: f64,
@@ -787,8 +890,8 @@ struct NodeLaw {
 
 impl NodeLaw {
     /// Steps 5-8 of the module doc for touching pair `pr` (with its touch test's
-    /// `[x' L, y' L]`, `ab`): its forces, its history, its contact in `out` (and with
-    /// `APPLY` its force in `force`; with `KEEP` the contact itself). A pair that lies
+    /// `[x' L, y' L]`, `ab`): its forces, its history, its count in `out` (with `APPLY`
+    /// its force in `force`, without the contact in `out`; with `KEEP` its note). A pair that lies
     /// outside the edge's element (unsure until now) or is pulled apart loses its touch.
     #[inline(always)]
     fn apply<const APPLY: bool, const KEEP: bool>(
@@ -797,7 +900,7 @@ impl NodeLaw {
         ab: [f64; 2],
         inp: &StepInput,
         out: &mut ChunkOut,
-        force: &mut [[f64; 2]],
+        force: ForceSink,
     ) {
         if !settle(pr, inp, self.xp) {
             return;
@@ -814,7 +917,7 @@ impl NodeLaw {
         let dcy = dup[1] - ((1.0 - w) * dui[1] + w * duj[1]);
         let du_s = c * dcx + s * dcy;
         let du_n = -s * dcx + c * dcy;
-        let law = &inp.laws[self.mat_p * inp.n_materials + g.material as usize];
+        let law = inp.law_of(self.law_row, g.material);
 
         let (f_n, mut f_s) = if pr.flags & (ACTIVE | HANDED) != 0 {
             (pr.f_n + law.k_n * du_n, pr.f_s + law.k_s * du_s)
@@ -859,22 +962,25 @@ impl NodeLaw {
         out.max_penetration = out.max_penetration.max(normal);
         let ct = Contact {
             node: self.node,
-            edge: pr.edge,
             ends: kin.ends,
-            sliding,
             w,
             c,
             s,
-            penetration: normal,
             normal_force: f_applied,
             shear_force: f_s,
         };
         out.n_contacts += 1;
         if APPLY {
             apply_contact(force, &ct);
+        } else {
+            out.contacts.push(ct);
         }
         if KEEP {
-            out.contacts.push(ct);
+            out.notes.push(ContactNote {
+                w,
+                penetration: normal,
+                normal_force: f_applied,
+            });
         }
     }
 }

@@ -7,11 +7,32 @@ use rayon::prelude::*;
 
 use crate::history::{self, HistoryEntry};
 use crate::narrow::{
-    apply_contact, edge_geometry, edge_statics, update_node_pairs, ChunkOut, EdgeGeom, EdgeKin,
-    NodeArrays, NodeOfRun, Pair, StepInput, Touching,
+    apply_contact, edge_geometry, edge_statics, record_of_pair, update_node_pairs, ChunkOut,
+    EdgeGeom, EdgeKin, ForceSink, NodeArrays, NodeOfRun, Pair, StepInput, Touching, ACTIVE,
 };
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
+
+/// Consecutive chunks coloured together and run in order, on one thread (see
+/// [`ContactSystem::colour_chunks`]): at least this many, and more in a long list, so
+/// that it has about [`COLOUR_BLOCKS`] blocks.
+const MIN_COLOUR_BLOCK: usize = 8;
+/// About this many blocks in a long pair list: enough for the threads to share each
+/// colour evenly (a few tens a colour), few enough that each block's chunks find most
+/// of their edges in the caches (a block's first chunks read edges its neighbours,
+/// which run in another colour, read too).
+const COLOUR_BLOCKS: usize = 128;
+
+/// At most this many colours of chunks (see [`ContactSystem::colour_chunks`]): each is a
+/// pass of its own over the chunks, and a pair list that needs more colours has little
+/// locality to run in parallel with.
+const MAX_COLOURS: usize = 16;
+// The colouring's marks hold one bit a colour.
+const _: () = assert!(MAX_COLOURS <= u16::BITS as usize);
+
+/// At least this many blocks a colour, on average, for the colours to be used (see
+/// [`ContactSystem::colour_chunks`]): fewer leave the threads little to share.
+const MIN_BLOCKS_PER_COLOUR: usize = 4;
 
 /// Below this many candidate pairs the narrow phase runs sequentially.
 const PAR_MIN_PAIRS: usize = 4096;
@@ -80,6 +101,9 @@ struct Chunk {
     /// pairs (sized with the pair list: the step allocates nothing).
     scratch: Vec<[f64; 2]>,
     out: ChunkOut,
+    /// The colour of its block: blocks of one colour write disjoint force entries (see
+    /// [`ContactSystem::colour_chunks`]).
+    colour: u8,
 }
 
 /// One node of a [`Chunk`]: its pairs end before `end`.
@@ -172,10 +196,15 @@ pub struct ContactStats {
 ///    refresh, refit the trees (rebuild them every `rebuild_interval` refreshes) and
 ///    rebuild the candidate pair list by a tree-against-tree traversal, dropping excluded
 ///    pairs, sorted by (node, edge), history carried over by key;
-/// 2. narrow phase node by node (in parallel: each node writes only its own pairs);
-/// 3. scatter of the pair forces into `force`, sequentially in pair order, so the sums
-///    are the same for any number of threads (on one thread the narrow phase adds them
-///    as it makes them, in that same order).
+/// 2. narrow phase node by node, each contact's force added into `force` as it is made:
+///    the pair list's chunks in blocks coloured (at the refresh) so that the blocks of
+///    one colour write disjoint force entries, colour by colour, the blocks of a colour
+///    in parallel; so each entry receives its terms in an order fixed by the pair list,
+///    and the sums are the same for any number of threads;
+/// 3. only for a pair list that colours badly (nodes numbered without locality), on
+///    several threads: the narrow phase in waves that keep their contacts, each wave
+///    scattered into `force` sequentially in pair order beside the making of the next
+///    (one thread adds them as it makes them, in that same order).
 pub struct ContactSystem {
     config: ContactConfig,
     laws: Vec<Law>,
@@ -188,6 +217,20 @@ pub struct ContactSystem {
     chunks: Vec<Chunk>,
     n_chunks: usize,
     n_pairs: usize,
+    /// Colours of the chunks in use (0: the pair list colours badly, and the chunks are
+    /// processed in order; see [`colour_chunks`](Self::colour_chunks)).
+    n_colours: usize,
+    /// Chunks a block of one colour (see [`colour_chunks`](Self::colour_chunks)).
+    colour_block: usize,
+    /// The most blocks between two blocks that write one force entry (see [`sweep`]).
+    colour_lag: usize,
+    /// Scratch of the colouring: the colours of the blocks that write each element
+    /// node's force, one bit each ([`MAX_COLOURS`] bits), and the entries one block
+    /// writes.
+    node_colours: Vec<u16>,
+    colour_scratch: Vec<u32>,
+    edge_stamps: Vec<u32>,
+    first_block: Vec<u32>,
     /// Per-step edge geometry (one entry per exposed edge).
     geom: Vec<EdgeGeom>,
     /// Per-step kinematics of the exposed edges' ends (one entry per exposed edge).
@@ -210,7 +253,7 @@ pub struct ContactSystem {
     /// Whether the next [`compute`](Self::compute) is to keep its contacts for
     /// [`contacts`](Self::contacts) (see [`set_keep_records`](Self::set_keep_records)).
     keep_records: bool,
-    /// Whether the last step's contacts were kept (they can be made into records).
+    /// Whether the last step kept a note of each contact (its records can be made).
     records_kept: bool,
 }
 
@@ -240,6 +283,13 @@ impl ContactSystem {
             chunks: Vec::new(),
             n_chunks: 0,
             n_pairs: 0,
+            n_colours: 0,
+            colour_block: MIN_COLOUR_BLOCK,
+            colour_lag: 0,
+            node_colours: Vec::new(),
+            colour_scratch: Vec::new(),
+            edge_stamps: Vec::new(),
+            first_block: Vec::new(),
             geom: Vec::new(),
             kin: Vec::new(),
             raw: Vec::new(),
@@ -349,7 +399,7 @@ impl ContactSystem {
         self.n_contacts = 0;
         let half = 0.5 * self.config.margin();
         // A pool of one thread takes the one-thread path (the same results, bit for bit):
-        // the waves' separate scatter would only cost it a second pass over the contacts.
+        // it has nothing to share.
         let parallel = self.config.parallel && rayon::current_num_threads() > 1;
         let drifted = self.broad.max_drift_sq(&self.surface, x, parallel) > half * half;
         let refreshed = drifted || self.pairs_stale;
@@ -393,11 +443,50 @@ impl ContactSystem {
             any_cohesion: self.any_cohesion,
         };
         let chunks = &mut self.chunks[..self.n_chunks];
-        let waves = parallel && self.n_pairs >= PAR_MIN_PAIRS;
-        if waves {
-            // In waves of consecutive chunks: the scatter of one wave (sequential, in
-            // chunk order, so the sums are the same for any number of threads) runs on
-            // one thread while the others make the next wave, instead of after the last.
+        let many = parallel && self.n_pairs >= PAR_MIN_PAIRS;
+        let sink = ForceSink::new(force);
+        let keep = self.keep_records;
+        let waves = many && self.n_colours == 0;
+        if self.n_colours > 0 {
+            // Colour by colour, each block adding its contacts' forces as it makes them:
+            // the blocks of one colour write disjoint entries (in parallel), so each entry
+            // receives its terms colour by colour, and within a colour from one block in
+            // pair order, whatever the threads (see `colour_chunks`).
+            let block = |blk: &mut [Chunk]| {
+                for ch in blk {
+                    if keep {
+                        narrow_chunk::<true, true>(ch, &inp, sink);
+                    } else {
+                        narrow_chunk::<true, false>(ch, &inp, sink);
+                    }
+                }
+            };
+            if many {
+                for colour in 0..self.n_colours as u8 {
+                    let of_colour = |blk: &&mut [Chunk]| blk[0].colour == colour;
+                    chunks
+                        .par_chunks_mut(self.colour_block)
+                        .filter(of_colour)
+                        .for_each(block);
+                }
+            } else {
+                // One thread: in a sweep nearly in block order (see `sweep`), which
+                // gives every entry its terms in the same order as colour by colour.
+                let size = self.colour_block;
+                let n_in_use = chunks.len();
+                let n_blocks = n_in_use.div_ceil(size);
+                for (b, colour) in sweep(n_blocks, self.n_colours, self.colour_lag) {
+                    let blk = &mut chunks[b * size..((b + 1) * size).min(n_in_use)];
+                    if blk[0].colour == colour {
+                        block(blk);
+                    }
+                }
+            }
+        } else if waves {
+            // A pair list that colours badly (nodes numbered without locality): in waves
+            // of consecutive chunks, the scatter of one wave (sequential, in chunk order,
+            // so the sums are the same for any number of threads) running on one thread
+            // while the others make the next wave, instead of after the last.
             let wave = WAVE_CHUNKS_PER_THREAD * rayon::current_num_threads();
             let (mut made, mut rest) = (&mut [][..], &mut chunks[..]);
             while !made.is_empty() || !rest.is_empty() {
@@ -405,26 +494,28 @@ impl ContactSystem {
                 let (now, later) = std::mem::take(&mut rest).split_at_mut(w);
                 let last = std::mem::take(&mut made);
                 rayon::join(
-                    || scatter(last, force),
+                    || scatter(last, sink),
                     || {
-                        now.par_iter_mut()
-                            .for_each(|ch| narrow_chunk::<false, true>(ch, &inp, &mut []))
+                        now.par_iter_mut().for_each(|ch| {
+                            if keep {
+                                narrow_chunk::<false, true>(ch, &inp, sink);
+                            } else {
+                                narrow_chunk::<false, false>(ch, &inp, sink);
+                            }
+                        })
                     },
                 );
                 (made, rest) = (now, later);
             }
         } else {
-            // One thread: each contact's force is added as it is made, in the order the
-            // scatter adds them (chunk by chunk, pair by pair), so the sums are the same
-            // bit for bit; the contacts are not read a second time, and are kept only
-            // if the records are asked for.
-            if self.keep_records {
-                for ch in chunks.iter_mut() {
-                    narrow_chunk::<true, true>(ch, &inp, force);
-                }
-            } else {
-                for ch in chunks.iter_mut() {
-                    narrow_chunk::<true, false>(ch, &inp, force);
+            // One thread, the same order as the waves' scatter (chunk by chunk, pair by
+            // pair), each contact's force added as it is made: the same sums bit for bit,
+            // and the contacts are not read a second time.
+            for ch in chunks.iter_mut() {
+                if keep {
+                    narrow_chunk::<true, true>(ch, &inp, sink);
+                } else {
+                    narrow_chunk::<true, false>(ch, &inp, sink);
                 }
             }
         }
@@ -436,8 +527,7 @@ impl ContactSystem {
         };
         tally(chunks, &mut stats);
         self.n_contacts = stats.contacts;
-        // The waves keep the contacts for their scatter in any case.
-        self.records_kept = waves || self.keep_records;
+        self.records_kept = keep;
         Ok(stats)
     }
 
@@ -532,15 +622,109 @@ impl ContactSystem {
         self.pending.clear();
         self.pending_set = false;
         self.pairs_stale = false;
+        self.colour_chunks();
+    }
+
+    /// Colours the blocks of consecutive chunks of the new pair list (of
+    /// [`MIN_COLOUR_BLOCK`] chunks or more, about [`COLOUR_BLOCKS`] blocks) so that no two
+    /// blocks of one colour add into one force entry: a block adds into the forces of its
+    /// nodes and of the ends of its pairs' edges (a superset of what its contacts touch
+    /// at any step until the next refresh). Greedily, in order, each block takes the
+    /// least colour that no earlier block writing one of those entries has.
+    ///
+    /// Why: the blocks of one colour can then add their forces as they make them, in
+    /// parallel, and each entry receives its terms in an order fixed by the pair list
+    /// (colour by colour; within a colour from one block only, in pair order), so the
+    /// sums are the same for any number of threads, without storing each contact for a
+    /// sequential scatter. Nodes numbered with some locality (structured meshes, most
+    /// mesh generators) give a few colours (two in the bench's fully separated grid).
+    /// Blocks rather than chunks: a block's chunks run in order, each finding in the
+    /// caches the edges its predecessor read (chunk by chunk, six colours, one thread ran
+    /// 4-5% slower than in the natural order; in blocks of eight, within 1-3%).
+    ///
+    /// A pair list that needs more than [`MAX_COLOURS`] colours, or has fewer than
+    /// [`MIN_BLOCKS_PER_COLOUR`] blocks a colour (nodes numbered without locality, or a
+    /// small list), is left uncoloured (`n_colours == 0`): its chunks are processed in
+    /// order, on several threads in waves with a sequential scatter. The choice depends
+    /// on the pair list only, never on the threads.
+    ///
+    /// Cost: one sequential pass over the pairs, about 2.3 ms at 1e5 exposed edges (the
+    /// bench's grid), 3% of a step with a refresh there.
+    fn colour_chunks(&mut self) {
+        let n = self.surface.n_element_nodes();
+        self.node_colours.clear();
+        self.node_colours.resize(n, 0);
+        let (marks, edges) = (&mut self.node_colours, self.surface.edges());
+        // The entries a block writes, gathered once into a list (the marks are read and
+        // then set from it), each edge's ends once a block (an edge is in about six
+        // pairs, nearly all of one block): `stamps` holds the last block (+ 1) that
+        // listed each edge.
+        let (written, stamps) = (&mut self.colour_scratch, &mut self.edge_stamps);
+        stamps.clear();
+        stamps.resize(edges.len(), 0);
+        // The first block that writes each entry (where its mark is set), and the most
+        // blocks between two that write one entry (the one-thread sweep's lag).
+        let first = &mut self.first_block;
+        first.clear();
+        first.resize(n, 0);
+        let mut lag = 0;
+        let mut n_colours = 0;
+        let block = (self.n_chunks / COLOUR_BLOCKS).max(MIN_COLOUR_BLOCK);
+        self.colour_block = block;
+        for (stamp, blk) in (1..).zip(self.chunks[..self.n_chunks].chunks_mut(block)) {
+            written.clear();
+            for ch in blk.iter() {
+                for (node, run) in runs(&ch.nodes) {
+                    written.push(node.node);
+                    for pr in &ch.pairs[run] {
+                        let e = pr.edge as usize;
+                        if stamps[e] != stamp {
+                            stamps[e] = stamp;
+                            written.extend([edges[e].i, edges[e].j]);
+                        }
+                    }
+                }
+            }
+            // The colours of the earlier blocks that write an entry this one writes.
+            let taken = written.iter().fold(0, |t, &a| t | marks[a as usize]);
+            let colour = (!taken).trailing_zeros() as usize;
+            if colour >= MAX_COLOURS {
+                self.n_colours = 0;
+                return;
+            }
+            n_colours = n_colours.max(colour + 1);
+            let bit = 1 << colour;
+            let this = stamp as usize - 1;
+            for &a in written.iter() {
+                let a = a as usize;
+                if marks[a] == 0 {
+                    first[a] = this as u32;
+                } else {
+                    lag = lag.max(this - first[a] as usize);
+                }
+                marks[a] |= bit;
+            }
+            for ch in blk.iter_mut() {
+                ch.colour = colour as u8;
+            }
+        }
+        // Too few blocks a colour to share among threads (a small list, or nodes
+        // numbered without locality): the waves instead.
+        let n_blocks = self.n_chunks.div_ceil(block);
+        self.colour_lag = lag;
+        self.n_colours = if n_colours * MIN_BLOCKS_PER_COLOUR <= n_blocks {
+            n_colours
+        } else {
+            0
+        };
     }
 
     /// Whether the next [`compute`](Self::compute) calls keep their contacts, so that
     /// [`contacts`](Self::contacts) can make their records (default: yes). A driver that
     /// knows no one will read a step's contacts (no output frame is due) says no before
-    /// it: on one thread the narrow phase then only counts them instead of storing each
-    /// (72 bytes), about 6% of its time in a fully separated mesh. The forces, the
-    /// history and the counters are the same either way; on several threads the contacts
-    /// are kept regardless (their forces are scattered from them).
+    /// it: the narrow phase then only counts them instead of keeping a 24-byte note of
+    /// each. The forces, the history and the counters are the same either way, and so is
+    /// the answer of [`try_contacts`](Self::try_contacts), on any number of threads.
     pub fn set_keep_records(&mut self, keep: bool) {
         self.keep_records = keep;
     }
@@ -575,10 +759,24 @@ impl ContactSystem {
             v.reserve(self.n_contacts);
             let (edges, geom) = (self.surface.edges(), &self.geom);
             for ch in &self.chunks[..self.n_chunks] {
-                v.extend(ch.out.contacts.iter().map(|ct| ct.record(edges, geom)));
+                // The contacts are the pairs the step left in contact, in pair order,
+                // one note each.
+                let mut notes = ch.out.notes.iter();
+                for (node, pr) in ch.node_pairs().filter(|(_, pr)| pr.flags & ACTIVE != 0) {
+                    let note = notes.next().expect("one note per pair left in contact");
+                    v.push(record_of_pair(node, pr, note, edges, geom));
+                }
+                assert!(notes.next().is_none(), "one pair left in contact per note");
             }
             v
         })
+    }
+
+    /// Colours of the current pair list's chunks: each colour's chunks run in parallel,
+    /// the colours one after another (0: the list colours badly and runs in waves with a
+    /// sequential scatter; see `colour_chunks` in the source).
+    pub fn chunk_colours(&self) -> usize {
+        self.n_colours
     }
 
     /// Number of contacts of the last step.
@@ -618,6 +816,9 @@ impl ContactSystem {
     /// Forgets all contact history: every pair starts afresh at the next step. Keeps the
     /// candidate pair list (no refresh).
     pub fn clear_history(&mut self) {
+        // The last step's records are made from the pairs: made now, before the pairs
+        // forget.
+        let _ = self.try_contacts();
         self.pending.clear();
         for c in &mut self.chunks[..self.n_chunks] {
             for p in &mut c.pairs {
@@ -655,7 +856,7 @@ impl ContactSystem {
 fn narrow_chunk<const APPLY: bool, const KEEP: bool>(
     ch: &mut Chunk,
     inp: &StepInput,
-    force: &mut [[f64; 2]],
+    force: ForceSink,
 ) {
     #[cfg(target_arch = "x86_64")]
     if has_avx2() {
@@ -712,7 +913,7 @@ fn has_avx2() -> bool {
 fn narrow_chunk_avx2<const APPLY: bool, const KEEP: bool>(
     ch: &mut Chunk,
     inp: &StepInput,
-    force: &mut [[f64; 2]],
+    force: ForceSink,
 ) {
     narrow_chunk_body::<APPLY, KEEP>(ch, inp, force);
 }
@@ -722,7 +923,7 @@ fn narrow_chunk_avx2<const APPLY: bool, const KEEP: bool>(
 fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
     ch: &mut Chunk,
     inp: &StepInput,
-    force: &mut [[f64; 2]],
+    force: ForceSink,
 ) {
     ch.out.clear();
     let (geom, kin) = (inp.geom, inp.kin);
@@ -753,6 +954,28 @@ fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
     }
 }
 
+/// The order in which one thread runs the blocks `0..n_blocks` of `n_colours` colours:
+/// at each time `t` (from 0), for each colour `c` in turn, block `t - c * lag`, if it has
+/// that colour (the caller checks: the sweep yields `(block, colour)`).
+///
+/// Why: any order in which, of two blocks that write one entry, the one of lower colour
+/// runs first gives each entry its terms in the order the colours do one after another
+/// (each entry is written by at most one block a colour), so the sums are those of
+/// several threads. Two such blocks are at most `lag` blocks apart, so block `b` of
+/// colour `c` runs at `t = b + c * lag` no earlier than any block of lower colour it
+/// shares an entry with (and after it at the same `t`). The sweep stays near block
+/// order (two colours, `lag` 1: blocks 0, 2, 1, 4, 3, ...), each block finding its
+/// neighbours' edges in the caches; colour by colour, one thread ran 1-3% slower.
+fn sweep(n_blocks: usize, n_colours: usize, lag: usize) -> impl Iterator<Item = (usize, u8)> {
+    let times = n_blocks + n_colours.saturating_sub(1) * lag;
+    (0..times)
+        .flat_map(move |t| (0..n_colours).map(move |c| (t, c)))
+        .filter_map(move |(t, c)| {
+            let b = t.checked_sub(c * lag)?;
+            (b < n_blocks).then_some((b, c as u8))
+        })
+}
+
 /// The pairs of `chunks` with their nodes, in order.
 fn all_pairs(chunks: &[Chunk]) -> impl Iterator<Item = (u32, &Pair)> + '_ {
     chunks.iter().flat_map(Chunk::node_pairs)
@@ -773,7 +996,7 @@ fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), Cont
 /// Eqs. (10)-(15): each contact's force into `force`, sequentially in pair order (so the
 /// sums are the same for any number of threads, and the same as the one-thread narrow
 /// phase's, which adds them as it goes).
-fn scatter(chunks: &[Chunk], force: &mut [[f64; 2]]) {
+fn scatter(chunks: &[Chunk], force: ForceSink) {
     for ch in chunks {
         let contacts = &ch.out.contacts;
         for (k, ct) in contacts.iter().enumerate() {
@@ -805,6 +1028,52 @@ mod tests {
     use super::*;
     use crate::narrow::test_hooks::{BASELINE_BUILD, EAGER, REJECTED};
     use crate::ContactParams;
+
+    /// The one-thread sweep runs every block once, and of two blocks at most `lag`
+    /// apart the one of lower colour first (as colour by colour does), for colourings
+    /// of every kind; two alternating colours with `lag` 1 stay near block order.
+    #[test]
+    fn the_sweep_runs_each_block_once_lower_colours_first_within_the_lag() {
+        let mut seed = 7u64;
+        let mut rnd = |m: usize| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as usize % m
+        };
+        for _ in 0..200 {
+            let (n_blocks, n_colours, lag) = (1 + rnd(40), 1 + rnd(5), rnd(6));
+            let colour: Vec<u8> = (0..n_blocks).map(|_| rnd(n_colours) as u8).collect();
+            let order: Vec<usize> = sweep(n_blocks, n_colours, lag)
+                .filter(|&(b, c)| colour[b] == c)
+                .map(|(b, _)| b)
+                .collect();
+            let mut seen = order.clone();
+            seen.sort_unstable();
+            assert_eq!(
+                seen,
+                (0..n_blocks).collect::<Vec<_>>(),
+                "{colour:?} lag {lag}"
+            );
+            let at: Vec<usize> = {
+                let mut at = vec![0; n_blocks];
+                order.iter().enumerate().for_each(|(k, &b)| at[b] = k);
+                at
+            };
+            for a in 0..n_blocks {
+                for b in a.saturating_sub(lag)..(a + lag + 1).min(n_blocks) {
+                    if colour[a] < colour[b] {
+                        assert!(at[a] < at[b], "{colour:?} lag {lag}: {a} before {b}");
+                    }
+                }
+            }
+        }
+        let alternating: Vec<usize> = sweep(6, 2, 1)
+            .filter(|&(b, c)| b % 2 == c as usize)
+            .map(|(b, _)| b)
+            .collect();
+        assert_eq!(alternating, [0, 2, 1, 4, 3, 5]);
+    }
 
     /// Connectivity, materials, junctions and positions of a mesh.
     type Mesh = (Vec<[u32; 4]>, Vec<u32>, Vec<u32>, Vec<[f64; 2]>);

@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use flem_contact::{ContactConfig, ContactStats, ContactSystem, HistoryEntry};
+use flem_contact::{ContactConfig, ContactRecord, ContactStats, ContactSystem, HistoryEntry};
 
 const K_N: f64 = 1.614e6;
 const K_S: f64 = 4.03e5;
@@ -436,50 +436,108 @@ fn compressed_grid(nx: usize, ny: usize) -> Mesh {
     m
 }
 
+/// `mesh` with its element nodes renumbered by a fixed pseudo-random permutation (node
+/// `a` becomes `perm[a]`; junction ids follow): no locality left in the numbering.
+fn renumbered_at_random(mesh: &Mesh) -> Mesh {
+    let n = mesh.n();
+    let mut perm: Vec<u32> = (0..n as u32).collect();
+    let mut seed = 99u64;
+    for k in (1..n).rev() {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        perm.swap(k, (seed >> 33) as usize % (k + 1));
+    }
+    let mut m = Mesh {
+        elements: mesh
+            .elements
+            .iter()
+            .map(|el| el.map(|a| perm[a as usize]))
+            .collect(),
+        material: mesh.material.clone(),
+        x: vec![[0.0; 2]; n],
+        group: vec![0; n],
+        mass: vec![0.0; n],
+    };
+    for a in 0..n {
+        let b = perm[a] as usize;
+        m.x[b] = mesh.x[a];
+        m.group[b] = perm[mesh.group[a] as usize];
+        m.mass[b] = mesh.mass[a];
+    }
+    m
+}
+
+/// The forces and contact records of six steps of `mesh` (every node moving) on
+/// `threads` threads, as bits, and the chunk colours of the system.
+fn six_steps(
+    mesh: &Mesh,
+    threads: usize,
+    parallel: bool,
+) -> (Vec<[u64; 2]>, Vec<ContactRecord>, usize) {
+    let n = mesh.n();
+    let mut c =
+        ContactConfig::uniform(0.01, 0.1, params(K_N, K_S, 20.0, 1e3).with_damping(0.1)).unwrap();
+    c.parallel = parallel;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let mut m = mesh.clone();
+    pool.install(|| {
+        let mut sys = m.system(c);
+        let mut du = vec![[0.0; 2]; n];
+        let mut force = vec![[0.0; 2]; n];
+        let (mut all, mut records) = (Vec::new(), Vec::new());
+        for s in 0..6 {
+            for k in 0..n {
+                du[k] = [
+                    1e-3 * ((k * 7 + s) % 5) as f64 - 2e-3,
+                    1e-3 * ((k * 3 + s) % 5) as f64 - 2e-3,
+                ];
+                m.x[k][0] += du[k][0];
+                m.x[k][1] += du[k][1];
+            }
+            force.iter_mut().for_each(|f| *f = [0.0; 2]);
+            let st = sys
+                .compute(&m.x, &du, &m.mass, &m.group, 1e-4, &mut force)
+                .unwrap();
+            assert!(st.candidate_pairs > 4096 && st.contacts > 1000, "{st:?}");
+            all.extend(force.iter().map(|f| [f[0].to_bits(), f[1].to_bits()]));
+            // The records too: made from the pairs (their history) and a note per
+            // contact, on every path.
+            records.extend(sys.contacts().iter().copied());
+        }
+        (all, records, sys.chunk_colours())
+    })
+}
+
 #[test]
 fn results_are_bitwise_identical_for_any_thread_count() {
-    // 64 x 64: about 100 chunks of pairs, so that the parallel narrow phase runs in
-    // more than one wave (of scatter beside narrow phase) on two threads as well.
-    let mut mesh = compressed_grid(64, 64);
-    let n = mesh.n();
-    let run = |threads: usize, parallel: bool, mesh: &mut Mesh| {
-        let mut c =
-            ContactConfig::uniform(0.01, 0.1, params(K_N, K_S, 20.0, 1e3).with_damping(0.1))
-                .unwrap();
-        c.parallel = parallel;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let mut m = mesh.clone();
-        pool.install(|| {
-            let mut sys = m.system(c);
-            let mut du = vec![[0.0; 2]; n];
-            let mut force = vec![[0.0; 2]; n];
-            let mut all = Vec::new();
-            for s in 0..6 {
-                for k in 0..n {
-                    du[k] = [
-                        1e-3 * ((k * 7 + s) % 5) as f64 - 2e-3,
-                        1e-3 * ((k * 3 + s) % 5) as f64 - 2e-3,
-                    ];
-                    m.x[k][0] += du[k][0];
-                    m.x[k][1] += du[k][1];
-                }
-                force.iter_mut().for_each(|f| *f = [0.0; 2]);
-                let st = sys
-                    .compute(&m.x, &du, &m.mass, &m.group, 1e-4, &mut force)
-                    .unwrap();
-                assert!(st.candidate_pairs > 4096 && st.contacts > 1000, "{st:?}");
-                all.extend(force.iter().map(|f| [f[0].to_bits(), f[1].to_bits()]));
-            }
-            all
-        })
-    };
-    let seq = run(1, false, &mut mesh);
-    assert_eq!(seq, run(1, true, &mut mesh));
-    assert_eq!(seq, run(2, true, &mut mesh));
-    assert_eq!(seq, run(4, true, &mut mesh));
+    // 64 x 64: about 100 chunks of pairs, numbered row by row: a few colours of chunks,
+    // each colour's chunks adding their forces in parallel.
+    let mesh = compressed_grid(64, 64);
+    let seq = six_steps(&mesh, 1, false);
+    assert!((2..=8).contains(&seq.2), "colours: {}", seq.2);
+    assert!(seq.1.iter().any(|r| r.sliding) && seq.1.iter().any(|r| !r.sliding));
+    for (threads, parallel) in [(1, true), (2, true), (4, true)] {
+        assert!(
+            six_steps(&mesh, threads, parallel) == seq,
+            "{threads} threads"
+        );
+    }
+    // Numbered at random, the chunks colour badly: on several threads the narrow phase
+    // runs in waves, beside the sequential scatter of the wave before (more than one
+    // wave on two threads as well).
+    let shuffled = renumbered_at_random(&mesh);
+    let seq_shuffled = six_steps(&shuffled, 1, false);
+    assert_eq!(seq_shuffled.2, 0, "a randomly numbered mesh colours badly");
+    for (threads, parallel) in [(1, true), (2, true), (4, true)] {
+        assert!(
+            six_steps(&shuffled, threads, parallel) == seq_shuffled,
+            "{threads} threads, shuffled"
+        );
+    }
 }
 
 /// A node that entered an element at a corner through one face and is then driven along
