@@ -454,11 +454,7 @@ impl ContactSystem {
             // pair order, whatever the threads (see `colour_chunks`).
             let block = |blk: &mut [Chunk]| {
                 for ch in blk {
-                    if keep {
-                        narrow_chunk::<true, true>(ch, &inp, sink);
-                    } else {
-                        narrow_chunk::<true, false>(ch, &inp, sink);
-                    }
+                    narrow_chunk_keeping::<true>(ch, &inp, sink, keep);
                 }
             };
             if many {
@@ -496,13 +492,8 @@ impl ContactSystem {
                 rayon::join(
                     || scatter(last, sink),
                     || {
-                        now.par_iter_mut().for_each(|ch| {
-                            if keep {
-                                narrow_chunk::<false, true>(ch, &inp, sink);
-                            } else {
-                                narrow_chunk::<false, false>(ch, &inp, sink);
-                            }
-                        })
+                        now.par_iter_mut()
+                            .for_each(|ch| narrow_chunk_keeping::<false>(ch, &inp, sink, keep))
                     },
                 );
                 (made, rest) = (now, later);
@@ -512,11 +503,7 @@ impl ContactSystem {
             // pair), each contact's force added as it is made: the same sums bit for bit,
             // and the contacts are not read a second time.
             for ch in chunks.iter_mut() {
-                if keep {
-                    narrow_chunk::<true, true>(ch, &inp, sink);
-                } else {
-                    narrow_chunk::<true, false>(ch, &inp, sink);
-                }
+                narrow_chunk_keeping::<true>(ch, &inp, sink, keep);
             }
         }
 
@@ -848,6 +835,22 @@ impl ContactSystem {
     /// The broad phase (for inspection and benchmarks).
     pub fn broad_phase(&self) -> &BroadPhase {
         &self.broad
+    }
+}
+
+/// [`narrow_chunk`] with `KEEP` chosen at run time (`keep`: the step keeps a note of each
+/// contact for its records): the one place the three paths of `compute` pick the build.
+#[inline(always)]
+fn narrow_chunk_keeping<const APPLY: bool>(
+    ch: &mut Chunk,
+    inp: &StepInput,
+    force: ForceSink,
+    keep: bool,
+) {
+    if keep {
+        narrow_chunk::<APPLY, true>(ch, inp, force);
+    } else {
+        narrow_chunk::<APPLY, false>(ch, inp, force);
     }
 }
 
