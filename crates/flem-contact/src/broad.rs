@@ -143,17 +143,21 @@ impl BroadPhase {
             let (dx, dy) = (p[0] - r[0], p[1] - r[1]);
             dx * dx + dy * dy
         };
+        // The larger of two, a NaN passed over as `f64::max` passes it (a NaN `d` never
+        // wins; `m` starts at zero and is never NaN), in one comparison: `f64::max` also
+        // orders a NaN `m`, two more instructions a node, in a loop that runs every step.
+        let larger = |m: f64, d: f64| if d > m { d } else { m };
         let it = self.x_ref.iter().zip(surface.nodes());
         if parallel && self.x_ref.len() >= PAR_MIN_NODES {
-            // `max` is exact and order-free, so this equals the sequential result.
+            // The maximum is exact and order-free, so this equals the sequential result.
             self.x_ref
                 .par_iter()
                 .zip(surface.nodes().par_iter())
                 .with_min_len(4096)
                 .map(drift)
-                .reduce(|| 0.0, f64::max)
+                .reduce(|| 0.0, larger)
         } else {
-            it.map(drift).fold(0.0, f64::max)
+            it.map(drift).fold(0.0, larger)
         }
     }
 

@@ -148,9 +148,12 @@ pub(crate) struct Pair {
 }
 
 /// One exposed edge at the current positions, made once per step (in parallel for large
-/// surfaces): its geometry, start point `x_i`, `x_j - x_i` (exactly the differences the
-/// per-pair arithmetic would form), the length `L` and `1 / L`, so that no pair needs a
-/// square root or a division; and what the conflict rule and the force law ask of the
+/// surfaces): its geometry, start point `x_i`, the unit direction `(x_j - x_i) / L`, the
+/// length `L` and `1 / L`, so that no pair needs a square root or a division, and the
+/// touch test forms the node's frame coordinates `x'`, `y'` directly (from the edge
+/// vector it formed `x' L` and `y' L`, and compared their squares with `L^2` and the depth
+/// limit's square: 5% more instructions in the narrow phase, by cachegrind on the bench's
+/// grid); and what the conflict rule and the force law ask of the
 /// edge (its element, the junctions of its ends, its material). 64 bytes, one cache
 /// line: the touch test, the conflict table and the reflex-vertex test of a pair read
 /// this record only, and the law this one and the edge's [`EdgeKin`] (the conflict table
@@ -161,8 +164,9 @@ pub(crate) struct Pair {
 pub(crate) struct EdgeGeom {
     /// `x_i` [m].
     pub xi: [f64; 2],
-    /// `x_j - x_i` [m].
-    pub e: [f64; 2],
+    /// The unit direction `(c, s)` from `i` to `j`, `(x_j - x_i) / L` (as `(x_j - x_i)`
+    /// times `1 / L`).
+    pub dir: [f64; 2],
     /// `L` [m].
     pub length: f64,
     /// `1 / L` [1/m].
@@ -178,11 +182,20 @@ pub(crate) struct EdgeGeom {
 }
 
 impl EdgeGeom {
-    /// `x_j`, as `x_i + (x_j - x_i)` (within a rounding of `x_j`: it is compared with a
-    /// tolerance only).
+    /// `x_j`, as `x_i + L (c, s)` (within a few roundings of `x_j`: it is compared with a
+    /// tolerance only, relative to `L`).
     #[inline]
     pub fn xj(&self) -> [f64; 2] {
-        [self.xi[0] + self.e[0], self.xi[1] + self.e[1]]
+        self.at(self.length)
+    }
+
+    /// The point at `x'` along the edge, `x_i + x' (c, s)`.
+    #[inline(always)]
+    pub fn at(&self, along: f64) -> [f64; 2] {
+        [
+            self.xi[0] + along * self.dir[0],
+            self.xi[1] + along * self.dir[1],
+        ]
     }
 
     /// The junction and position of end `j` (`at_j`) or `i`.
@@ -193,12 +206,6 @@ impl EdgeGeom {
         } else {
             (self.group_i, self.xi)
         }
-    }
-
-    /// `y'` of a node from the touch test's `y' L` (`b`).
-    #[inline(always)]
-    fn normal_of(&self, b: f64) -> f64 {
-        b * self.inv_length
     }
 }
 
@@ -262,28 +269,24 @@ pub(crate) fn edge_geometry(
         let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
         // `sqrt` of the sum of squares, as `Surface::tributary_length` forms it.
         let len = (ex * ex + ey * ey).sqrt();
+        let inv = 1.0 / len;
         g.xi = xi;
-        g.e = [ex, ey];
+        g.dir = [ex * inv, ey * inv];
         g.length = len;
-        g.inv_length = 1.0 / len;
+        g.inv_length = inv;
     }
 }
 
-/// Eq. (5) from an edge's [`EdgeGeom`], and the unit direction `(c, s)` with it.
+/// Eq. (5) from an edge's [`EdgeGeom`]: `x'` and `y'` as the touch test forms them.
 #[inline(always)]
-fn frame_of(p: [f64; 2], g: &EdgeGeom) -> (LocalPoint, f64, f64) {
-    let ([ex, ey], length, inv) = (g.e, g.length, g.inv_length);
-    let (c, s) = (ex * inv, ey * inv);
+fn frame_of(p: [f64; 2], g: &EdgeGeom) -> LocalPoint {
+    let [c, s] = g.dir;
     let (dx, dy) = (p[0] - g.xi[0], p[1] - g.xi[1]);
-    (
-        LocalPoint {
-            along: c * dx + s * dy,
-            normal: -s * dx + c * dy,
-            length,
-        },
-        c,
-        s,
-    )
+    LocalPoint {
+        along: c * dx + s * dy,
+        normal: c * dy - s * dx,
+        length: g.length,
+    }
 }
 
 /// One contact of a step as the narrow phase leaves it for the force law's sums: what
@@ -331,14 +334,13 @@ pub(crate) fn record_of_pair(
     geom: &[EdgeGeom],
 ) -> ContactRecord {
     let (e, g) = (&edges[pr.edge as usize], &geom[pr.edge as usize]);
-    // The unit direction as the force law forms it.
-    let (c, s) = (g.e[0] * g.inv_length, g.e[1] * g.inv_length);
+    let [c, s] = g.dir;
     ContactRecord {
         node,
         edge: pr.edge,
         element: e.element,
         local: e.local,
-        point: [g.xi[0] + note.w * g.e[0], g.xi[1] + note.w * g.e[1]],
+        point: g.at(note.w * g.length),
         normal: [-s, c],
         penetration: note.penetration,
         normal_force: note.normal_force,
@@ -453,8 +455,7 @@ pub(crate) struct StepInput<'a> {
     pub du: &'a [[f64; 2]],
     pub mass: &'a [f64],
     pub group: &'a [u32],
-    pub dt: f64,
-    /// `1 / dt` (the dashpot).
+    /// `1 / dt` (the dashpot), zero where the step's `dt` is not positive.
     pub inv_dt: f64,
     pub surface: &'a Surface,
     pub geom: &'a [EdgeGeom],
@@ -537,7 +538,7 @@ impl<'a> StepInput<'a> {
     /// Node `xp` in the frame of the edge of pair `pr`.
     #[inline]
     fn frame(&self, pr: &Pair, xp: [f64; 2]) -> LocalPoint {
-        frame_of(xp, &self.geom[pr.edge as usize]).0
+        frame_of(xp, &self.geom[pr.edge as usize])
     }
 
     /// Whether element nodes `a` and `b` are the same surface vertex: one junction, or
@@ -640,7 +641,7 @@ pub(crate) struct NodeOfRun {
 
 /// Steps 1-8 of the module doc for the pairs of one node (`run`: the pairs of element
 /// node `node`, in edge order; `ab`: scratch, at least one entry per pair, for the touch
-/// test's `[x' L, y' L]`). Writes only into `run`, `ab` and `out`, and with `APPLY` adds
+/// test's `[x', y']`). Writes only into `run`, `ab` and `out`, and with `APPLY` adds
 /// each contact's force into `force` as it is made ([`apply_contact`]; without, `force`
 /// is not touched, and the contacts are kept in `out` for the scatter). With `KEEP`,
 /// each contact's note is kept in `out`, for its record ([`ContactNote`]); without, the
@@ -659,9 +660,11 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
 ) {
     let NodeOfRun { node, cand } = node;
     let tol = inp.vertex_tolerance;
-    // 1. Touch test; clear the last step's transient flags. Unnormalised (no square root,
-    // no division): `a = x' L`, `b = y' L`, `l2 = L^2`; most candidate pairs do not touch.
-    let depth2 = inp.depth_limit * inp.depth_limit;
+    // 1. Touch test; clear the last step's transient flags. `a = x'`, `b = y'` in the
+    // edge's frame (its unit direction from the step's table); most candidate pairs do
+    // not touch.
+    let depth = inp.depth_limit;
+    let depth2 = depth * depth;
     let (xp, du_p, mass_p) = inp.node_of(node);
     // The touching pairs as steps 2 and 4 rank them, made here while their `y'` is at
     // hand (made again, below, only if the reflex gap or a handover changes them).
@@ -675,9 +678,9 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
     for k in 0..run.len() {
         let pr = &mut run[k];
         let g = inp.geom_of(pr.edge);
-        let [ex, ey] = g.e;
+        let [c, s] = g.dir;
         let (dx, dy) = (xp[0] - g.xi[0], xp[1] - g.xi[1]);
-        let b = ex * dy - ey * dx;
+        let b = c * dy - s * dx;
         pr.flags &= ACTIVE;
         let active = pr.flags != 0;
         lost += active as usize;
@@ -687,17 +690,15 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
         if !(b > 0.0 || (b == 0.0 && active)) {
             continue;
         }
-        let l2 = ex * ex + ey * ey;
-        let dl2 = depth2 * l2;
-        if b * b > dl2 {
+        if b > depth {
             continue;
         }
-        let a = ex * dx + ey * dy;
+        let a = c * dx + s * dy;
         // Kept for the steps below, which read it for every touching pair (and the
         // reflex gap for `OUT` pairs): no pair's frame is formed twice.
         ab[k] = [a, b];
-        let t = tol * l2;
-        if a >= -t && a <= l2 + t {
+        let (l, t) = (g.length, tol * g.length);
+        if a >= -t && a <= l + t {
             // Without history, inside the element is checked only if it comes to matter.
             #[allow(unused_mut)]
             let mut f = if active { TOUCH } else { TOUCH | UNSURE };
@@ -711,16 +712,16 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
             }
             pr.flags |= f;
             lost -= active as usize;
-            history |= table.put(touching, k, g, g.normal_of(b), active, switch);
+            history |= table.put(touching, k, g, b, active, switch);
             touching += 1;
         } else {
             // Beyond an end: within `depth_limit` of that vertex?
             let (o, out) = if a < 0.0 {
                 (a, OUT)
             } else {
-                (a - l2, OUT | OUT_J)
+                (a - l, OUT | OUT_J)
             };
-            if o * o + b * b <= dl2 {
+            if o * o + b * b <= depth2 {
                 pr.flags |= out;
                 outside += 1;
             }
@@ -844,11 +845,16 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
 /// joint's cohesion acts.
 #[inline(always)]
 fn tributary_length(inp: &StepInput, cand: u32) -> f64 {
+    // Without a branch on the missing edge (one edge of each end node of an open
+    // boundary): its term, read from edge 0, is replaced by zero, which adds nothing (the
+    // same sums as adding the present terms only).
     let mut trib = 0.0;
     for e in inp.surface.node_edge_ids(cand) {
-        if e != crate::surface::NONE {
-            trib += 0.5 * inp.geom[e as usize].length;
-        }
+        let present = e != crate::surface::NONE;
+        // `geom_of`'s invariant holds: a candidate node's exposed edges are edges of the
+        // surface, and it has one at least, so edge 0 exists.
+        let len = inp.geom_of(if present { e } else { 0 }).length;
+        trib += if present { 0.5 * len } else { 0.0 };
     }
     trib
 }
@@ -890,7 +896,7 @@ struct NodeLaw {
 
 impl NodeLaw {
     /// Steps 5-8 of the module doc for touching pair `pr` (with its touch test's
-    /// `[x' L, y' L]`, `ab`): its forces, its history, its count in `out` (with `APPLY`
+    /// `[x', y']`, `ab`): its forces, its history, its count in `out` (with `APPLY`
     /// its force in `force`, without the contact in `out`; with `KEEP` its note). A pair that lies
     /// outside the edge's element (unsure until now) or is pulled apart loses its touch.
     #[inline(always)]
@@ -906,12 +912,10 @@ impl NodeLaw {
             return;
         }
         let (g, kin) = (inp.geom_of(pr.edge), inp.kin_of(pr.edge));
-        // The frame (eq. 5) from the touch test's `x' L` and `y' L`.
-        let [a, b] = ab;
-        let inv = g.inv_length;
-        let (c, s) = (g.e[0] * inv, g.e[1] * inv);
-        let (along, normal) = (a * inv, g.normal_of(b));
-        let w = (along * inv).clamp(0.0, 1.0);
+        // The frame (eq. 5) from the touch test's `x'` and `y'`.
+        let [along, normal] = ab;
+        let [c, s] = g.dir;
+        let w = (along * g.inv_length).clamp(0.0, 1.0);
         let ([dui, duj], dup) = (kin.du, self.du);
         let dcx = dup[0] - ((1.0 - w) * dui[0] + w * duj[0]);
         let dcy = dup[1] - ((1.0 - w) * dui[1] + w * duj[1]);
@@ -941,7 +945,8 @@ impl NodeLaw {
         }
         // 8. Dashpot (not in the history).
         let mut f_applied = f_n;
-        if law.zeta > 0.0 && inp.dt > 0.0 {
+        // (`inv_dt` is zero for a step without a duration, when the term adds zero.)
+        if law.damping > 0.0 {
             let m_p = self.mass;
             let m_e = (1.0 - w) * kin.mass[0] + w * kin.mass[1];
             let m_sum = m_p + m_e;
@@ -959,7 +964,12 @@ impl NodeLaw {
         let f_applied = f_applied.max(0.0);
         let sliding = pr.flags & SLIDING != 0;
         out.sliding += sliding as usize;
-        out.max_penetration = out.max_penetration.max(normal);
+        // (`normal` is never NaN: a NaN `y'` fails the touch test.)
+        out.max_penetration = if normal > out.max_penetration {
+            normal
+        } else {
+            out.max_penetration
+        };
         let ct = Contact {
             node: self.node,
             ends: kin.ends,
@@ -996,7 +1006,7 @@ fn keep_one_face(run: &mut [Pair], ab: &[[f64; 2]], xp: [f64; 2], inp: &StepInpu
             if run[k].flags & (TOUCH | KEPT) != TOUCH {
                 continue;
             }
-            let pen = penetration(&run[k], ab[k], inp);
+            let pen = penetration(ab[k]);
             let h = has_history(&run[k]);
             // History first, within `SWITCH_DEPTH` (see the module docs, step 4):
             // compared by penetration less that allowance for a pair with history.
@@ -1043,7 +1053,7 @@ pub(crate) struct Touching<'a> {
 /// What the unused entries of a [`Touching`] refer to (never read).
 const NO_EDGE: EdgeGeom = EdgeGeom {
     xi: [0.0; 2],
-    e: [0.0; 2],
+    dir: [0.0; 2],
     length: 0.0,
     inv_length: 0.0,
     element: 0,
@@ -1103,16 +1113,16 @@ impl<'a> Touching<'a> {
             if pr.flags & TOUCH != 0 {
                 let h = pr.flags & (ACTIVE | HANDED) != 0;
                 let g = &inp.geom[pr.edge as usize];
-                self.push(k, g, penetration(pr, ab[k], inp), h, switch);
+                self.push(k, g, penetration(ab[k]), h, switch);
             }
         }
     }
 }
 
-/// `y'` of a touching pair from its touch test's `[x' L, y' L]`.
+/// `y'` of a touching pair from its touch test's `[x', y']`.
 #[inline(always)]
-fn penetration(pr: &Pair, ab: [f64; 2], inp: &StepInput) -> f64 {
-    inp.geom[pr.edge as usize].normal_of(ab[1])
+fn penetration(ab: [f64; 2]) -> f64 {
+    ab[1]
 }
 
 /// The ranking key of a touching pair in steps 2 and 4 (the least first): its

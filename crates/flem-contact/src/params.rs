@@ -275,8 +275,8 @@ pub(crate) struct Law {
     pub k_s: f64,
     pub tan_phi: f64,
     pub cohesion: f64,
-    pub zeta: f64,
-    /// `2 zeta sqrt(k_n)`: the dashpot's coefficient is this times `sqrt(m_eff)`.
+    /// `2 zeta sqrt(k_n)`: the dashpot's coefficient is this times `sqrt(m_eff)` (zero,
+    /// and no dashpot, without damping).
     pub damping: f64,
 }
 
@@ -287,7 +287,6 @@ impl From<&ContactParams> for Law {
             k_s: p.shear_stiffness,
             tan_phi: p.friction.tan(),
             cohesion: p.cohesion,
-            zeta: p.damping_ratio,
             damping: 2.0 * p.damping_ratio * p.normal_stiffness.sqrt(),
         }
     }

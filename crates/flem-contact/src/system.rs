@@ -431,8 +431,7 @@ impl ContactSystem {
             du,
             mass,
             group,
-            dt,
-            inv_dt: 1.0 / dt,
+            inv_dt: if dt > 0.0 { 1.0 / dt } else { 0.0 },
             surface: &self.surface,
             geom: &self.geom,
             kin: &self.kin,
@@ -928,7 +927,11 @@ fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
     inp: &StepInput,
     force: ForceSink,
 ) {
-    ch.out.clear();
+    // The chunk's output, moved out of it while the chunk runs: as a local its counters
+    // stay in registers (through `ch` they were stored at every contact, and the largest
+    // penetration read back), and it goes back at the end.
+    let mut out = std::mem::take(&mut ch.out);
+    out.clear();
     let (geom, kin) = (inp.geom, inp.kin);
     let pairs = &mut ch.pairs[..];
     let n = pairs.len();
@@ -951,10 +954,11 @@ fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
             &mut table,
             node,
             inp,
-            &mut ch.out,
+            &mut out,
             force,
         );
     }
+    ch.out = out;
 }
 
 /// The order in which one thread runs the blocks `0..n_blocks` of `n_colours` colours:
@@ -1076,6 +1080,68 @@ mod tests {
             .map(|(b, _)| b)
             .collect();
         assert_eq!(alternating, [0, 2, 1, 4, 3, 5]);
+    }
+
+    /// The colouring's claim, checked directly on a pair list that colours (the 64 x 64
+    /// grid): no two blocks of one colour write one force entry (a block writes the
+    /// forces of its nodes and of its pairs' edge ends), and two blocks that share an
+    /// entry are at most the sweep's lag apart. The bitwise thread-count tests would
+    /// catch a race only by chance.
+    #[test]
+    fn no_two_blocks_of_one_colour_write_one_force_entry() {
+        let (elements, material, group, x) = shaken_grid(64);
+        let params = ContactParams {
+            normal_stiffness: 1e6,
+            shear_stiffness: 1e6,
+            friction: 0.5,
+            cohesion: 0.0,
+            damping_ratio: 0.0,
+        };
+        let mut cfg = ContactConfig::new(0.02, 0.1, 2, vec![params; 4]).unwrap();
+        cfg.parallel = true;
+        let mut sys = ContactSystem::new(cfg);
+        sys.update_topology(&elements, &material, &group, &x)
+            .unwrap();
+        let n = x.len();
+        let (du, mass, mut force) = (vec![[0.0; 2]; n], vec![1.0; n], vec![[0.0; 2]; n]);
+        sys.compute(&x, &du, &mass, &group, 1e-4, &mut force)
+            .unwrap();
+        assert!(sys.n_colours >= 2, "colours: {}", sys.n_colours);
+        let edges = sys.surface.edges();
+        let blocks: Vec<&[Chunk]> = sys.chunks[..sys.n_chunks]
+            .chunks(sys.colour_block)
+            .collect();
+        assert!(blocks.len() >= sys.n_colours * MIN_BLOCKS_PER_COLOUR);
+        // Per entry, the blocks that write it, each once, in block order.
+        let mut writers: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (b, blk) in blocks.iter().enumerate() {
+            assert!(blk.iter().all(|ch| ch.colour == blk[0].colour), "block {b}");
+            for ch in blk.iter() {
+                for (node, run) in runs(&ch.nodes) {
+                    let edge = |pr: &Pair| &edges[pr.edge as usize];
+                    let ends = ch.pairs[run].iter().flat_map(|pr| [edge(pr).i, edge(pr).j]);
+                    for a in std::iter::once(node.node).chain(ends) {
+                        let w = &mut writers[a as usize];
+                        if w.last() != Some(&b) {
+                            w.push(b);
+                        }
+                    }
+                }
+            }
+        }
+        let colour = |b: usize| blocks[b][0].colour;
+        let mut shared = 0;
+        for (a, w) in writers.iter().enumerate() {
+            for (k, &b1) in w.iter().enumerate() {
+                for &b2 in &w[k + 1..] {
+                    shared += 1;
+                    assert_ne!(colour(b1), colour(b2), "entry {a}: blocks {b1}, {b2}");
+                    assert!(b2 - b1 <= sys.colour_lag, "entry {a}: blocks {b1}, {b2}");
+                }
+            }
+        }
+        // The check has something to check: blocks do share entries.
+        assert!(shared > 0);
     }
 
     /// Connectivity, materials, junctions and positions of a mesh.
