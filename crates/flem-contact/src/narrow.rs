@@ -357,6 +357,25 @@ pub(crate) struct ChunkOut {
     pub contacts: Vec<Contact>,
     /// The notes of the contacts, for their records (see [`update_node_pairs`]'s `KEEP`).
     pub notes: Vec<ContactNote>,
+    pub counts: Counts,
+}
+
+impl ChunkOut {
+    /// Empties it for the next step (keeping the memory of the contacts).
+    pub fn clear(&mut self) {
+        self.contacts.clear();
+        self.notes.clear();
+        self.counts = Counts::default();
+    }
+}
+
+/// The counters of one chunk's narrow phase. Kept apart from the [`ChunkOut`] while the
+/// chunk runs (a local of the chunk's loop, stored into its output at the end), so that
+/// they stay in registers: beside the contacts' vectors, whose growth takes their
+/// address, they were stored at every contact and read back (2% of the narrow phase's
+/// instructions, by cachegrind on the bench's grid).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Counts {
     /// Contacts made (kept in `contacts` or not).
     pub n_contacts: usize,
     pub broken: usize,
@@ -365,19 +384,6 @@ pub(crate) struct ChunkOut {
     pub sliding: usize,
     /// Largest penetration among the contacts [m] (0 without any).
     pub max_penetration: f64,
-}
-
-impl ChunkOut {
-    /// Empties it for the next step (keeping the memory of the contacts).
-    pub fn clear(&mut self) {
-        self.contacts.clear();
-        self.notes.clear();
-        self.n_contacts = 0;
-        self.broken = 0;
-        self.handovers = 0;
-        self.sliding = 0;
-        self.max_penetration = 0.0;
-    }
 }
 
 /// The contact forces of a step, one entry per element node, as the narrow phase adds
@@ -641,13 +647,16 @@ pub(crate) struct NodeOfRun {
 
 /// Steps 1-8 of the module doc for the pairs of one node (`run`: the pairs of element
 /// node `node`, in edge order; `ab`: scratch, at least one entry per pair, for the touch
-/// test's `[x', y']`). Writes only into `run`, `ab` and `out`, and with `APPLY` adds
+/// test's `[x', y']`). Writes only into `run`, `ab`, `out` and `counts`, and with `APPLY` adds
 /// each contact's force into `force` as it is made ([`apply_contact`]; without, `force`
 /// is not touched, and the contacts are kept in `out` for the scatter). With `KEEP`,
 /// each contact's note is kept in `out`, for its record ([`ContactNote`]); without, the
 /// contacts are only counted (and, without `APPLY`, kept for the scatter).
 /// Inlined into each build of the narrow phase's loop (see `system::narrow_chunk_avx2`),
 /// with the helpers of its common path.
+// Eight arguments: the counters are a borrow of their own, apart from the output's
+// vectors, so that they stay in registers (see `Counts`).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
     run: &mut [Pair],
@@ -656,6 +665,7 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
     node: NodeOfRun,
     inp: &StepInput<'a>,
     out: &mut ChunkOut,
+    counts: &mut Counts,
     force: ForceSink,
 ) {
     let NodeOfRun { node, cand } = node;
@@ -765,7 +775,7 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
                 }
                 run[m].flags |= DONATED;
                 run[k].flags |= HANDED;
-                out.handovers += 1;
+                counts.handovers += 1;
                 run[k].f_n = run[m].f_n;
                 run[k].f_s = run[m].f_s;
             }
@@ -820,7 +830,7 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
         while rest != 0 {
             let k = table.index[rest.trailing_zeros() as usize] as usize;
             rest &= rest - 1;
-            law.apply::<APPLY, KEEP>(&mut run[k], ab[k], inp, out, force);
+            law.apply::<APPLY, KEEP>(&mut run[k], ab[k], inp, out, counts, force);
         }
         // Pairs not in contact now keep no history: only pairs that had one need
         // clearing (the others hold none), those that lost their touch (`lost`) or their
@@ -833,7 +843,7 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
         keep_one_face(run, ab, xp, inp);
         for k in 0..run.len() {
             if run[k].flags & TOUCH != 0 {
-                law.apply::<APPLY, KEEP>(&mut run[k], ab[k], inp, out, force);
+                law.apply::<APPLY, KEEP>(&mut run[k], ab[k], inp, out, counts, force);
             }
         }
         clear_history_of_the_untouched(run);
@@ -906,6 +916,7 @@ impl NodeLaw {
         ab: [f64; 2],
         inp: &StepInput,
         out: &mut ChunkOut,
+        counts: &mut Counts,
         force: ForceSink,
     ) {
         if !settle(pr, inp, self.xp) {
@@ -933,7 +944,7 @@ impl NodeLaw {
             pr.flags = BROKEN | (pr.flags & HANDED);
             pr.f_n = 0.0;
             pr.f_s = 0.0;
-            out.broken += 1;
+            counts.broken += 1;
             return;
         }
         // 7. Coulomb limit.
@@ -963,12 +974,12 @@ impl NodeLaw {
         pr.flags |= ACTIVE;
         let f_applied = f_applied.max(0.0);
         let sliding = pr.flags & SLIDING != 0;
-        out.sliding += sliding as usize;
+        counts.sliding += sliding as usize;
         // (`normal` is never NaN: a NaN `y'` fails the touch test.)
-        out.max_penetration = if normal > out.max_penetration {
+        counts.max_penetration = if normal > counts.max_penetration {
             normal
         } else {
-            out.max_penetration
+            counts.max_penetration
         };
         let ct = Contact {
             node: self.node,
@@ -979,7 +990,7 @@ impl NodeLaw {
             normal_force: f_applied,
             shear_force: f_s,
         };
-        out.n_contacts += 1;
+        counts.n_contacts += 1;
         if APPLY {
             apply_contact(force, &ct);
         } else {

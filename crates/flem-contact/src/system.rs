@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use crate::history::{self, HistoryEntry};
 use crate::narrow::{
     apply_contact, edge_geometry, edge_statics, record_of_pair, update_node_pairs, ChunkOut,
-    EdgeGeom, EdgeKin, ForceSink, NodeArrays, NodeOfRun, Pair, StepInput, Touching, ACTIVE,
+    Counts, EdgeGeom, EdgeKin, ForceSink, NodeArrays, NodeOfRun, Pair, StepInput, Touching, ACTIVE,
 };
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
@@ -927,11 +927,9 @@ fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
     inp: &StepInput,
     force: ForceSink,
 ) {
-    // The chunk's output, moved out of it while the chunk runs: as a local its counters
-    // stay in registers (through `ch` they were stored at every contact, and the largest
-    // penetration read back), and it goes back at the end.
-    let mut out = std::mem::take(&mut ch.out);
-    out.clear();
+    ch.out.clear();
+    // The chunk's counters, stored into its output at the end (see `Counts`).
+    let mut counts = Counts::default();
     let (geom, kin) = (inp.geom, inp.kin);
     let pairs = &mut ch.pairs[..];
     let n = pairs.len();
@@ -954,11 +952,12 @@ fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
             &mut table,
             node,
             inp,
-            &mut out,
+            &mut ch.out,
+            &mut counts,
             force,
         );
     }
-    ch.out = out;
+    ch.out.counts = counts;
 }
 
 /// The order in which one thread runs the blocks `0..n_blocks` of `n_colours` colours:
@@ -1021,7 +1020,7 @@ fn scatter(chunks: &[Chunk], force: ForceSink) {
 /// order).
 fn tally(chunks: &[Chunk], stats: &mut ContactStats) {
     for ch in chunks {
-        let o = &ch.out;
+        let o = &ch.out.counts;
         stats.broken += o.broken;
         stats.handovers += o.handovers;
         stats.sliding += o.sliding;
