@@ -1089,13 +1089,7 @@ mod tests {
     #[test]
     fn no_two_blocks_of_one_colour_write_one_force_entry() {
         let (elements, material, group, x) = shaken_grid(64);
-        let params = ContactParams {
-            normal_stiffness: 1e6,
-            shear_stiffness: 1e6,
-            friction: 0.5,
-            cohesion: 0.0,
-            damping_ratio: 0.0,
-        };
+        let params = plain_params();
         let mut cfg = ContactConfig::new(0.02, 0.1, 2, vec![params; 4]).unwrap();
         cfg.parallel = true;
         let mut sys = ContactSystem::new(cfg);
@@ -1141,6 +1135,18 @@ mod tests {
         }
         // The check has something to check: blocks do share entries.
         assert!(shared > 0);
+    }
+
+    /// A contact law without cohesion or damping, for the tests that look at the pair
+    /// list rather than the forces.
+    fn plain_params() -> ContactParams {
+        ContactParams {
+            normal_stiffness: 1e6,
+            shear_stiffness: 1e6,
+            friction: 0.5,
+            cohesion: 0.0,
+            damping_ratio: 0.0,
+        }
     }
 
     /// Connectivity, materials, junctions and positions of a mesh.
@@ -1268,13 +1274,7 @@ mod tests {
     #[should_panic(expected = "did not keep its contacts")]
     fn contacts_of_a_step_that_kept_none_are_refused_with_the_fix() {
         let (elements, _, group, x) = shaken_grid(4);
-        let params = ContactParams {
-            normal_stiffness: 1e6,
-            shear_stiffness: 1e6,
-            friction: 0.5,
-            cohesion: 0.0,
-            damping_ratio: 0.0,
-        };
+        let params = plain_params();
         let mut cfg = ContactConfig::new(0.02, 0.1, 1, vec![params]).unwrap();
         cfg.parallel = false;
         let mut sys = ContactSystem::new(cfg);
