@@ -15,7 +15,7 @@ use parry2d_f64::math::Vector;
 use parry2d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
 use rayon::prelude::*;
 
-use crate::Surface;
+use crate::{larger, Surface};
 
 /// Below this many candidate nodes the skin check runs sequentially (rayon's overhead
 /// would dominate).
@@ -143,10 +143,6 @@ impl BroadPhase {
             let (dx, dy) = (p[0] - r[0], p[1] - r[1]);
             dx * dx + dy * dy
         };
-        // The larger of two, a NaN passed over as `f64::max` passes it (a NaN `d` never
-        // wins; `m` starts at zero and is never NaN), in one comparison: `f64::max` also
-        // orders a NaN `m`, two more instructions a node, in a loop that runs every step.
-        let larger = |m: f64, d: f64| if d > m { d } else { m };
         let it = self.x_ref.iter().zip(surface.nodes());
         if parallel && self.x_ref.len() >= PAR_MIN_NODES {
             // The maximum is exact and order-free, so this equals the sequential result.

@@ -47,3 +47,16 @@ pub use narrow::{to_edge_frame, LocalPoint};
 pub use params::{ContactConfig, ContactParams};
 pub use surface::{Edge, Surface};
 pub use system::{ContactRecord, ContactStats, ContactSystem};
+
+/// The larger of a running maximum `m` (never NaN: it starts at zero) and a value `d`,
+/// a NaN `d` passed over as `f64::max` passes it, in one comparison: `f64::max` also
+/// orders a NaN `m`, two more instructions, in loops that run every step (the skin
+/// check over the candidate nodes, the largest penetration over the contacts).
+#[inline(always)]
+pub(crate) fn larger(m: f64, d: f64) -> f64 {
+    if d > m {
+        d
+    } else {
+        m
+    }
+}

@@ -906,9 +906,10 @@ struct NodeLaw {
 
 impl NodeLaw {
     /// Steps 5-8 of the module doc for touching pair `pr` (with its touch test's
-    /// `[x', y']`, `ab`): its forces, its history, its count in `out` (with `APPLY`
-    /// its force in `force`, without the contact in `out`; with `KEEP` its note). A pair that lies
-    /// outside the edge's element (unsure until now) or is pulled apart loses its touch.
+    /// `[x', y']`, `ab`): its forces, its history, its count in `counts` (with `APPLY`
+    /// its force in `force`, without the contact in `out`; with `KEEP` its note in
+    /// `out`). A pair that lies outside the edge's element (unsure until now) or is
+    /// pulled apart loses its touch.
     #[inline(always)]
     fn apply<const APPLY: bool, const KEEP: bool>(
         &mut self,
@@ -975,12 +976,7 @@ impl NodeLaw {
         let f_applied = f_applied.max(0.0);
         let sliding = pr.flags & SLIDING != 0;
         counts.sliding += sliding as usize;
-        // (`normal` is never NaN: a NaN `y'` fails the touch test.)
-        counts.max_penetration = if normal > counts.max_penetration {
-            normal
-        } else {
-            counts.max_penetration
-        };
+        counts.max_penetration = crate::larger(counts.max_penetration, normal);
         let ct = Contact {
             node: self.node,
             ends: kin.ends,

@@ -283,15 +283,18 @@ fn a_node_exactly_at_a_vertex_touches_one_edge_only() {
     }
 }
 
-#[test]
-fn dashpot_adds_to_the_spring_but_not_to_the_history() {
-    let v_dt = 1e-4;
-    let dt = 1e-4;
-    let zeta = 0.2;
+/// The two blocks with law `p`, the top one pushed down by `v_dt` a step for three steps
+/// of duration `dt`, from just touching.
+struct Pressed {
+    mesh: Mesh,
+    sys: ContactSystem,
+    du: Vec<[f64; 2]>,
+    force: Vec<[f64; 2]>,
+}
+
+fn pressed(p: flem_contact::ContactParams, v_dt: f64, dt: f64) -> Pressed {
     let mut mesh = two_blocks(1.0);
-    let c =
-        ContactConfig::uniform(0.01, 0.1, params(K_N, K_S, 30.0, 0.0).with_damping(zeta)).unwrap();
-    let mut sys = mesh.system(c);
+    let mut sys = mesh.system(ContactConfig::uniform(0.01, 0.1, p).unwrap());
     let mut du = vec![[0.0; 2]; mesh.n()];
     let mut force = vec![[0.0; 2]; mesh.n()];
     for _ in 0..3 {
@@ -299,6 +302,25 @@ fn dashpot_adds_to_the_spring_but_not_to_the_history() {
         sys.compute(&mesh.x, &du, &mesh.mass, &mesh.group, dt, &mut force)
             .unwrap();
     }
+    Pressed {
+        mesh,
+        sys,
+        du,
+        force,
+    }
+}
+
+#[test]
+fn dashpot_adds_to_the_spring_but_not_to_the_history() {
+    let v_dt = 1e-4;
+    let dt = 1e-4;
+    let zeta = 0.2;
+    let Pressed {
+        mut mesh,
+        mut sys,
+        mut du,
+        mut force,
+    } = pressed(params(K_N, K_S, 30.0, 0.0).with_damping(zeta), v_dt, dt);
     // Unit masses everywhere: m_eff = 1/2.
     let c_n = 2.0 * zeta * (K_N * 0.5f64).sqrt();
     for r in sys.contacts() {
@@ -323,6 +345,27 @@ fn dashpot_adds_to_the_spring_but_not_to_the_history() {
         .history()
         .iter()
         .all(|h| close(h.normal_force, K_N * 2.5 * v_dt, 1e-9)));
+}
+
+/// A step without a duration (`dt` = 0) has no dashpot: with damping, a contact moving
+/// in carries the spring force alone, finite, as an undamped law gives it.
+#[test]
+fn a_step_without_a_duration_has_no_dashpot() {
+    let v_dt = 1e-4;
+    let damped = params(K_N, K_S, 30.0, 0.0).with_damping(0.2);
+    let undamped = params(K_N, K_S, 30.0, 0.0);
+    let normal_forces = |p, dt: f64| -> Vec<f64> {
+        let Pressed { sys, force, .. } = pressed(p, v_dt, dt);
+        assert!(force.iter().flatten().all(|f| f.is_finite()));
+        sys.contacts().iter().map(|r| r.normal_force).collect()
+    };
+    let (damped_still, spring) = (normal_forces(damped, 0.0), normal_forces(undamped, 0.0));
+    assert_eq!(damped_still.len(), 2);
+    assert_eq!(damped_still, spring);
+    assert!(spring.iter().all(|&f| close(f, K_N * 3.0 * v_dt, 1e-9)));
+    // With a duration the same motion is damped (the dashpot adds `c_n v`).
+    let damped_moving = normal_forces(damped, 1e-4);
+    assert!(damped_moving.iter().all(|&f| f > 1.5 * K_N * 3.0 * v_dt));
 }
 
 #[test]
