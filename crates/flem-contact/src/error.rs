@@ -23,6 +23,17 @@ pub enum ContactError {
         /// Number of materials.
         n_materials: usize,
     },
+    /// More materials than an edge's record holds (16 bits).
+    #[error(
+        "the contact parameter table has {n_materials} materials; at most {max} are supported: \
+         number the materials that meet in contact from 0"
+    )]
+    TooManyMaterials {
+        /// Number of materials.
+        n_materials: usize,
+        /// The most supported.
+        max: usize,
+    },
     /// An element refers to an element node outside `0..n_nodes`.
     #[error(
         "element {element} refers to element node {node}, but only {n_nodes} element nodes exist"

@@ -33,6 +33,7 @@
 //! pair order instead.
 
 mod broad;
+mod coincident;
 mod error;
 mod history;
 mod narrow;

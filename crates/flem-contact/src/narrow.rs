@@ -18,7 +18,8 @@
 //!    while its penetration grows, then caught deep, at `f_n = k_n y'`: energy from
 //!    nowhere.
 //! 2. *Consecutive edges*: a node near the vertex shared by two consecutive edges (end `j`
-//!    of one is joined to, or coincides with, start `i` of the next) may be over both: at
+//!    of one is joined to, or coincides with, start `i` of the next; coincides: both were
+//!    doubled when the surface was made, see `coincident`) may be over both: at
 //!    the vertex itself, in the overlap of the two strips on the inside of a convex vertex,
 //!    or in the gap of a reflex one. It is pushed through one of them only (resolved with
 //!    step 4, same priority). This is what stops a node from being pushed twice as it
@@ -154,7 +155,8 @@ pub(crate) struct Pair {
 /// vector it formed `x' L` and `y' L`, and compared their squares with `L^2` and the depth
 /// limit's square: 5% more instructions in the narrow phase, by cachegrind on the bench's
 /// grid); and what the conflict rule and the force law ask of the
-/// edge (its element, the junctions of its ends, its material). 64 bytes, one cache
+/// edge (its element, the junctions of its ends and whether they are doubled, its
+/// material). 64 bytes, one cache
 /// line: the touch test, the conflict table and the reflex-vertex test of a pair read
 /// this record only, and the law this one and the edge's [`EdgeKin`] (the conflict table
 /// used to gather the edge, its ends' groups and positions from four other arrays, for
@@ -177,8 +179,17 @@ pub(crate) struct EdgeGeom {
     pub group_i: u32,
     /// Junction (group) of `j`.
     pub group_j: u32,
-    /// Material of the owning element.
-    pub material: u32,
+    /// Material of the owning element (a `u16`, so that the doubled bits fit the line:
+    /// `update_topology` refuses more materials).
+    pub material: u16,
+    /// Bit 0 (`i`) and bit 1 (`j`): the end is doubled, it coincided with a node of
+    /// another junction when the surface was made (see `coincident`); only such ends'
+    /// positions are compared by [`meet_at`] and [`edges_conflict`].
+    pub doubled: u8,
+    /// The same bits the other way round (bit 0: `j`, bit 1: `i`): `a.doubled &
+    /// b.doubled_swapped` has bit 1 where `a`'s `j` and `b`'s `i` are both doubled and
+    /// bit 0 where `a`'s `i` and `b`'s `j` are, the ends that the conflict rule compares.
+    pub doubled_swapped: u8,
 }
 
 impl EdgeGeom {
@@ -198,13 +209,23 @@ impl EdgeGeom {
         ]
     }
 
-    /// The junction and position of end `j` (`at_j`) or `i`.
+    /// The junction of end `j` (`at_j`) or `i`, and its doubled bit (see `doubled`).
     #[inline(always)]
-    fn end(&self, at_j: bool) -> (u32, [f64; 2]) {
+    fn end(&self, at_j: bool) -> (u32, u8) {
         if at_j {
-            (self.group_j, self.xj())
+            (self.group_j, self.doubled & 2)
         } else {
-            (self.group_i, self.xi)
+            (self.group_i, self.doubled & 1)
+        }
+    }
+
+    /// The position of end `j` (`at_j`) or `i`.
+    #[inline(always)]
+    fn end_point(&self, at_j: bool) -> [f64; 2] {
+        if at_j {
+            self.xj()
+        } else {
+            self.xi
         }
     }
 }
@@ -232,22 +253,34 @@ pub(crate) struct NodeArrays<'a> {
     pub mass: &'a [f64],
 }
 
+/// What [`edge_statics`] reads per element node: its junction and whether it is doubled
+/// (see `coincident`).
+pub(crate) struct NodeStatics<'a> {
+    pub group: &'a [u32],
+    pub doubled: &'a [bool],
+}
+
 /// Fills the parts of `geom` and `kin` (one entry each per exposed edge) that stay from
-/// one topology to the next: each edge's element, material (`material`, per edge), end
-/// junctions (`group`, per element node) and end nodes. Made when the surface is, so that
-/// the step writes only what moves ([`edge_geometry`]).
+/// one topology to the next: each edge's element, material (`material`, per edge, each
+/// below `u16::MAX`: `update_topology` checks), end junctions and doubled bits (`nodes`,
+/// per element node) and end nodes. Made when the surface is, so that the step writes
+/// only what moves ([`edge_geometry`]).
 pub(crate) fn edge_statics(
     edges: &[Edge],
     material: &[u32],
-    group: &[u32],
+    nodes: &NodeStatics,
     geom: &mut [EdgeGeom],
     kin: &mut [EdgeKin],
 ) {
     for (((g, k), e), &m) in geom.iter_mut().zip(kin.iter_mut()).zip(edges).zip(material) {
+        let (i, j) = (e.i as usize, e.j as usize);
         g.element = e.element;
-        g.group_i = group[e.i as usize];
-        g.group_j = group[e.j as usize];
-        g.material = m;
+        g.group_i = nodes.group[i];
+        g.group_j = nodes.group[j];
+        g.material = m as u16;
+        let (di, dj) = (nodes.doubled[i] as u8, nodes.doubled[j] as u8);
+        g.doubled = di | dj << 1;
+        g.doubled_swapped = dj | di << 1;
         k.ends = [e.i, e.j];
     }
 }
@@ -461,6 +494,8 @@ pub(crate) struct StepInput<'a> {
     pub du: &'a [[f64; 2]],
     pub mass: &'a [f64],
     pub group: &'a [u32],
+    /// Per element node: doubled (see `coincident`).
+    pub doubled: &'a [bool],
     /// `1 / dt` (the dashpot), zero where the step's `dt` is not positive.
     pub inv_dt: f64,
     pub surface: &'a Surface,
@@ -548,20 +583,20 @@ impl<'a> StepInput<'a> {
     }
 
     /// Whether element nodes `a` and `b` are the same surface vertex: one junction, or
-    /// (separated parts) the same position to within `tol`.
+    /// (separated parts: both doubled) the same position to within `tol`.
     #[inline]
     fn same_vertex(&self, a: u32, b: u32, tol: f64) -> bool {
         let (a, b) = (a as usize, b as usize);
-        same_point(self.group[a], self.x[a], self.group[b], self.x[b], tol)
+        self.group[a] == self.group[b]
+            || (self.doubled[a] && self.doubled[b] && same_point(self.x[a], self.x[b], tol))
     }
 }
 
-/// The rule of [`StepInput::same_vertex`] on values already read: two element nodes (of
-/// junctions `ga`, `gb`, at `pa`, `pb`) are one surface vertex when they are one
-/// junction, or coincide to within `tol` in each coordinate.
+/// Whether two positions coincide to within `tol` in each coordinate (of two element
+/// nodes of different junctions, both doubled: one surface vertex then).
 #[inline(always)]
-fn same_point(ga: u32, pa: [f64; 2], gb: u32, pb: [f64; 2], tol: f64) -> bool {
-    ga == gb || ((pa[0] - pb[0]).abs() <= tol && (pa[1] - pb[1]).abs() <= tol)
+fn same_point(pa: [f64; 2], pb: [f64; 2], tol: f64) -> bool {
+    (pa[0] - pb[0]).abs() <= tol && (pa[1] - pb[1]).abs() <= tol
 }
 
 /// Whether `xp` lies inside the (convex, counter-clockwise) element owning exposed edge
@@ -787,13 +822,8 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
         law_row: inp.surface.node_material(cand) as usize * inp.n_materials,
         du: du_p,
         mass: mass_p,
-        // Made once per node, before its contacts (made where it matters only: a
-        // cohesionless law multiplies it by zero).
-        trib: if inp.any_cohesion && touching > 0 {
-            tributary_length(inp, cand)
-        } else {
-            0.0
-        },
+        cand,
+        trib: f64::NAN,
     };
     if touching <= CONFLICT_CACHE {
         if stale {
@@ -900,11 +930,27 @@ struct NodeLaw {
     /// Its displacement increment [m] and lumped mass [kg/m].
     du: [f64; 2],
     mass: f64,
-    /// The node's tributary length [m].
+    /// Its index among the surface's candidate nodes.
+    cand: u32,
+    /// Its tributary length [m], made the first time one of its contacts needs it (NaN
+    /// until then), and zero where no law has cohesion.
     trib: f64,
 }
 
 impl NodeLaw {
+    /// The node's tributary length, made once per node and step, where first needed.
+    #[inline(always)]
+    fn tributary_length(&mut self, inp: &StepInput) -> f64 {
+        if self.trib.is_nan() {
+            self.trib = if inp.any_cohesion {
+                tributary_length(inp, self.cand)
+            } else {
+                0.0
+            };
+        }
+        self.trib
+    }
+
     /// Steps 5-8 of the module doc for touching pair `pr` (with its touch test's
     /// `[x', y']`, `ab`): its forces, its history, its count in `counts` (with `APPLY`
     /// its force in `force`, without the contact in `out`; with `KEEP` its note in
@@ -933,7 +979,7 @@ impl NodeLaw {
         let dcy = dup[1] - ((1.0 - w) * dui[1] + w * duj[1]);
         let du_s = c * dcx + s * dcy;
         let du_n = -s * dcx + c * dcy;
-        let law = inp.law_of(self.law_row, g.material);
+        let law = inp.law_of(self.law_row, g.material as u32);
 
         let (f_n, mut f_s) = if pr.flags & (ACTIVE | HANDED) != 0 {
             (pr.f_n + law.k_n * du_n, pr.f_s + law.k_s * du_s)
@@ -948,12 +994,18 @@ impl NodeLaw {
             counts.broken += 1;
             return;
         }
-        // 7. Coulomb limit.
-        let cohesion = law.cohesion * self.trib;
-        let f_max = f_n * law.tan_phi + cohesion;
-        if f_s.abs() > f_max {
-            f_s = f_max.copysign(f_s);
-            pr.flags |= SLIDING;
+        // 7. Coulomb limit. The cohesion's term is never negative, so a shear force within
+        // the friction alone is within the limit (the same comparison in floating point:
+        // adding a term >= 0 never lowers a sum): the node's tributary length is made only
+        // for a shear force beyond that, where the term decides (a sticking contact, the
+        // common one, needs none).
+        let f_friction = f_n * law.tan_phi;
+        if f_s.abs() > f_friction {
+            let f_max = f_friction + law.cohesion * self.tributary_length(inp);
+            if f_s.abs() > f_max {
+                f_s = f_max.copysign(f_s);
+                pr.flags |= SLIDING;
+            }
         }
         // 8. Dashpot (not in the history).
         let mut f_applied = f_n;
@@ -1067,6 +1119,8 @@ const NO_EDGE: EdgeGeom = EdgeGeom {
     group_i: 0,
     group_j: 0,
     material: 0,
+    doubled: 0,
+    doubled_swapped: 0,
 };
 
 impl<'a> Touching<'a> {
@@ -1205,19 +1259,37 @@ fn conflicts(a: &Pair, b: &Pair, inp: &StepInput) -> bool {
 }
 
 /// [`conflicts`] on the two edges' records (`tol`: the vertex tolerance, relative to the
-/// longer edge).
+/// longer edge): `meet_at(a, true, b, tol) || meet_at(a, false, b, tol)` after the
+/// element, the two junction tests first, then the positions of the ends that are
+/// doubled on both sides (none as a rule: one test of the two edges' bits).
 #[inline(always)]
 fn edges_conflict(a: &EdgeGeom, b: &EdgeGeom, tol: f64) -> bool {
-    a.element == b.element || meet_at(a, true, b, tol) || meet_at(a, false, b, tol)
+    if a.element == b.element || a.group_j == b.group_i || a.group_i == b.group_j {
+        return true;
+    }
+    let both = a.doubled & b.doubled_swapped;
+    both != 0 && {
+        let tol = tol * a.length.max(b.length);
+        (both & 2 != 0 && same_point(a.xj(), b.xi, tol))
+            || (both & 1 != 0 && same_point(a.xi, b.xj(), tol))
+    }
 }
 
 /// Whether end `j` (`at_j`) or `i` of edge `a` and the other end of edge `b` are one
-/// surface vertex: one junction, or coincident to within `tol` relative to the longer
-/// edge (`b` continues `a` there, or precedes it).
+/// surface vertex (as [`StepInput::same_vertex`]): one junction, or both doubled and
+/// coincident to within `tol` relative to the longer edge (`b` continues `a` there, or
+/// precedes it).
 #[inline(always)]
 fn meet_at(a: &EdgeGeom, at_j: bool, b: &EdgeGeom, tol: f64) -> bool {
-    let ((ga, pa), (gb, pb)) = (a.end(at_j), b.end(!at_j));
-    same_point(ga, pa, gb, pb, tol * a.length.max(b.length))
+    let ((ga, da), (gb, db)) = (a.end(at_j), b.end(!at_j));
+    ga == gb
+        || (da != 0
+            && db != 0
+            && same_point(
+                a.end_point(at_j),
+                b.end_point(!at_j),
+                tol * a.length.max(b.length),
+            ))
 }
 
 /// Step 1, the gap of a reflex vertex: `run[k]` is `OUT` beyond one end of its edge, and

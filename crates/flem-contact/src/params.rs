@@ -185,6 +185,11 @@ impl ContactConfig {
                 n_materials,
             });
         }
+        // Each edge's record holds its material in 16 bits (see `narrow::EdgeGeom`).
+        let max = u16::MAX as usize + 1;
+        if n_materials > max {
+            return Err(ContactError::TooManyMaterials { n_materials, max });
+        }
         for p in &table {
             p.validate()?;
         }

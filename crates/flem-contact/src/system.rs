@@ -5,10 +5,12 @@ use std::sync::{Mutex, OnceLock};
 
 use rayon::prelude::*;
 
+use crate::coincident::coincident_nodes;
 use crate::history::{self, HistoryEntry};
 use crate::narrow::{
     apply_contact, edge_geometry, edge_statics, record_of_pair, update_node_pairs, ChunkOut,
-    Counts, EdgeGeom, EdgeKin, ForceSink, NodeArrays, NodeOfRun, Pair, StepInput, Touching, ACTIVE,
+    Counts, EdgeGeom, EdgeKin, ForceSink, NodeArrays, NodeOfRun, NodeStatics, Pair, StepInput,
+    Touching, ACTIVE,
 };
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
@@ -231,6 +233,9 @@ pub struct ContactSystem {
     colour_scratch: Vec<u32>,
     edge_stamps: Vec<u32>,
     first_block: Vec<u32>,
+    /// Per element node: it coincided with a node of another junction when the surface
+    /// was made (see `coincident`).
+    doubled: Vec<bool>,
     /// Per-step edge geometry (one entry per exposed edge).
     geom: Vec<EdgeGeom>,
     /// Per-step kinematics of the exposed edges' ends (one entry per exposed edge).
@@ -290,6 +295,7 @@ impl ContactSystem {
             colour_scratch: Vec::new(),
             edge_stamps: Vec::new(),
             first_block: Vec::new(),
+            doubled: Vec::new(),
             geom: Vec::new(),
             kin: Vec::new(),
             raw: Vec::new(),
@@ -349,12 +355,17 @@ impl ContactSystem {
         // The last step's contacts stay readable over the new topology.
         let _ = self.try_contacts();
         self.surface = surface;
+        self.doubled = coincident_nodes(&self.surface, group, x, self.coincidence_window(x));
         let (edges, materials) = (self.surface.edges(), self.surface.edge_materials());
         self.geom.clear();
         self.geom.resize(edges.len(), EdgeGeom::default());
         self.kin.clear();
         self.kin.resize(edges.len(), EdgeKin::default());
-        edge_statics(edges, materials, group, &mut self.geom, &mut self.kin);
+        let nodes = NodeStatics {
+            group,
+            doubled: &self.doubled,
+        };
+        edge_statics(edges, materials, &nodes, &mut self.geom, &mut self.kin);
         self.n_chunks = 0;
         self.n_pairs = 0;
         self.broad.build(&self.surface, x);
@@ -362,6 +373,18 @@ impl ContactSystem {
         self.pairs_stale = true;
         self.has_topology = true;
         Ok(())
+    }
+
+    /// The distance within which two surface nodes of different junctions count as
+    /// doubled when the surface is made: twice the vertex tolerance of the longest exposed
+    /// edge at `x` (the position rule compares within the tolerance of the longer of two
+    /// edges; the slack covers edges that lengthen a little before the nodes part).
+    fn coincidence_window(&self, x: &[[f64; 2]]) -> f64 {
+        let longest = self.surface.edges().iter().fold(0.0f64, |m, e| {
+            let (a, b) = (x[e.i as usize], x[e.j as usize]);
+            m.max((b[0] - a[0]).hypot(b[1] - a[1]))
+        });
+        2.0 * self.config.vertex_tolerance() * longest
     }
 
     /// Adds the contact forces of this step into `force` (per element node) and returns the
@@ -431,6 +454,7 @@ impl ContactSystem {
             du,
             mass,
             group,
+            doubled: &self.doubled,
             inv_dt: if dt > 0.0 { 1.0 / dt } else { 0.0 },
             surface: &self.surface,
             geom: &self.geom,
