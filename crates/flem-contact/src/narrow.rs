@@ -858,7 +858,7 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
         // 5-8. Force law, for the pairs kept only (in run order: the table is).
         let mut rest = kept;
         while rest != 0 {
-            let k = table.index[rest.trailing_zeros() as usize] as usize;
+            let k = table.index[entry(rest)] as usize;
             rest &= rest - 1;
             law.apply::<APPLY, KEEP>(&mut run[k], ab[k], inp, out, counts, force);
         }
@@ -1201,6 +1201,17 @@ fn rank_key(pen: f64, history: bool, switch: f64) -> f64 {
 /// ends (nearly every node: a node of a fully separated mesh touches about four).
 const CONFLICT_CACHE: usize = 8;
 
+/// The first entry of a non-empty set of [`Touching`] entries (bit `t`: entry `t`, all
+/// below [`CONFLICT_CACHE`]), masked into the table's range: the same index, and the
+/// table's arrays read without a bounds check (two instructions at each of the about
+/// 15 reads of a node's conflict choice and law, 3% of the narrow phase's instructions by
+/// cachegrind on the bench's grid; the mask is one).
+#[inline(always)]
+fn entry(set: u32) -> usize {
+    debug_assert!(set != 0 && set < 1 << CONFLICT_CACHE);
+    set.trailing_zeros() as usize & (CONFLICT_CACHE - 1)
+}
+
 /// Steps 2 and 4 (one face per element, one of two consecutive edges) for a run of at
 /// most [`CONFLICT_CACHE`] touching pairs: greedily, in priority order (history first,
 /// within [`SWITCH_DEPTH`], then least penetration, then edge order), a touching pair
@@ -1221,10 +1232,10 @@ fn keep_one_face_cached(run: &mut [Pair], table: &Touching, xp: [f64; 2], inp: &
     let mut kept = 0;
     while open != 0 {
         // The best open pair (the first of equals in run order): `open` is not empty.
-        let mut b = open.trailing_zeros() as usize;
+        let mut b = entry(open);
         let mut rest = open & (open - 1);
         while rest != 0 {
-            let t = rest.trailing_zeros() as usize;
+            let t = entry(rest);
             rest &= rest - 1;
             if key[t] < key[b]
                 || (key[t] == key[b] && history & (1 << t) != 0 && history & (1 << b) == 0)
@@ -1239,7 +1250,7 @@ fn keep_one_face_cached(run: &mut [Pair], table: &Touching, xp: [f64; 2], inp: &
         kept |= 1 << b;
         let mut rest = open;
         while rest != 0 {
-            let t = rest.trailing_zeros() as usize;
+            let t = entry(rest);
             rest &= rest - 1;
             if edges_conflict(geom[b], geom[t], tol) {
                 open &= !(1 << t);
