@@ -158,9 +158,10 @@ pub(crate) struct Pair {
 /// edge (its element, the junctions of its ends and whether they are doubled, its
 /// material). 64 bytes, one cache
 /// line: the touch test, the conflict table and the reflex-vertex test of a pair read
-/// this record only, and the law this one and the edge's [`EdgeKin`] (the conflict table
-/// used to gather the edge, its ends' groups and positions from four other arrays, for
-/// each of the about four touching pairs of a node).
+/// this record only (the conflict table used to gather the edge, its ends' groups and
+/// positions from four other arrays, for each of the about four touching pairs of a
+/// node), and the law this one, the edge's ends and their entries of the per-node arrays
+/// (see [`edge_geometry`]).
 #[derive(Debug, Clone, Copy, Default)]
 #[repr(C, align(64))]
 pub(crate) struct EdgeGeom {
@@ -230,29 +231,6 @@ impl EdgeGeom {
     }
 }
 
-/// What the force law reads of an exposed edge's two ends, gathered once per step in edge
-/// order: the displacement increments and the lumped masses of `i` and `j`. The law of a
-/// contact reads this one record (fetched ahead with the edge's [`EdgeGeom`]) instead of
-/// the edge's ends and then their entries in two per-node arrays, lines that no prefetch
-/// reached. 64 bytes, one cache line.
-#[derive(Debug, Clone, Copy, Default)]
-#[repr(C, align(64))]
-pub(crate) struct EdgeKin {
-    /// `du_i`, `du_j` [m].
-    pub du: [[f64; 2]; 2],
-    /// `m_i`, `m_j` [kg/m].
-    pub mass: [f64; 2],
-    /// The element nodes `i`, `j` (which the contact hands on to the scatter).
-    pub ends: [u32; 2],
-}
-
-/// The per-node arrays that [`edge_geometry`] gathers per edge.
-pub(crate) struct NodeArrays<'a> {
-    pub x: &'a [[f64; 2]],
-    pub du: &'a [[f64; 2]],
-    pub mass: &'a [f64],
-}
-
 /// What [`edge_statics`] reads per element node: its junction and whether it is doubled
 /// (see `coincident`).
 pub(crate) struct NodeStatics<'a> {
@@ -260,19 +238,18 @@ pub(crate) struct NodeStatics<'a> {
     pub doubled: &'a [bool],
 }
 
-/// Fills the parts of `geom` and `kin` (one entry each per exposed edge) that stay from
-/// one topology to the next: each edge's element, material (`material`, per edge, each
-/// below `u16::MAX`: `update_topology` checks), end junctions and doubled bits (`nodes`,
-/// per element node) and end nodes. Made when the surface is, so that the step writes
-/// only what moves ([`edge_geometry`]).
+/// Fills the parts of `geom` (one entry per exposed edge) that stay from one topology to
+/// the next: each edge's element, material (`material`, per edge, each below
+/// `u16::MAX`: `update_topology` checks), end junctions and doubled bits (`nodes`, per
+/// element node). Made when the surface is, so that the step writes only what moves
+/// ([`edge_geometry`]).
 pub(crate) fn edge_statics(
     edges: &[Edge],
     material: &[u32],
     nodes: &NodeStatics,
     geom: &mut [EdgeGeom],
-    kin: &mut [EdgeKin],
 ) {
-    for (((g, k), e), &m) in geom.iter_mut().zip(kin.iter_mut()).zip(edges).zip(material) {
+    for ((g, e), &m) in geom.iter_mut().zip(edges).zip(material) {
         let (i, j) = (e.i as usize, e.j as usize);
         g.element = e.element;
         g.group_i = nodes.group[i];
@@ -281,23 +258,24 @@ pub(crate) fn edge_statics(
         let (di, dj) = (nodes.doubled[i] as u8, nodes.doubled[j] as u8);
         g.doubled = di | dj << 1;
         g.doubled_swapped = dj | di << 1;
-        k.ends = [e.i, e.j];
     }
 }
 
-/// Fills the moving parts of `geom` and `kin` (one entry each per exposed edge, their
-/// other parts made by [`edge_statics`]) from the per-node arrays `n`.
-pub(crate) fn edge_geometry(
-    edges: &[Edge],
-    n: &NodeArrays,
-    geom: &mut [EdgeGeom],
-    kin: &mut [EdgeKin],
-) {
-    let x = n.x;
-    for ((g, k), e) in geom.iter_mut().zip(kin.iter_mut()).zip(edges) {
+/// Fills the moving parts of `geom` (one entry per exposed edge, its other parts made by
+/// [`edge_statics`]) from the positions `x` (per element node).
+///
+/// Only the geometry: the force law reads its edge's ends' displacement increments and
+/// masses from the per-node arrays. A per-step table of them (64 bytes an edge, beside
+/// this one) was written whole at every step for the two contacts a node has among its
+/// six candidate pairs; without it this pass writes half as much, and on the Intel
+/// machine the contact stage ran 8-10% faster (`contact_against_elements`, five runs
+/// alternated with the code before: 1.03-1.08 times the element pass by the least
+/// batches, against 1.13-1.20; two threads 0.98-1.04 against 1.10-1.14), for 3% more
+/// instructions (cachegrind). The AMD machine of earlier sessions measured the law
+/// reading the edge record instead of such a table 2-3% slower; not measured again.
+pub(crate) fn edge_geometry(edges: &[Edge], x: &[[f64; 2]], geom: &mut [EdgeGeom]) {
+    for (g, e) in geom.iter_mut().zip(edges) {
         let (i, j) = (e.i as usize, e.j as usize);
-        k.du = [n.du[i], n.du[j]];
-        k.mass = [n.mass[i], n.mass[j]];
         let (xi, xj) = (x[i], x[j]);
         let (ex, ey) = (xj[0] - xi[0], xj[1] - xi[1]);
         // `sqrt` of the sum of squares, as `Surface::tributary_length` forms it.
@@ -524,7 +502,6 @@ pub(crate) struct StepInput<'a> {
     pub inv_dt: f64,
     pub surface: &'a Surface,
     pub geom: &'a [EdgeGeom],
-    pub kin: &'a [EdgeKin],
     pub laws: &'a [Law],
     pub n_materials: usize,
     pub depth_limit: f64,
@@ -552,13 +529,34 @@ impl<'a> StepInput<'a> {
         unsafe { self.geom.get_unchecked(e as usize) }
     }
 
-    /// As [`geom_of`](Self::geom_of), the ends' kinematics of edge `e`.
+    /// The element nodes `i`, `j` of exposed edge `e`, without a bounds check.
     #[inline(always)]
     #[allow(unsafe_code)]
-    fn kin_of(&self, e: u32) -> &'a EdgeKin {
-        debug_assert!((e as usize) < self.kin.len());
-        // SAFETY: as in `geom_of`: `kin` has one entry per edge too.
-        unsafe { self.kin.get_unchecked(e as usize) }
+    fn ends_of(&self, e: u32) -> [u32; 2] {
+        let edges = self.surface.edges();
+        debug_assert!((e as usize) < edges.len());
+        // SAFETY: as in `geom_of`: `e` is an edge of the surface that made the pair list,
+        // the surface the step reads.
+        let edge = unsafe { edges.get_unchecked(e as usize) };
+        [edge.i, edge.j]
+    }
+
+    /// The displacement increments and lumped masses of element nodes `ends` (an edge's),
+    /// without bounds checks.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn ends_kinematics(&self, ends: [u32; 2]) -> ([[f64; 2]; 2], [f64; 2]) {
+        let (i, j) = (ends[0] as usize, ends[1] as usize);
+        debug_assert!(i.max(j) < self.du.len() && i.max(j) < self.mass.len());
+        // SAFETY: edge ends are element nodes of the surface (`Surface::build` checks
+        // every element's nodes against the node count), and `compute` checks that `du`
+        // and `mass` hold one entry per element node.
+        unsafe {
+            (
+                [*self.du.get_unchecked(i), *self.du.get_unchecked(j)],
+                [*self.mass.get_unchecked(i), *self.mass.get_unchecked(j)],
+            )
+        }
     }
 
     /// Position, displacement increment and lumped mass of candidate node `node`, read
@@ -1009,12 +1007,13 @@ impl NodeLaw {
         if !settle(pr, inp, self.xp) {
             return;
         }
-        let (g, kin) = (inp.geom_of(pr.edge), inp.kin_of(pr.edge));
+        let (g, ends) = (inp.geom_of(pr.edge), inp.ends_of(pr.edge));
+        let ([dui, duj], [m_i, m_j]) = inp.ends_kinematics(ends);
         // The frame (eq. 5) from the touch test's `x'` and `y'`.
         let [along, normal] = ab;
         let [c, s] = g.dir;
         let w = (along * g.inv_length).clamp(0.0, 1.0);
-        let ([dui, duj], dup) = (kin.du, self.du);
+        let dup = self.du;
         let dcx = dup[0] - ((1.0 - w) * dui[0] + w * duj[0]);
         let dcy = dup[1] - ((1.0 - w) * dui[1] + w * duj[1]);
         let du_s = c * dcx + s * dcy;
@@ -1052,7 +1051,7 @@ impl NodeLaw {
         // (`inv_dt` is zero for a step without a duration, when the term adds zero.)
         if law.damping > 0.0 {
             let m_p = self.mass;
-            let m_e = (1.0 - w) * kin.mass[0] + w * kin.mass[1];
+            let m_e = (1.0 - w) * m_i + w * m_j;
             let m_sum = m_p + m_e;
             if m_sum > 0.0 {
                 // `2 zeta sqrt(k_n m_eff) du_n / dt`, with `2 zeta sqrt(k_n)` and `1 / dt`
@@ -1071,7 +1070,7 @@ impl NodeLaw {
         counts.max_penetration = crate::larger(counts.max_penetration, normal);
         let ct = Contact {
             node: self.node,
-            ends: kin.ends,
+            ends,
             w,
             c,
             s,

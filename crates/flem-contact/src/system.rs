@@ -9,8 +9,8 @@ use crate::coincident::coincident_nodes;
 use crate::history::{self, HistoryEntry};
 use crate::narrow::{
     apply_to_edge, apply_to_node, edge_geometry, edge_statics, record_of_pair, update_node_pairs,
-    ChunkOut, Counts, EdgeGeom, EdgeKin, ForceSink, NodeArrays, NodeOfRun, NodeStatics, Pair,
-    StepInput, Touching, ACTIVE,
+    ChunkOut, Counts, EdgeGeom, ForceSink, NodeOfRun, NodeStatics, Pair, StepInput, Touching,
+    ACTIVE,
 };
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
@@ -50,15 +50,19 @@ const GEOM_CHUNK: usize = 4096;
 /// depends on the pair list only, never on the number of threads.
 const CHUNK_PAIRS: usize = 1024;
 
-/// The narrow phase prefetches the edge records (the step's [`EdgeGeom`] and
-/// [`EdgeKin`]) of the pairs up to this many past the end of the node it works on, about
+/// The narrow phase prefetches the edge records (the step's [`EdgeGeom`] and the surface's
+/// [`Edge`], whose ends the law reads) of the pairs up to this many past the end of the
+/// node it works on, about
 /// two nodes ahead. The pairs are in node order but their edges are scattered over the
 /// surface, and the loads of those records were where the kernel waited most (perf, 1e5
 /// edges, one thread). Measured with the bench's grid, one thread, prefetching on and
 /// off in alternated batches of one process: 4-13% less time per edge at 1e5 edges,
 /// 11-18% at 1e6, and 2-3% more at 1e4, where everything is in cache and only the
 /// prefetches' own instructions count. 8 pairs gained less; prefetching also the
-/// displacement increments of the edges' nodes gained nothing more.
+/// displacement increments of the edges' nodes gained nothing more. (The [`Edge`] record
+/// took the place of a per-step table of the ends' kinematics, see `edge_geometry`:
+/// without its prefetch the stage ran 4% slower on the Intel machine, eight alternated
+/// runs.)
 const PREFETCH_AHEAD: usize = 12;
 
 /// Chunks per thread in one wave of the parallel narrow phase (the scatter of a wave runs
@@ -238,8 +242,6 @@ pub struct ContactSystem {
     doubled: Vec<bool>,
     /// Per-step edge geometry (one entry per exposed edge).
     geom: Vec<EdgeGeom>,
-    /// Per-step kinematics of the exposed edges' ends (one entry per exposed edge).
-    kin: Vec<EdgeKin>,
     raw: Vec<u64>,
     /// History waiting to be merged into the next pair list.
     pending: Vec<HistoryEntry>,
@@ -297,7 +299,6 @@ impl ContactSystem {
             first_block: Vec::new(),
             doubled: Vec::new(),
             geom: Vec::new(),
-            kin: Vec::new(),
             raw: Vec::new(),
             pending: Vec::new(),
             pending_set: false,
@@ -359,13 +360,11 @@ impl ContactSystem {
         let (edges, materials) = (self.surface.edges(), self.surface.edge_materials());
         self.geom.clear();
         self.geom.resize(edges.len(), EdgeGeom::default());
-        self.kin.clear();
-        self.kin.resize(edges.len(), EdgeKin::default());
         let nodes = NodeStatics {
             group,
             doubled: &self.doubled,
         };
-        edge_statics(edges, materials, &nodes, &mut self.geom, &mut self.kin);
+        edge_statics(edges, materials, &nodes, &mut self.geom);
         self.n_chunks = 0;
         self.n_pairs = 0;
         self.broad.build(&self.surface, x);
@@ -437,16 +436,14 @@ impl ContactSystem {
         // to `update_topology`).
         let edges = self.surface.edges();
         // The narrow phase reads the tables unchecked by pair edge: see `StepInput::geom_of`.
-        assert!(self.geom.len() == edges.len() && self.kin.len() == edges.len());
-        let nodes = NodeArrays { x, du, mass };
+        assert!(self.geom.len() == edges.len());
         if parallel && edges.len() >= PAR_MIN_EDGES {
             self.geom
                 .par_chunks_mut(GEOM_CHUNK)
-                .zip(self.kin.par_chunks_mut(GEOM_CHUNK))
                 .zip(edges.par_chunks(GEOM_CHUNK))
-                .for_each(|((g, k), e)| edge_geometry(e, &nodes, g, k));
+                .for_each(|(g, e)| edge_geometry(e, x, g));
         } else {
-            edge_geometry(edges, &nodes, &mut self.geom, &mut self.kin);
+            edge_geometry(edges, x, &mut self.geom);
         }
 
         let inp = StepInput {
@@ -458,7 +455,6 @@ impl ContactSystem {
             inv_dt: if dt > 0.0 { 1.0 / dt } else { 0.0 },
             surface: &self.surface,
             geom: &self.geom,
-            kin: &self.kin,
             laws: &self.laws,
             n_materials: self.config.n_materials(),
             depth_limit: self.config.depth_limit(),
@@ -954,7 +950,7 @@ fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
     ch.out.clear();
     // The chunk's counters, stored into its output at the end (see `Counts`).
     let mut counts = Counts::default();
-    let (geom, kin) = (inp.geom, inp.kin);
+    let (geom, edges) = (inp.geom, inp.surface.edges());
     let pairs = &mut ch.pairs[..];
     let n = pairs.len();
     // Pairs before this one have their edge records prefetched (see `PREFETCH_AHEAD`); it
@@ -966,7 +962,7 @@ fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
         let to = (run.end + PREFETCH_AHEAD).min(n);
         for pr in &pairs[ahead..to] {
             prefetch(geom.as_ptr().wrapping_add(pr.edge as usize));
-            prefetch(kin.as_ptr().wrapping_add(pr.edge as usize));
+            prefetch(edges.as_ptr().wrapping_add(pr.edge as usize));
         }
         ahead = to;
         let ab = &mut ch.scratch[..run.len()];
