@@ -436,57 +436,33 @@ impl<'a> ForceSink<'a> {
     }
 }
 
-/// Eqs. (10)-(12): the force of contact `ct` on its edge's ends, in `force`. The force on
-/// the edge at the contact point is `F = f_s t + f_N n`; `j` takes `w F` and `i` takes
-/// `F - w F`. Returns `F`: `p` takes `-F` (eqs. 13-15), added once for all its contacts
-/// by [`apply_to_node`].
-///
-/// Why apart: the node's entry was read and written back at each of its contacts (two
-/// as a rule), the second waiting on the first's store; now once per node, from the sum
-/// of its contacts' forces in their order (the same on every path: the narrow phase
-/// adding as it goes and the waves' scatter).
+/// Eqs. (10)-(15): the force of contact `ct` into `force`. The force on the edge at the
+/// contact point is `F = f_s t + f_N n`; `j` takes `w F`, `i` takes `F - w F` and `p`
+/// takes `-F`.
 #[inline(always)]
-pub(crate) fn apply_to_edge(force: ForceSink, ct: &Contact) -> [f64; 2] {
-    let (i, j) = (ct.ends[0] as usize, ct.ends[1] as usize);
+pub(crate) fn apply_contact(force: ForceSink, ct: &Contact) {
+    let (p, i, j) = (ct.node as usize, ct.ends[0] as usize, ct.ends[1] as usize);
     let (c, s) = (ct.c, ct.s);
     let (f_s, f_n) = (ct.shear_force, ct.normal_force);
     let f = [f_s * c - f_n * s, f_s * s + f_n * c];
     let fj = [ct.w * f[0], ct.w * f[1]];
-    debug_assert!(i < force.len && j < force.len);
-    // SAFETY: `i`, `j` are the ends of an exposed edge of the surface that made the pair
-    // list, element nodes of it (`Surface::build` checks every element's nodes against
-    // the node count), and the sink holds one entry per element node (`compute` checks
-    // the length of the slice it is made from). No other thread writes these entries
-    // meanwhile (see `ForceSink`).
+    debug_assert!(p < force.len && i < force.len && j < force.len);
+    // SAFETY: `p` is a candidate node and `i`, `j` the ends of an exposed edge of the
+    // surface that made the pair list, all element nodes of it (`Surface::build` checks
+    // every element's nodes against the node count), and the sink holds one entry per
+    // element node (`compute` checks the length of the slice it is made from). No other
+    // thread writes these entries meanwhile (see `ForceSink`).
     #[allow(unsafe_code)]
-    let (fi, fj_) = unsafe { (force.ptr.add(i), force.ptr.add(j)) };
+    let (fp, fi, fj_) = unsafe { (force.ptr.add(p), force.ptr.add(i), force.ptr.add(j)) };
     for d in 0..2 {
-        // SAFETY: as above; the two may be the same entry, so each is written through
-        // its pointer in turn, never through two live references.
+        // SAFETY: as above; the three may be the same entry, so each is written
+        // through its pointer in turn, never through two live references.
         #[allow(unsafe_code)]
         unsafe {
+            (*fp)[d] -= f[d];
             (*fi)[d] += f[d] - fj[d];
             (*fj_)[d] += fj[d];
         }
-    }
-    f
-}
-
-/// Eqs. (13)-(15) for all the contacts of node `p` at once: its entry of `force` takes
-/// `-sum`, `sum` the forces [`apply_to_edge`] returned for them, added in their order
-/// from zero.
-#[inline(always)]
-pub(crate) fn apply_to_node(force: ForceSink, p: u32, sum: [f64; 2]) {
-    let p = p as usize;
-    debug_assert!(p < force.len);
-    // SAFETY: `p` is a candidate node of the surface that made the pair list, an element
-    // node of it, and the sink holds one entry per element node (as in `apply_to_edge`);
-    // no other thread writes it meanwhile (see `ForceSink`).
-    #[allow(unsafe_code)]
-    unsafe {
-        let fp = &mut *force.ptr.add(p);
-        fp[0] -= sum[0];
-        fp[1] -= sum[1];
     }
 }
 
@@ -846,8 +822,6 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
         mass: mass_p,
         cand,
         trib: f64::NAN,
-        sum: [0.0; 2],
-        applied: false,
     };
     if touching <= CONFLICT_CACHE {
         if stale {
@@ -886,7 +860,6 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
             rest &= rest - 1;
             law.apply::<APPLY, KEEP>(&mut run[k], ab[k], inp, out, counts, force);
         }
-        law.finish::<APPLY>(force);
         // Pairs not in contact now keep no history: only pairs that had one need
         // clearing (the others hold none), those that lost their touch (`lost`) or their
         // conflict.
@@ -901,7 +874,6 @@ pub(crate) fn update_node_pairs<'a, const APPLY: bool, const KEEP: bool>(
                 law.apply::<APPLY, KEEP>(&mut run[k], ab[k], inp, out, counts, force);
             }
         }
-        law.finish::<APPLY>(force);
         clear_history_of_the_untouched(run);
     }
 }
@@ -961,21 +933,9 @@ struct NodeLaw {
     /// Its tributary length [m], made the first time one of its contacts needs it (NaN
     /// until then), and zero where no law has cohesion.
     trib: f64,
-    /// With `APPLY`: the sum of its contacts' forces on their edges, `F`, which the node
-    /// takes the opposite of (see [`apply_to_node`]), and whether it has any.
-    sum: [f64; 2],
-    applied: bool,
 }
 
 impl NodeLaw {
-    /// With `APPLY`, after the node's contacts: its own force (see [`apply_to_node`]).
-    #[inline(always)]
-    fn finish<const APPLY: bool>(&self, force: ForceSink) {
-        if APPLY && self.applied {
-            apply_to_node(force, self.node, self.sum);
-        }
-    }
-
     /// The node's tributary length, made once per node and step, where first needed.
     #[inline(always)]
     fn tributary_length(&mut self, inp: &StepInput) -> f64 {
@@ -1079,9 +1039,7 @@ impl NodeLaw {
         };
         counts.n_contacts += 1;
         if APPLY {
-            let f = apply_to_edge(force, &ct);
-            self.sum = [self.sum[0] + f[0], self.sum[1] + f[1]];
-            self.applied = true;
+            apply_contact(force, &ct);
         } else {
             out.contacts.push(ct);
         }

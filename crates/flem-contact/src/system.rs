@@ -8,9 +8,8 @@ use rayon::prelude::*;
 use crate::coincident::coincident_nodes;
 use crate::history::{self, HistoryEntry};
 use crate::narrow::{
-    apply_to_edge, apply_to_node, edge_geometry, edge_statics, record_of_pair, update_node_pairs,
-    ChunkOut, Counts, EdgeGeom, ForceSink, NodeOfRun, NodeStatics, Pair, StepInput, Touching,
-    ACTIVE,
+    apply_contact, edge_geometry, edge_statics, record_of_pair, update_node_pairs, ChunkOut,
+    Counts, EdgeGeom, ForceSink, NodeOfRun, NodeStatics, Pair, StepInput, Touching, ACTIVE,
 };
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
@@ -1025,22 +1024,13 @@ fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), Cont
 fn scatter(chunks: &[Chunk], force: ForceSink) {
     for ch in chunks {
         let contacts = &ch.out.contacts;
-        // The sum of the forces of the node's contacts so far: the contacts of a node are
-        // consecutive, and the node takes the opposite of their sum after its last, as
-        // the narrow phase adds them (see `apply_to_edge`).
-        let mut sum = [0.0; 2];
         for (k, ct) in contacts.iter().enumerate() {
             // The edge's nodes are scattered over the arrays: their force entries are
             // fetched a few contacts ahead (see `SCATTER_AHEAD`).
             if let Some(ahead) = contacts.get(k + SCATTER_AHEAD) {
                 prefetch(force.as_ptr().wrapping_add(ahead.ends[0] as usize));
             }
-            let f = apply_to_edge(force, ct);
-            sum = [sum[0] + f[0], sum[1] + f[1]];
-            if contacts.get(k + 1).is_none_or(|next| next.node != ct.node) {
-                apply_to_node(force, ct.node, sum);
-                sum = [0.0; 2];
-            }
+            apply_contact(force, ct);
         }
     }
 }
