@@ -178,17 +178,18 @@ impl ContactConfig {
                 reason: "must be positive and finite",
             });
         }
+        // Each edge's record holds its material in 16 bits (see `narrow::EdgeGeom`). Checked
+        // before the table, whose size (the count squared) could not be held anyway.
+        let max = u16::MAX as usize + 1;
+        if n_materials > max {
+            return Err(ContactError::TooManyMaterials { n_materials, max });
+        }
         if n_materials == 0 || table.len() != n_materials * n_materials {
             return Err(ContactError::TableSize {
                 len: table.len(),
                 expected: n_materials * n_materials,
                 n_materials,
             });
-        }
-        // Each edge's record holds its material in 16 bits (see `narrow::EdgeGeom`).
-        let max = u16::MAX as usize + 1;
-        if n_materials > max {
-            return Err(ContactError::TooManyMaterials { n_materials, max });
         }
         for p in &table {
             p.validate()?;
@@ -350,5 +351,25 @@ mod tests {
         ));
         let c = ContactConfig::new(0.01, 0.1, 2, vec![paper(); 4]).unwrap();
         assert_eq!(c.params(1, 0), &paper());
+    }
+
+    #[test]
+    fn more_materials_than_an_edge_record_holds_are_refused_with_the_limit() {
+        // An edge's record holds its material in 16 bits: 65536 materials at most (refused
+        // before the table, which for 65537 materials could not be made).
+        let err = ContactConfig::new(0.01, 0.1, 65_537, Vec::new()).unwrap_err();
+        assert!(matches!(
+            err,
+            ContactError::TooManyMaterials {
+                n_materials: 65_537,
+                max: 65_536
+            }
+        ));
+        assert!(err.to_string().contains("at most 65536"), "{err}");
+        // At the limit the table is the next check.
+        assert!(matches!(
+            ContactConfig::new(0.01, 0.1, 65_536, Vec::new()),
+            Err(ContactError::TableSize { .. })
+        ));
     }
 }

@@ -9,7 +9,7 @@ use crate::coincident::coincident_nodes;
 use crate::history::{self, HistoryEntry};
 use crate::narrow::{
     apply_contact, edge_geometry, edge_statics, record_of_pair, update_node_pairs, ChunkOut,
-    Counts, EdgeGeom, ForceSink, NodeOfRun, NodeStatics, Pair, StepInput, Touching, ACTIVE,
+    Counts, EdgeGeom, ForceSink, NodeOfRun, Pair, StepInput, Touching, ACTIVE,
 };
 use crate::params::Law;
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
@@ -359,11 +359,7 @@ impl ContactSystem {
         let (edges, materials) = (self.surface.edges(), self.surface.edge_materials());
         self.geom.clear();
         self.geom.resize(edges.len(), EdgeGeom::default());
-        let nodes = NodeStatics {
-            group,
-            doubled: &self.doubled,
-        };
-        edge_statics(edges, materials, &nodes, &mut self.geom);
+        edge_statics(edges, materials, group, &self.doubled, &mut self.geom);
         self.n_chunks = 0;
         self.n_pairs = 0;
         self.broad.build(&self.surface, x);
