@@ -6,8 +6,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use flem_core::stage::{
-    resume_stage, run_stage, Control, StageKind, StageObserver, StageOutcome, StagePlan,
-    StageResume, StepInfo,
+    resume_stage, run_stage, Control, EquilibriumMethod, StageKind, StageObserver, StageOutcome,
+    StagePlan, StageResume, StepInfo,
 };
 use flem_core::{Model, Par, Solver, State};
 use flem_io::model_build::{build_model, BuiltModel};
@@ -931,7 +931,7 @@ impl StageObserver for RunObserver {
     fn stage_finished(
         &mut self,
         stage: usize,
-        _plan: &StagePlan,
+        plan: &StagePlan,
         model: &Model,
         state: &State,
         outcome: &StageOutcome,
@@ -949,9 +949,23 @@ impl StageObserver for RunObserver {
                 .finish(self.frames.writer_mut(), model, state, info.as_ref());
             self.monitor_result(r)?;
         }
-        if !self.frames.has_step(state.step) {
+        // An implicit solve moves the state without a step: its step number is still the
+        // one of the stage's opening frame, which shows the state before the solve.
+        if solved_without_steps(plan, outcome) || !self.frames.has_step(state.step) {
             self.write(model, state, stage)?;
         }
         Ok(())
     }
+}
+
+/// Whether a stage changed the state by a direct solve, taking no step.
+fn solved_without_steps(plan: &StagePlan, outcome: &StageOutcome) -> bool {
+    let implicit = matches!(
+        plan.kind,
+        StageKind::Equilibrium {
+            method: EquilibriumMethod::Implicit,
+            ..
+        }
+    );
+    implicit && outcome.steps == 0
 }

@@ -333,3 +333,73 @@ fn checkpoints_of_another_scenario_or_damaged_are_refused() {
     // The refusals left the output of the interrupted run alone.
     assert_eq!(H5Reader::open(&out).unwrap().frame(0).unwrap().step, 0);
 }
+
+#[test]
+fn implicit_start_then_dynamic_stage_restarts_bit_for_bit() {
+    let text = r#"
+gravity = [0.0, -9.81]
+
+[[mesh.region]]
+name = "soil"
+kind = "rectangle"
+origin = [0.0, 0.0]
+size = [2.0, 6.0]
+divisions = [4, 12]
+material = "soil"
+
+[[material]]
+name = "soil"
+model = "elastic"
+density = 2000.0
+young = 1.0e8
+poisson = 0.3
+
+[[boundary]]
+nodes = "left"
+fix = "x"
+
+[[boundary]]
+nodes = "right"
+fix = "x"
+
+[[boundary]]
+nodes = "bottom"
+fix = "xy"
+
+[[stage]]
+name = "gravity"
+kind = "equilibrium"
+method = "implicit"
+
+[[stage]]
+name = "shake"
+kind = "dynamic"
+duration = 0.3
+viscous_alpha = 5.0
+
+[output]
+every_steps = 50
+checkpoint_every = 70
+
+[[monitor]]
+name = "top"
+quantity = "displacement"
+point = [0.0, 6.0]
+component = "y"
+every_steps = 10
+"#;
+    let (reference, full) = check_restarts("restart_implicit", text, 95, &[]);
+    assert_eq!(full.stages[0].outcome.steps, 0);
+    assert!(full.stages[1].outcome.steps > 95 + 70);
+    // Step 0 has the opening frame and the solved one (the dynamic stage starts from it
+    // without a frame of its own).
+    let r = H5Reader::open(&reference).unwrap();
+    let steps = r.frame_steps().unwrap();
+    assert_eq!(&steps[..3], &[0, 0, 50], "{steps:?}");
+    let solved = r.frame(1).unwrap();
+    let uy = solved.f64_field("displacement").unwrap();
+    assert!(
+        uy.iter().skip(1).step_by(2).any(|&u| u < -1e-4),
+        "not solved"
+    );
+}
