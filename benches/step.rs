@@ -275,7 +275,7 @@ fn failing_block(nx: u32) -> (Model, State, StepParams) {
         .collect();
     model.set_stage_loads(conditions, vec![], vec![]).unwrap();
     let state = State::at_rest(&model);
-    let dt = 0.5 * critical_time_step(&model, &state).0;
+    let dt = 0.5 * critical_time_step(&model, &state, Par::Rayon).0;
     (model, state, damped_step(dt))
 }
 

@@ -6,7 +6,8 @@ mod common;
 use common::*;
 use flem::core::{Par, State};
 
-fn run_with(par: Par, threads: usize) -> State {
+/// The slope with its first stage settled by `method` (explicit or implicit).
+fn run_with(par: Par, threads: usize, method: &str) -> State {
     // Large enough for many element and group chunks; loads of every kind.
     let text = r#"
 gravity = [0.0, -9.81]
@@ -52,6 +53,7 @@ value = [-1.0e4, 0.0]
 [[stage]]
 name = "settle"
 kind = "equilibrium"
+method = "METHOD"
 max_steps = 300
 
 [[stage]]
@@ -59,8 +61,9 @@ name = "shake"
 kind = "dynamic"
 duration = 0.05
 viscous_alpha = 2.0
-"#;
-    let (_, _, mut built) = build(text);
+"#
+    .replace("METHOD", method);
+    let (_, _, mut built) = build(&text);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -85,9 +88,19 @@ fn bits(state: &State) -> Vec<u64> {
 
 #[test]
 fn one_and_two_threads_give_identical_bits() {
-    let seq = bits(&run_with(Par::Seq, 1));
-    let one = bits(&run_with(Par::Rayon, 1));
-    let two = bits(&run_with(Par::Rayon, 2));
+    same_bits_for_any_thread_count("explicit");
+}
+
+/// The implicit start's element passes (assembly, stress update) follow the run's `Par`.
+#[test]
+fn implicit_start_gives_identical_bits_for_any_thread_count() {
+    same_bits_for_any_thread_count("implicit");
+}
+
+fn same_bits_for_any_thread_count(method: &str) {
+    let seq = bits(&run_with(Par::Seq, 1, method));
+    let one = bits(&run_with(Par::Rayon, 1, method));
+    let two = bits(&run_with(Par::Rayon, 2, method));
     assert_eq!(seq.len(), two.len());
     assert!(seq == one, "sequential and 1-thread runs differ");
     let first = seq.iter().zip(&two).position(|(a, b)| a != b);

@@ -4,7 +4,9 @@
 
 use flem::core::model::{DofKind, NodeCondition};
 use flem::core::mohr_coulomb::MohrCoulombParams;
-use flem::core::{critical_time_step, ElasticParams, Material, Model, Solver, State, StepParams};
+use flem::core::{
+    critical_time_step, ElasticParams, Material, Model, Par, Solver, State, StepParams,
+};
 
 /// The same rectangle of a Mohr-Coulomb material (separation on by default).
 pub fn mohr_coulomb_model(n: u32) -> (Model, State, f64) {
@@ -52,7 +54,7 @@ pub fn model_of_materials(
         .collect();
     model.set_stage_loads(base, vec![], vec![]).unwrap();
     let state = State::at_rest(&model);
-    let (dt, _) = critical_time_step(&model, &state);
+    let (dt, _) = critical_time_step(&model, &state, Par::Rayon);
     (model, state, 0.8 * dt)
 }
 

@@ -15,7 +15,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use flem_core::solve_elastic_equilibrium;
+use flem_core::{solve_elastic_equilibrium, Par};
 
 #[path = "../examples/support/block.rs"]
 mod block;
@@ -42,7 +42,8 @@ fn implicit(c: &mut Criterion) {
                 for _ in 0..iters {
                     let mut state = at_rest.clone();
                     let t = Instant::now();
-                    solve_elastic_equilibrium(&model, &mut state).expect("supported block");
+                    solve_elastic_equilibrium(&model, &mut state, Par::Rayon)
+                        .expect("supported block");
                     total += t.elapsed();
                     black_box(&state);
                 }

@@ -39,7 +39,7 @@ fn plan(model: &Model, state: &State, tolerance: f64) -> StagePlan {
             max_steps: 10_000_000,
             method: EquilibriumMethod::Explicit,
         },
-        dt: 0.8 * critical_time_step(model, state).0,
+        dt: 0.8 * critical_time_step(model, state, Par::Rayon).0,
         local_damping: 0.8,
         viscous_alpha: 0.0,
         reset_displacement: false,

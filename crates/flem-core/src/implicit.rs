@@ -71,6 +71,15 @@
 
 use std::time::Instant;
 
+use crate::chunked::{for_each_chunk_mut, map_chunks_mut};
+use crate::element::{
+    element_stiffness, strain_increments, triangle_geometry, update_element, Stress,
+};
+use crate::error::{CoreError, Result};
+use crate::model::{DofKind, Model, State};
+use crate::par::{Par, ELEMENT_CHUNK};
+use crate::stage::measure_unbalanced_ratio;
+use crate::step::Solver;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization};
 use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
@@ -80,16 +89,6 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::{CreationError, FaerError, SparseColMat, Triplet};
 use faer::{Conj, MatMut, Side};
-use rayon::prelude::*;
-
-use crate::element::{
-    element_stiffness, strain_increments, triangle_geometry, update_element, Stress,
-};
-use crate::error::{CoreError, Result};
-use crate::model::{DofKind, Model, State};
-use crate::par::{Par, ELEMENT_CHUNK};
-use crate::stage::measure_unbalanced_ratio;
-use crate::step::Solver;
 
 /// Index type of the sparse matrices (faer `I`). `u32` halves the index memory; a model
 /// too large for it is reported as an error, not truncated.
@@ -129,9 +128,11 @@ pub struct ImplicitOptions {
     pub tolerance: f64,
     /// Parallelism of the factorisation and the solves. [`Par::Seq`] (the default) gives
     /// the same bits for any thread count; [`Par::Rayon`] uses the current rayon pool and
-    /// may change the last bits with the thread count. The element assembly always uses
-    /// the rayon pool (it is deterministic either way).
+    /// may change the last bits with the thread count.
     pub par: Par,
+    /// Parallelism of the element passes (assembly, stress update and forces), which
+    /// give the same bits either way (default [`Par::Rayon`]).
+    pub passes: Par,
 }
 
 impl Default for ImplicitOptions {
@@ -141,6 +142,7 @@ impl Default for ImplicitOptions {
             max_corrections: 10,
             tolerance: 1e-10,
             par: Par::Seq,
+            passes: Par::Rayon,
         }
     }
 }
@@ -188,7 +190,8 @@ pub struct ImplicitReport {
 /// Solves linear elastic equilibrium of the current state directly and moves the state
 /// there (positions, stresses, zero velocities, forces and reactions), with the default
 /// [`ImplicitOptions`]: kernel stress update, corrections to an unbalanced ratio of
-/// 1e-10, sequential factorisation (the result does not depend on the thread count).
+/// 1e-10, sequential factorisation (the result does not depend on the thread count);
+/// `passes` runs the element passes.
 ///
 /// Has the signature of [`ImplicitSolve`](crate::stage::ImplicitSolve), for the stage
 /// runner. See the [module docs](self) for the method.
@@ -198,8 +201,12 @@ pub struct ImplicitReport {
 /// do not prevent rigid motion (singular stiffness), if the solved displacement inverts an
 /// element, or if the factorisation runs out of memory or index range; positions,
 /// velocities and stresses are then unchanged. [`CoreError::InvertedElement`] if the state given is already inverted.
-pub fn solve_elastic_equilibrium(model: &Model, state: &mut State) -> Result<()> {
-    solve_elastic_equilibrium_with(model, state, &ImplicitOptions::default()).map(|_| ())
+pub fn solve_elastic_equilibrium(model: &Model, state: &mut State, passes: Par) -> Result<()> {
+    let options = ImplicitOptions {
+        passes,
+        ..ImplicitOptions::default()
+    };
+    solve_elastic_equilibrium_with(model, state, &options).map(|_| ())
 }
 
 /// [`solve_elastic_equilibrium`] with explicit options; returns what the solve did.
@@ -213,7 +220,7 @@ pub fn solve_elastic_equilibrium_with(
 ) -> Result<ImplicitReport> {
     let t0 = Instant::now();
     check_materials(model)?;
-    let mut solver = Solver::new(model, Par::Seq);
+    let mut solver = Solver::new(model, options.passes);
     solver.prepare(model, state)?;
 
     let mut report = ImplicitReport {
@@ -232,7 +239,7 @@ pub fn solve_elastic_equilibrium_with(
     }
     check_supports(model, state, &dofs)?;
 
-    let k = assemble(model, state, &dofs)?;
+    let k = assemble(model, state, &dofs, options.passes)?;
     report.matrix_nnz = k.compute_nnz();
     let k_diag = upper_diagonal(&k);
     report.timings.assemble = t0.elapsed().as_secs_f64();
@@ -307,14 +314,14 @@ pub fn solve_elastic_equilibrium_with(
     let mut total = vec![[0.0; 2]; model.groups.len()];
     solve(state, &mut du);
     let mut trial = state.clone();
-    apply_increment(model, &mut trial, &du, options.stress_update)?;
+    apply_increment(model, &mut trial, &du, options)?;
     solver.prepare(model, &mut trial)?;
     accumulate(&mut total, &du);
     let mut ratio = measure_unbalanced_ratio(model, &trial);
     while report.corrections < options.max_corrections && ratio > options.tolerance {
         solve(&trial, &mut du);
         let mut next = trial.clone();
-        if apply_increment(model, &mut next, &du, options.stress_update).is_err()
+        if apply_increment(model, &mut next, &du, options).is_err()
             || solver.prepare(model, &mut next).is_err()
         {
             // A correction that inverts an element cannot improve the state.
@@ -622,7 +629,12 @@ fn rank3(a: &[[f64; 3]; 3]) -> usize {
 
 /// The upper triangle of the stiffness of the free dofs, from the element stiffnesses on
 /// the current configuration.
-fn assemble(model: &Model, state: &State, dofs: &DofMap) -> Result<SparseColMat<Ix, f64>> {
+fn assemble(
+    model: &Model,
+    state: &State,
+    dofs: &DofMap,
+    par: Par,
+) -> Result<SparseColMat<Ix, f64>> {
     let n_el = model.n_elements();
     let n_triplets = PAIRS * n_el;
     if dofs.n_free > i32::MAX as usize || n_triplets > i32::MAX as usize {
@@ -669,10 +681,7 @@ fn assemble(model: &Model, state: &State, dofs: &DofMap) -> Result<SparseColMat<
             }
         }
     };
-    triplets
-        .par_chunks_mut(PAIRS * ELEMENT_CHUNK)
-        .enumerate()
-        .for_each(|(ci, out)| fill(ci, out));
+    for_each_chunk_mut(par, &mut triplets, PAIRS * ELEMENT_CHUNK, fill);
     SparseColMat::<Ix, f64>::try_new_from_nonnegative_triplets(dofs.n_free, dofs.n_free, &triplets)
         .map_err(|e| match e {
             CreationError::Generic(e) => faer_error("the assembly", e),
@@ -762,8 +771,9 @@ fn apply_increment(
     model: &Model,
     state: &mut State,
     du: &[[f64; 2]],
-    update: StressUpdate,
+    options: &ImplicitOptions,
 ) -> Result<()> {
+    let update = options.stress_update;
     let motion = &state.motion;
     let groups = &model.nodes.group;
     let element =
@@ -807,23 +817,24 @@ fn apply_increment(
                 }
             }
         };
-    let fault = state
-        .stress
-        .par_chunks_mut(ELEMENT_CHUNK)
-        .enumerate()
-        .map(|(ci, chunk)| {
-            let mut first = None;
-            for (i, s) in chunk.iter_mut().enumerate() {
-                if let Err(f) = element(ci * ELEMENT_CHUNK + i, s) {
-                    first.get_or_insert(f);
-                }
+    let first_fault = |ci: usize, chunk: &mut [[Stress; 4]]| {
+        let mut first = None;
+        for (i, s) in chunk.iter_mut().enumerate() {
+            if let Err(f) = element(ci * ELEMENT_CHUNK + i, s) {
+                first.get_or_insert(f);
             }
-            first
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .flatten()
-        .next();
+        }
+        first
+    };
+    let fault = map_chunks_mut(
+        options.passes,
+        &mut state.stress,
+        ELEMENT_CHUNK,
+        first_fault,
+    )
+    .into_iter()
+    .flatten()
+    .next();
     if let Some((e, t, area)) = fault {
         return Err(CoreError::Implicit(format!(
             "the solved displacement inverts element {e} (sub-triangle {t} has area {area:.3e} m^2): the elastic \

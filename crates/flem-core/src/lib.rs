@@ -12,6 +12,7 @@
 //! Layout follows the pipeline style of rapier: [`model::Model`] holds what is fixed in
 //! time, [`model::State`] what changes each step, and [`step::Solver`] only scratch.
 
+mod chunked;
 pub mod contact;
 pub mod curve;
 pub mod element;
@@ -26,6 +27,7 @@ pub mod separation;
 pub mod stage;
 pub mod step;
 pub mod timestep;
+pub mod timing;
 pub mod trigger_reach;
 
 #[cfg(test)]
@@ -50,3 +52,4 @@ pub use stage::{
 };
 pub use step::{Solver, StepParams, StepReport};
 pub use timestep::{choose_time_step, critical_time_step, TimeStepChoice};
+pub use timing::{Phase, PhaseTimes};

@@ -3,8 +3,10 @@
 
 use crate::error::{CoreError, Result};
 use crate::model::{EdgePressure, Model, NodalForce, NodeCondition, State};
+use crate::par::Par;
 use crate::separation::{apply_separation, check_separation_with, CheckScratch, SeparationEvent};
 use crate::step::{Solver, StepParams, StepReport};
+use crate::timing::Phase;
 
 /// How an equilibrium stage reaches equilibrium.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -213,8 +215,9 @@ impl From<CoreError> for RunError {
 }
 
 /// Signature of a direct equilibrium solver (the implicit start), so `stage` does not
-/// depend on how it is built.
-pub type ImplicitSolve = fn(&Model, &mut State) -> Result<()>;
+/// depend on how it is built. It is given the solver's parallelism for its element
+/// passes.
+pub type ImplicitSolve = fn(&Model, &mut State, Par) -> Result<()>;
 
 /// Where a stage goes on after a restart from a checkpoint (see [`resume_stage`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -229,7 +232,8 @@ pub struct StageResume {
     pub unbalanced_ratio: f64,
 }
 
-/// Runs one stage to its end.
+/// Runs one stage to its end: its loads, resets and starting forces, then its steps (or
+/// the direct solve of an implicit equilibrium stage).
 pub fn run_stage(
     stage: usize,
     plan: &StagePlan,
@@ -239,18 +243,13 @@ pub fn run_stage(
     observer: &mut dyn StageObserver,
     implicit: Option<ImplicitSolve>,
 ) -> std::result::Result<StageOutcome, RunError> {
-    model.set_stage_loads(
-        plan.conditions.clone(),
-        plan.nodal_forces.clone(),
-        plan.pressures.clone(),
-    )?;
+    set_stage_loads(plan, model, solver)?;
     if plan.reset_displacement {
         state.reset_displacement(model);
     }
     if plan.reset_velocity {
         state.reset_velocity();
     }
-    solver.resize(model);
     // The contacts of the prepared forces are offered whatever the last step kept.
     if let Some(c) = solver.contact_mut() {
         c.set_keep_records(true);
@@ -260,15 +259,21 @@ pub fn run_stage(
     observer
         .stage_started(stage, plan, model, state)
         .map_err(RunError::Observer)?;
-
-    let start = StageResume {
-        steps_done: 0,
-        start_time: state.time,
-        unbalanced_ratio: f64::INFINITY,
+    let outcome = match plan.kind {
+        StageKind::Equilibrium {
+            method: EquilibriumMethod::Implicit,
+            ..
+        } => solve_directly(model, state, solver, implicit)?,
+        _ => {
+            let start = StageResume {
+                steps_done: 0,
+                start_time: state.time,
+                unbalanced_ratio: f64::INFINITY,
+            };
+            take_steps(stage, plan, model, state, solver, observer, &start)?
+        }
     };
-    stage_steps(
-        stage, plan, model, state, solver, observer, implicit, &start,
-    )
+    finish_stage(stage, plan, model, state, observer, outcome)
 }
 
 /// Continues a stage interrupted after `resume.steps_done` of its steps (restart from a
@@ -302,146 +307,232 @@ pub fn resume_stage(
         ))
         .into());
     }
+    set_stage_loads(plan, model, solver)?;
+    let outcome = take_steps(stage, plan, model, state, solver, observer, resume)?;
+    finish_stage(stage, plan, model, state, observer, outcome)
+}
+
+/// Puts the stage's conditions and loads on the model and sizes the solver to it.
+fn set_stage_loads(plan: &StagePlan, model: &mut Model, solver: &mut Solver) -> Result<()> {
     model.set_stage_loads(
         plan.conditions.clone(),
         plan.nodal_forces.clone(),
         plan.pressures.clone(),
     )?;
     solver.resize(model);
-    stage_steps(stage, plan, model, state, solver, observer, None, resume)
+    Ok(())
 }
 
-/// The steps of a stage from `from.steps_done` to its end, and `stage_finished`.
-#[allow(clippy::too_many_arguments)]
-fn stage_steps(
+/// Tells the observer that the stage ended, and returns its outcome.
+fn finish_stage(
+    stage: usize,
+    plan: &StagePlan,
+    model: &Model,
+    state: &State,
+    observer: &mut dyn StageObserver,
+    outcome: StageOutcome,
+) -> std::result::Result<StageOutcome, RunError> {
+    observer
+        .stage_finished(stage, plan, model, state, &outcome)
+        .map_err(RunError::Observer)?;
+    Ok(outcome)
+}
+
+/// An implicit equilibrium stage: one direct solve, no step.
+fn solve_directly(
+    model: &Model,
+    state: &mut State,
+    solver: &mut Solver,
+    implicit: Option<ImplicitSolve>,
+) -> Result<StageOutcome> {
+    let solve = implicit.ok_or_else(|| {
+        CoreError::Implicit("this build has no implicit solver; use method = \"explicit\"".into())
+    })?;
+    let started = solver.timings().start();
+    solve(model, state, solver.par)?;
+    solver.timings_mut().lap(Phase::ImplicitSolve, started);
+    solver.prepare(model, state)?;
+    // One undamped check step is not taken: the ratio is measured on the solved state.
+    Ok(StageOutcome {
+        steps: 0,
+        unbalanced_ratio: measure_unbalanced_ratio(model, state),
+        converged: true,
+        stopped: false,
+    })
+}
+
+/// The order for one step of a stage.
+#[derive(Debug, Clone, Copy)]
+struct StepOrder {
+    /// Step size [s].
+    dt: f64,
+    /// Time at the end of the step [s].
+    end_time: f64,
+    /// Whether the step measures the unbalanced-force ratio.
+    check_ratio: bool,
+}
+
+/// What the two kinds of stepped stage decide about their steps: how long each is, when
+/// the ratio is measured and when the stage is over. The loop that takes the steps is
+/// [`take_steps`], the same for both.
+#[derive(Debug, Clone, Copy)]
+enum StepSchedule {
+    /// Steps of `dt` until a ratio, measured every [`RATIO_CHECK_EVERY`] steps, is at or
+    /// below `tolerance`, at most `max_steps`.
+    Relax {
+        dt: f64,
+        tolerance: f64,
+        max_steps: u64,
+    },
+    /// `n_steps` steps from `t0`: step `k` ends at `t0 + k dt` (not a running sum), the
+    /// last at `t0 + duration`, so the stage ends on its time.
+    March {
+        dt: f64,
+        t0: f64,
+        duration: f64,
+        n_steps: u64,
+    },
+}
+
+impl StepSchedule {
+    /// The schedule of a stepped stage that started at `start_time`.
+    fn of(plan: &StagePlan, start_time: f64) -> Self {
+        match plan.kind {
+            StageKind::Equilibrium {
+                tolerance,
+                max_steps,
+                ..
+            } => StepSchedule::Relax {
+                dt: plan.dt,
+                tolerance,
+                max_steps,
+            },
+            StageKind::Dynamic { duration } => StepSchedule::March {
+                dt: plan.dt,
+                t0: start_time,
+                duration,
+                n_steps: dynamic_step_count(duration, plan.dt),
+            },
+        }
+    }
+
+    /// Steps planned: the limit of an equilibrium stage, the length of a dynamic one.
+    fn planned(&self) -> u64 {
+        match *self {
+            StepSchedule::Relax { max_steps, .. } => max_steps,
+            StepSchedule::March { n_steps, .. } => n_steps,
+        }
+    }
+
+    /// The step after `done` steps, from time `time`; `None` at the end of the steps.
+    fn next(&self, done: u64, time: f64) -> Option<StepOrder> {
+        match *self {
+            StepSchedule::Relax { dt, max_steps, .. } => (done < max_steps).then(|| StepOrder {
+                dt,
+                end_time: time + dt,
+                check_ratio: (done + 1).is_multiple_of(RATIO_CHECK_EVERY),
+            }),
+            StepSchedule::March {
+                dt,
+                t0,
+                duration,
+                n_steps,
+            } => (done < n_steps).then(|| {
+                let k = done + 1;
+                let end_time = if k == n_steps {
+                    t0 + duration
+                } else {
+                    t0 + k as f64 * dt
+                };
+                StepOrder {
+                    dt: end_time - time,
+                    end_time,
+                    check_ratio: false,
+                }
+            }),
+        }
+    }
+
+    /// Whether a measured ratio ends the stage (never for a dynamic stage).
+    fn met_by(&self, ratio: f64) -> bool {
+        match *self {
+            StepSchedule::Relax { tolerance, .. } => ratio <= tolerance,
+            StepSchedule::March { .. } => false,
+        }
+    }
+}
+
+/// The steps of a stepped stage from `from.steps_done` to its end (the step limit or
+/// duration, a met tolerance, or a stop asked by the observer).
+fn take_steps(
     stage: usize,
     plan: &StagePlan,
     model: &mut Model,
     state: &mut State,
     solver: &mut Solver,
     observer: &mut dyn StageObserver,
-    implicit: Option<ImplicitSolve>,
     from: &StageResume,
 ) -> std::result::Result<StageOutcome, RunError> {
-    let params = StepParams {
-        dt: plan.dt,
-        local_damping: plan.local_damping,
-        viscous_alpha: plan.viscous_alpha,
-        track_unbalanced: false,
-    };
+    let schedule = StepSchedule::of(plan, from.start_time);
     let mut scratch = SeparationScratch::default();
-    let mut outcome = StageOutcome {
-        steps: from.steps_done,
-        unbalanced_ratio: 0.0,
-        converged: true,
-        stopped: false,
-    };
-    match plan.kind {
-        StageKind::Equilibrium {
-            method: EquilibriumMethod::Implicit,
-            ..
-        } => {
-            let solve = implicit.ok_or_else(|| {
-                CoreError::Implicit(
-                    "this build has no implicit solver; use method = \"explicit\"".into(),
-                )
-            })?;
-            solve(model, state)?;
-            solver.prepare(model, state)?;
-            // One undamped check step is not taken: the ratio is measured on the solved state.
-            outcome.unbalanced_ratio = measure_unbalanced_ratio(model, state);
-            outcome.converged = true;
+    let mut steps = from.steps_done;
+    let mut ratio = from.unbalanced_ratio;
+    let mut stopped = false;
+    // Resumed right after the step that met the tolerance: the stage is done.
+    let mut met = steps > 0 && steps.is_multiple_of(RATIO_CHECK_EVERY) && schedule.met_by(ratio);
+    while !met {
+        let Some(order) = schedule.next(steps, state.time) else {
+            break;
+        };
+        let params = StepParams {
+            dt: order.dt,
+            local_damping: plan.local_damping,
+            viscous_alpha: plan.viscous_alpha,
+            track_unbalanced: order.check_ratio,
+        };
+        keep_contacts_if_wanted(solver, state, order.end_time, observer);
+        let report = solver.step(model, state, &params)?;
+        state.time = order.end_time;
+        steps += 1;
+        let check_started = solver.timings().start();
+        separate(model, state, solver, observer, &mut scratch)?;
+        solver.timings_mut().lap(Phase::Separation, check_started);
+        offer_contacts(solver, model, state, observer)?;
+        if order.check_ratio {
+            ratio = report.unbalanced_ratio;
         }
-        StageKind::Equilibrium {
-            tolerance,
-            max_steps,
-            ..
-        } => {
-            let mut ratio = from.unbalanced_ratio;
-            // Resumed right after the step that met the tolerance: the stage is done.
-            outcome.converged = outcome.steps > 0
-                && outcome.steps.is_multiple_of(RATIO_CHECK_EVERY)
-                && ratio <= tolerance;
-            while !outcome.converged && outcome.steps < max_steps {
-                let check = (outcome.steps + 1).is_multiple_of(RATIO_CHECK_EVERY);
-                let p = StepParams {
-                    track_unbalanced: check,
-                    ..params
-                };
-                keep_contacts_if_wanted(solver, state, state.time + p.dt, observer);
-                let report = solver.step(model, state, &p)?;
-                outcome.steps += 1;
-                separate(model, state, solver, observer, &mut scratch)?;
-                offer_contacts(solver, model, state, observer)?;
-                if check {
-                    ratio = report.unbalanced_ratio;
-                }
-                let info = StepInfo {
-                    stage,
-                    stage_step: outcome.steps,
-                    report,
-                    ratio_checked: check,
-                    stage_steps_planned: max_steps,
-                    contacts: contact_count(solver),
-                };
-                if observer
-                    .step_done(model, state, &info)
-                    .map_err(RunError::Observer)?
-                    == Control::Stop
-                {
-                    outcome.stopped = true;
-                    break;
-                }
-                if check && ratio <= tolerance {
-                    outcome.converged = true;
-                    break;
-                }
-            }
-            outcome.unbalanced_ratio = ratio;
+        let info = StepInfo {
+            stage,
+            stage_step: steps,
+            report,
+            ratio_checked: order.check_ratio,
+            stage_steps_planned: schedule.planned(),
+            contacts: contact_count(solver),
+        };
+        if observer
+            .step_done(model, state, &info)
+            .map_err(RunError::Observer)?
+            == Control::Stop
+        {
+            stopped = true;
+            break;
         }
-        StageKind::Dynamic { duration } => {
-            let t0 = from.start_time;
-            let n_steps = dynamic_step_count(duration, plan.dt);
-            for k in from.steps_done + 1..=n_steps {
-                // The time is t0 + k dt (not a running sum), so the stage ends on its time.
-                let t_target = if k == n_steps {
-                    t0 + duration
-                } else {
-                    t0 + k as f64 * plan.dt
-                };
-                let p = StepParams {
-                    dt: t_target - state.time,
-                    ..params
-                };
-                keep_contacts_if_wanted(solver, state, t_target, observer);
-                let report = solver.step(model, state, &p)?;
-                state.time = t_target;
-                outcome.steps += 1;
-                separate(model, state, solver, observer, &mut scratch)?;
-                offer_contacts(solver, model, state, observer)?;
-                let info = StepInfo {
-                    stage,
-                    stage_step: k,
-                    report,
-                    ratio_checked: false,
-                    stage_steps_planned: n_steps,
-                    contacts: contact_count(solver),
-                };
-                if observer
-                    .step_done(model, state, &info)
-                    .map_err(RunError::Observer)?
-                    == Control::Stop
-                {
-                    outcome.stopped = true;
-                    break;
-                }
-            }
-        }
+        met = order.check_ratio && schedule.met_by(ratio);
     }
-    observer
-        .stage_finished(stage, plan, model, state, &outcome)
-        .map_err(RunError::Observer)?;
-    Ok(outcome)
+    Ok(match schedule {
+        StepSchedule::Relax { .. } => StageOutcome {
+            steps,
+            unbalanced_ratio: ratio,
+            converged: met,
+            stopped,
+        },
+        StepSchedule::March { .. } => StageOutcome {
+            steps,
+            unbalanced_ratio: 0.0,
+            converged: true,
+            stopped,
+        },
+    })
 }
 
 /// Shows the observer the contacts of the solver's last step (models with contact only).

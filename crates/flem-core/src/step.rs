@@ -31,6 +31,7 @@ use crate::error::{CoreError, Result};
 use crate::model::{DofKind, Model, Motion, State};
 use crate::par::{Par, ELEMENT_CHUNK, GROUP_CHUNK};
 use crate::separation::StressClock;
+use crate::timing::{Phase, PhaseTimes};
 
 /// The stress clock starts once more than this fraction of the elements is flagged for
 /// the separation check (see [`Solver::stress_clock`]).
@@ -113,6 +114,8 @@ pub struct Solver {
     /// The contact pipeline (made on first use when the model has contact). It keeps the
     /// contact history: see [`crate::contact`] for why it lives here.
     contact: Option<ContactStage>,
+    /// Wall-clock time per stage of the step (off unless [`Solver::time_phases`]).
+    timings: PhaseTimes,
 }
 
 impl Solver {
@@ -130,6 +133,7 @@ impl Solver {
             curve_velocity: Vec::new(),
             curve_load: Vec::new(),
             contact: None,
+            timings: PhaseTimes::default(),
         };
         s.resize(model);
         s
@@ -227,6 +231,22 @@ impl Solver {
         self.contact.as_mut()
     }
 
+    /// Starts (or stops) timing the stages of the step; the times kept so far stay.
+    pub fn time_phases(&mut self, enabled: bool) {
+        self.timings.set_enabled(enabled);
+    }
+
+    /// The wall-clock time of each stage of the steps taken (zero unless
+    /// [`Solver::time_phases`]).
+    pub fn timings(&self) -> &PhaseTimes {
+        &self.timings
+    }
+
+    /// The timings, to add the passes timed between steps.
+    pub fn timings_mut(&mut self) -> &mut PhaseTimes {
+        &mut self.timings
+    }
+
     /// Advances the state by one step (see the module docs for the stages).
     pub fn step(
         &mut self,
@@ -241,10 +261,15 @@ impl Solver {
             self.curve_velocity[c] = model.curves[c].eval(t_half);
             self.curve_load[c] = model.curves[c].eval(t_end);
         }
+        let started = self.timings.start();
         let report = self.integrate_groups(model, state, params)?;
+        let started = self.timings.lap(Phase::Integration, started);
         self.update_elements(model, state, dt)?;
+        let started = self.timings.lap(Phase::ElementPass, started);
         apply_external_loads(model, state, &self.curve_load);
+        let started = self.timings.lap(Phase::ExternalLoads, started);
         self.contact_forces(model, state, dt)?;
+        self.timings.lap(Phase::Contact, started);
         state.step += 1;
         state.time = t_end;
         Ok(report)

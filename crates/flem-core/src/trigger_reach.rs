@@ -286,7 +286,7 @@ mod tests {
         let driven = conditions(&model, 0.05);
         model.set_stage_loads(driven, vec![], vec![]).unwrap();
         let mut state = State::at_rest(&model);
-        let dt = 0.5 * crate::critical_time_step(&model, &state).0;
+        let dt = 0.5 * crate::critical_time_step(&model, &state, Par::Rayon).0;
         let params = StepParams {
             dt,
             local_damping: 0.8,

@@ -119,7 +119,7 @@ fn equilibrium_plan(
             max_steps: 2_000_000,
             method,
         },
-        dt: 0.8 * critical_time_step(model, state).0,
+        dt: 0.8 * critical_time_step(model, state, Par::Rayon).0,
         local_damping: 0.8,
         viscous_alpha: 0.0,
         reset_displacement: false,
@@ -252,7 +252,7 @@ fn implicit_matches_explicit_relaxation() {
     let s_e = stresses(&model_e, &state_e);
 
     let (model, mut state) = column(young);
-    solve_elastic_equilibrium(&model, &mut state).unwrap();
+    solve_elastic_equilibrium(&model, &mut state, Par::Rayon).unwrap();
     let u = top_settlement(&model, &state);
     let s = stresses(&model, &state);
     let du = (u - u_e).abs() / u_e;
@@ -308,7 +308,7 @@ fn implicit_equilibrium_stage() {
     );
 
     let (model_d, mut state_d) = column(1e8);
-    solve_elastic_equilibrium(&model_d, &mut state_d).unwrap();
+    solve_elastic_equilibrium(&model_d, &mut state_d, Par::Rayon).unwrap();
     assert_eq!(state.motion, state_d.motion);
     assert_eq!(state.stress, state_d.stress);
 
@@ -350,7 +350,7 @@ fn result_does_not_depend_on_thread_count() {
             }
             model.set_stage_loads(conditions, vec![], vec![]).unwrap();
             let mut state = State::at_rest(&model);
-            solve_elastic_equilibrium(&model, &mut state).unwrap();
+            solve_elastic_equilibrium(&model, &mut state, Par::Rayon).unwrap();
             state
         })
     };
@@ -366,7 +366,7 @@ fn no_supports_is_singular() {
     model.gravity = [0.0, -G];
     let mut state = State::at_rest(&model);
     let before = state.clone();
-    let err = solve_elastic_equilibrium(&model, &mut state).unwrap_err();
+    let err = solve_elastic_equilibrium(&model, &mut state, Par::Rayon).unwrap_err();
     let msg = err.to_string();
     eprintln!("{msg}");
     assert!(matches!(err, CoreError::Implicit(_)));
@@ -386,7 +386,7 @@ fn no_supports_is_singular() {
         .filter(|c| model.nodes.reference[c.node as usize][1] > 0.0)
         .collect();
     model.set_stage_loads(sides, vec![], vec![]).unwrap();
-    let msg = solve_elastic_equilibrium(&model, &mut state)
+    let msg = solve_elastic_equilibrium(&model, &mut state, Par::Rayon)
         .unwrap_err()
         .to_string();
     eprintln!("{msg}");
@@ -421,7 +421,7 @@ fn mechanism_is_singular() {
         .collect();
     model.set_stage_loads(base, vec![], vec![]).unwrap();
     let mut state = State::at_rest(&model);
-    let msg = solve_elastic_equilibrium(&model, &mut state)
+    let msg = solve_elastic_equilibrium(&model, &mut state, Par::Rayon)
         .unwrap_err()
         .to_string();
     eprintln!("{msg}");

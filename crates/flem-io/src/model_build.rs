@@ -6,7 +6,7 @@ use flem_core::mohr_coulomb::{MohrCoulombParams, Softening};
 use flem_core::separation::{SeparationMode, SeparationParams};
 use flem_core::stage::{EquilibriumMethod as CoreMethod, StageKind as CoreStageKind, StagePlan};
 use flem_core::{
-    choose_time_step, critical_time_step, CoreError, ElasticParams, Material, Model, State,
+    choose_time_step, critical_time_step, CoreError, ElasticParams, Material, Model, Par, State,
     TimeCurve, TimeStepChoice,
 };
 
@@ -134,7 +134,7 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
         }
     }
 
-    let (mut critical_dt, critical_element) = critical_time_step(&model, &state);
+    let (mut critical_dt, critical_element) = critical_time_step(&model, &state, Par::Rayon);
     if let Some(c) = flem_core::contact_critical_dt(&model) {
         critical_dt = flem_core::timestep::with_contact(critical_dt, c);
     }
@@ -142,7 +142,7 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
         TimeStep::Auto { safety } => TimeStepChoice::Auto { safety },
         TimeStep::Fixed(dt) => TimeStepChoice::Fixed(dt),
     };
-    let dt = choose_time_step(&model, &state, choice)?;
+    let dt = choose_time_step(&model, &state, choice, Par::Rayon)?;
 
     let stages = scenario
         .stages
