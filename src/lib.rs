@@ -21,6 +21,9 @@ pub mod frames;
 pub mod monitor;
 pub mod progress;
 pub mod run;
+mod run_checkpoint;
+mod run_observer;
+pub mod timings;
 
 pub use error::FlemError;
 pub use run::{check_scenario, run_scenario, Interrupted, RunOptions, RunSummary};

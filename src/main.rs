@@ -43,6 +43,11 @@ enum Command {
         /// as an uninterrupted run.
         #[arg(long, value_name = "CHECKPOINT")]
         restart: Option<PathBuf>,
+        /// Time each stage of the step and print where the time went (seconds and share
+        /// of the stages' wall time: element pass, gather and integration, external
+        /// loads, contact, separation check, implicit solve, output, other) at the end.
+        #[arg(long)]
+        timings: bool,
     },
     /// Check a scenario: mesh size, masses, stable time step, stages.
     Check {
@@ -111,6 +116,7 @@ fn main() -> ExitCode {
             threads,
             quiet,
             restart,
+            timings,
         } => match thread_pool(threads).and_then(|pool| {
             let interrupt = install_interrupt_handler()?;
             let options = RunOptions {
@@ -121,12 +127,10 @@ fn main() -> ExitCode {
                 restart,
                 interrupt: Some(interrupt),
                 stop_after_step: None,
+                timings,
             };
-            // The whole run on a worker of the pool: every parallel pass of a step then
-            // starts by a split among the workers instead of a hand-over from this thread
-            // and a wait for the pool to hand back (two sleeps and wake-ups per pass).
-            // Measured on a block failing at 80k elements (2 threads): the separation check
-            // 0.94 -> 0.74 ms; the step the same within the noise.
+            // The whole run on a worker of the pool, so that each parallel pass starts by
+            // a split among the workers, not a hand-over from this thread and a wait.
             pool.install(|| run_scenario(&options))
         }) {
             Ok(summary) => {
@@ -139,7 +143,14 @@ fn main() -> ExitCode {
                         i.time,
                         summary.output.display(),
                         i.checkpoint.display(),
-                        resume_command(&scenario, output.as_deref(), threads, quiet, &i.checkpoint)
+                        resume_command(
+                            &scenario,
+                            output.as_deref(),
+                            threads,
+                            quiet,
+                            timings,
+                            &i.checkpoint
+                        )
                     );
                     return ExitCode::from(130);
                 }
@@ -260,6 +271,7 @@ fn resume_command(
     output: Option<&Path>,
     threads: Option<usize>,
     quiet: bool,
+    timings: bool,
     checkpoint: &Path,
 ) -> String {
     let mut cmd = format!(
@@ -275,6 +287,9 @@ fn resume_command(
     }
     if quiet {
         cmd.push_str(" --quiet");
+    }
+    if timings {
+        cmd.push_str(" --timings");
     }
     cmd
 }

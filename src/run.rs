@@ -1,27 +1,27 @@
 //! Running a scenario file end to end: parse, mesh, build, write frames, report.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Instant;
 
 use flem_core::stage::{
-    resume_stage, run_stage, Control, EquilibriumMethod, StageKind, StageObserver, StageOutcome,
-    StagePlan, StageResume, StepInfo,
+    resume_stage, run_stage, RunError, StageKind, StageOutcome, StagePlan, StageResume,
 };
-use flem_core::{Model, Par, Solver, State};
+use flem_core::{Model, Par, Phase, Solver, State};
+use flem_io::mesh::Mesh;
 use flem_io::model_build::{build_model, BuiltModel};
-use flem_io::output::{
-    ArrayData, Field, FieldArray, FieldValues, FileHeader, FrameData, H5Reader, H5Writer, MeshData,
-    OutputError,
-};
+use flem_io::output::{FileHeader, H5Writer, MeshData};
 use flem_io::scenario::Scenario;
 
-use crate::checkpoint::{checkpoint_path, fnv1a64, Checkpoint, StageRecord};
+use crate::checkpoint::{checkpoint_path, fnv1a64, Checkpoint};
 use crate::error::FlemError;
 use crate::frames::FrameWriter;
-use crate::monitor::{MonitorError, Monitors};
+use crate::monitor::Monitors;
 use crate::progress::Progress;
+use crate::run_checkpoint::{read_checkpoint, restore_run, write_checkpoint};
+use crate::run_observer::{planned_steps, Pause, PauseRules, RunObserver, StagePosition};
+use crate::timings::{RunTimings, Timed};
 
 /// How to run.
 #[derive(Debug, Clone, Default)]
@@ -43,6 +43,8 @@ pub struct RunOptions {
     pub interrupt: Option<Arc<AtomicBool>>,
     /// Stop as if interrupted after this step of the run (tests and batch use).
     pub stop_after_step: Option<u64>,
+    /// Time the stages of the step and the output, for [`RunSummary::timings`].
+    pub timings: bool,
 }
 
 /// Where an interrupted run stopped.
@@ -90,6 +92,8 @@ pub struct RunSummary {
     pub checkpoints: u64,
     /// Set when the run was interrupted (signal or step limit) before its end.
     pub interrupted: Option<Interrupted>,
+    /// Where the time went ([`RunOptions::timings`]).
+    pub timings: Option<RunTimings>,
 }
 
 impl std::fmt::Display for RunSummary {
@@ -130,6 +134,9 @@ impl std::fmt::Display for RunSummary {
                 i.time,
                 i.checkpoint.display()
             )?;
+        }
+        if let Some(t) = &self.timings {
+            writeln!(f, "{t}")?;
         }
         write!(
             f,
@@ -254,125 +261,82 @@ pub fn check_output_folder(output: &Path) -> Result<(), FlemError> {
     }
 }
 
-fn restart_error(path: &Path, reason: impl std::fmt::Display) -> FlemError {
-    FlemError::Usage(format!("cannot restart from {}: {reason}", path.display()))
-}
-
-/// Series of the separation table.
-const SEPARATION_SERIES: [&str; 3] = [
-    "/separation/time",
-    "/separation/junction",
-    "/separation/cause",
-];
-
-/// Re-creates the output file of a restarted run with what the checkpoint had: the
-/// mesh, frames `0..ck.frames` and every series cut to its checkpoint length (later
-/// frames and samples, written after the checkpoint, are dropped). The old file is
-/// renamed to `<file>.restart-old` while it is copied and removed afterwards.
-fn reopen_output(
-    output: &Path,
-    scenario: &Scenario,
-    ck: &Checkpoint,
-    restart: &Path,
-) -> Result<H5Writer, FlemError> {
-    let fail = |r: String| restart_error(restart, r);
-    let old = H5Reader::open(output).map_err(|e| {
-        fail(format!(
-            "the output of the interrupted run cannot be read ({e}); the restart continues \
-             that file (give it with -o if it is not the scenario's)"
-        ))
-    })?;
-    if old.header().scenario != scenario.source_text {
-        return Err(fail(format!(
-            "{} was written by another scenario",
-            output.display()
-        )));
-    }
-    if old.frame_count() < ck.frames {
-        return Err(fail(format!(
-            "{} has {} frames, the checkpoint {}: it is not the file the checkpoint belongs to",
-            output.display(),
-            old.frame_count(),
-            ck.frames
-        )));
-    }
-    let flem_version = old.header().flem_version.clone();
-    drop(old);
-    let mut backup = output.as_os_str().to_owned();
-    backup.push(".restart-old");
-    let backup = PathBuf::from(backup);
-    std::fs::rename(output, &backup)
-        .map_err(|e| fail(format!("cannot rename {}: {e}", output.display())))?;
-    let copy = || -> Result<H5Writer, OutputError> {
-        let old = H5Reader::open(&backup)?;
-        let mesh = old.mesh()?;
-        let extra: Vec<Field<'_>> = mesh.extra.values().map(FieldArray::as_field).collect();
-        let mut data = mesh.as_data();
-        data.extra = &extra;
-        let mut writer = H5Writer::create(
-            output,
-            &FileHeader {
-                flem_version,
-                scenario: scenario.source_text.clone(),
-            },
-            &data,
-        )?;
-        for i in 0..ck.frames {
-            let frame = old.frame(i)?;
-            let fields: Vec<Field<'_>> = frame.fields.values().map(FieldArray::as_field).collect();
-            let attrs: Vec<(&str, _)> = frame
-                .attrs
-                .iter()
-                .map(|(k, v)| (k.as_str(), v.clone()))
-                .collect();
-            writer.write_frame(&FrameData {
-                time: frame.time,
-                step: frame.step,
-                stage: frame.stage,
-                stage_name: &frame.stage_name,
-                fields: &fields,
-                attrs: &attrs,
-            })?;
-        }
-        for (path, n) in &ck.series {
-            let n = *n as usize;
-            if n == 0 {
-                continue;
-            }
-            let a = old.series(path)?;
-            if a.data.len() < n {
-                return Err(OutputError::Create {
-                    path: backup.clone(),
-                    reason: format!("{path} has {} values, the checkpoint {n}", a.data.len()),
-                });
-            }
-            let values = match &a.data {
-                ArrayData::F64(v) => FieldValues::F64(&v[..n]),
-                ArrayData::U32(v) => FieldValues::U32(&v[..n]),
-                ArrayData::U8(v) => FieldValues::U8(&v[..n]),
-                ArrayData::I64(v) => FieldValues::I64(&v[..n]),
-            };
-            writer.append_series(path, values)?;
-        }
-        writer.flush()?;
-        Ok(writer)
-    };
-    match copy() {
-        Ok(w) => {
-            let _ = std::fs::remove_file(&backup);
-            Ok(w)
-        }
-        Err(e) => Err(fail(format!(
-            "{e}; the output of the interrupted run is kept as {}",
-            backup.display()
-        ))),
-    }
-}
-
 /// Runs every stage of a scenario, writing frames as it goes (or continues a run from
-/// [`RunOptions::restart`]).
+/// [`RunOptions::restart`]): the phases [`load_run`], [`open_run`], [`Run::run_stages`]
+/// and [`Run::finish`].
 pub fn run_scenario(options: &RunOptions) -> Result<RunSummary, FlemError> {
+    let loaded = load_run(options)?;
+    let mut run = open_run(options, loaded)?;
+    match run.run_stages() {
+        Ok(interrupted) => run.finish(interrupted),
+        Err(e) => Err(run.abort(e)),
+    }
+}
+
+/// A scenario read, built and checked, with the checkpoint of a restart: nothing is
+/// written yet.
+struct LoadedRun {
+    scenario: Scenario,
+    mesh: Mesh,
+    built: BuiltModel,
+    output: PathBuf,
+    scenario_hash: u64,
+    restart: Option<(PathBuf, Checkpoint)>,
+}
+
+/// Phase 1, load: the scenario, its mesh and model, the output folder, and the
+/// checkpoint of a restart, all checked before the output is touched.
+fn load_run(options: &RunOptions) -> Result<LoadedRun, FlemError> {
     let (scenario, mesh, built) = load(&options.scenario)?;
+    let output = options
+        .output
+        .clone()
+        .unwrap_or_else(|| scenario.output.file.clone());
+    check_output_folder(&output)?;
+    let scenario_hash = fnv1a64(scenario.source_text.as_bytes());
+    let restart = match &options.restart {
+        None => None,
+        Some(path) => {
+            let ck = read_checkpoint(path, scenario_hash, &built.model, built.stages.len())?;
+            Some((path.clone(), ck))
+        }
+    };
+    Ok(LoadedRun {
+        scenario,
+        mesh,
+        built,
+        output,
+        scenario_hash,
+        restart,
+    })
+}
+
+/// A run in progress: the model and its state, the solver, the stages, the observer and
+/// what the stages finished so far did.
+struct Run {
+    model: Model,
+    state: State,
+    solver: Solver,
+    stages: Vec<StagePlan>,
+    observer: Timed<RunObserver>,
+    /// The stage to run next, and where it goes on when it was started before.
+    next_stage: usize,
+    resume: Option<StageResume>,
+    summaries: Vec<StageSummary>,
+    checkpoints: u64,
+    checkpoint_path: PathBuf,
+    scenario_hash: u64,
+    output: PathBuf,
+    dt: f64,
+    critical_dt: f64,
+    /// Wall-clock seconds of the stages in this process (for `--timings`).
+    seconds: f64,
+}
+
+/// Phase 2, build: the solver, the output file and the monitors of a new run, or those
+/// of the interrupted run put back from its checkpoint.
+fn open_run(options: &RunOptions, loaded: LoadedRun) -> Result<Run, FlemError> {
+    let (scenario, mesh, output) = (&loaded.scenario, &loaded.mesh, loaded.output);
     let BuiltModel {
         mut model,
         mut state,
@@ -380,592 +344,281 @@ pub fn run_scenario(options: &RunOptions) -> Result<RunSummary, FlemError> {
         dt,
         critical_dt,
         ..
-    } = built;
-    let output = options
-        .output
-        .clone()
-        .unwrap_or_else(|| scenario.output.file.clone());
-    check_output_folder(&output)?;
-    let scenario_hash = fnv1a64(scenario.source_text.as_bytes());
-    let ckpt_path = checkpoint_path(&output);
-    let model_error = |source| FlemError::Model {
-        file: options.scenario.clone(),
-        source,
-    };
-
-    // A restart: everything is checked before the output is touched.
-    let restart = match &options.restart {
-        None => None,
-        Some(path) => {
-            let ck = Checkpoint::read(path, scenario_hash).map_err(|e| restart_error(path, e))?;
-            let bad = |what: &str, a: usize, b: usize| {
-                restart_error(
-                    path,
-                    format!("the checkpoint has {a} {what}, the model {b}"),
-                )
-            };
-            if ck.group.len() != model.nodes.len() || ck.reference.len() != model.nodes.len() {
-                return Err(bad("element nodes", ck.group.len(), model.nodes.len()));
-            }
-            if ck.state.stress.len() != model.n_elements()
-                || ck.state.points.len() != model.n_elements()
-                || ck.state.plastic.len() != model.n_elements()
-                || ck.state.force.len() != model.nodes.len()
-            {
-                return Err(bad("elements", ck.state.stress.len(), model.n_elements()));
-            }
-            if ck.stage as usize >= stages.len() {
-                return Err(bad("stages", ck.stage as usize + 1, stages.len()));
-            }
-            Some((path.clone(), ck))
-        }
-    };
-
+    } = loaded.built;
     let mut solver = Solver::new(&model, options.par);
-    let (writer, monitors, first_stage, resume, mut summaries) = match restart {
+    solver.time_phases(options.timings);
+    let (observer, next_stage, resume, summaries) = match loaded.restart {
         None => {
-            let monitors = Monitors::new(&scenario, &mesh, &model, &output)?;
-            let element_nodes: Vec<u32> = (0..model.nodes.len() as u32).collect();
-            let reference: Vec<f64> = model.nodes.reference.as_flattened().to_vec();
-            let writer = H5Writer::create(
-                &output,
-                &FileHeader {
-                    flem_version: env!("CARGO_PKG_VERSION").to_string(),
-                    scenario: scenario.source_text.clone(),
-                },
-                &MeshData {
-                    element_nodes: &element_nodes,
-                    junction: &model.nodes.junction,
-                    reference_position: &reference,
-                    material: &model.element_material,
-                    extra: &[],
-                },
-            )?;
-            (writer, monitors, 0, None, Vec::new())
+            let monitors = Monitors::new(scenario, mesh, &model, &output)?;
+            let writer = create_output(&output, scenario, &model)?;
+            let position = StagePosition::start(0, state.time);
+            let observer = run_observer(options, scenario, &stages, writer, monitors, position);
+            (observer, 0, None, Vec::new())
         }
         Some((path, ck)) => {
-            let i = ck.stage as usize;
-            let plan = &stages[i];
-            // The grouping and reference of the checkpoint, the stage's conditions on it.
-            model.nodes.group.clone_from(&ck.group);
-            model.nodes.reference.clone_from(&ck.reference);
-            // (The loads are set first, so the rebuild maps them on the new groups.)
-            model.conditions.clone_from(&plan.conditions);
-            model.nodal_forces.clone_from(&plan.nodal_forces);
-            model.pressures.clone_from(&plan.pressures);
-            model.rebuild_groups().map_err(model_error)?;
-            if ck.state.motion.len() != model.groups.len()
-                || ck.state.reaction.len() != model.groups.len()
-            {
-                return Err(restart_error(
-                    &path,
-                    format!(
-                        "the checkpoint has {} node groups, its grouping {}",
-                        ck.state.motion.len(),
-                        model.groups.len()
-                    ),
-                ));
-            }
-            let writer = reopen_output(&output, &scenario, &ck, &path)?;
-            let mut monitors = Monitors::new(&scenario, &mesh, &model, &output)?;
-            let reader = H5Reader::open(&output)?;
-            monitors.restore(&ck.monitors, &reader)?;
-            drop(reader);
-            state = ck.state.clone();
-            // The contact stage is made by a prepare (which recomputes the forces: the
-            // saved ones, those of the uninterrupted run, are put back), then given the
-            // saved history.
-            solver.resize(&model);
-            let force = state.force.clone();
-            solver
-                .prepare(&model, &mut state)
-                .map_err(|e| restart_error(&path, e))?;
-            state.force = force;
-            if let (Some(history), Some(contact)) = (&ck.contact_history, solver.contact_mut()) {
-                contact.set_history(history);
-            }
-            let resume = StageResume {
-                steps_done: ck.steps_done,
-                start_time: ck.stage_start_time,
-                unbalanced_ratio: ck.stage_ratio,
-            };
-            let summaries = ck
-                .finished
-                .iter()
-                .map(|r| StageSummary {
-                    name: r.name.clone(),
-                    outcome: r.outcome,
-                    seconds: r.seconds,
-                    end_time: r.end_time,
-                    equilibrium: r.equilibrium,
-                })
-                .collect();
-            (writer, monitors, i, Some((resume, ck)), summaries)
-        }
-    };
-    drop(mesh);
-    let mut observer = RunObserver {
-        frames: FrameWriter::new(writer, scenario.output.every),
-        progress: Progress::new(options.progress),
-        stage_name: String::new(),
-        error: None,
-        monitors,
-        n_stages: stages.len(),
-        last_info: None,
-        stage: first_stage,
-        stage_steps: 0,
-        stage_start_time: state.time,
-        stage_ratio: f64::INFINITY,
-        separation_events: 0,
-        checkpoint_every: scenario.output.checkpoint_every,
-        interrupt: options.interrupt.clone(),
-        stop_after_step: options.stop_after_step,
-        pause: None,
-    };
-    let mut resume = resume.map(|(resume, ck)| {
-        let plan = &stages[first_stage];
-        observer.stage_name = plan.name.clone();
-        observer.stage_steps = ck.steps_done;
-        observer.stage_start_time = ck.stage_start_time;
-        observer.stage_ratio = ck.stage_ratio;
-        observer.last_info = ck.last_info;
-        observer.separation_events = ck.separation_events;
-        observer
-            .frames
-            .set_schedule(ck.next_frame_time, ck.last_frame_step);
-        let steps = match plan.kind {
-            StageKind::Dynamic { duration } => {
-                Some(flem_core::stage::dynamic_step_count(duration, plan.dt))
-            }
-            StageKind::Equilibrium { .. } => None,
-        };
-        observer.progress.start_stage(&plan.name, steps);
-        resume
-    });
-
-    let mut checkpoints = 0;
-    let mut interrupted = None;
-    let mut i = first_stage;
-    let mut stage_seconds = 0.0;
-    while i < stages.len() {
-        let plan = &stages[i];
-        let started = Instant::now();
-        let result = match resume.take() {
-            Some(r) => resume_stage(
-                i,
-                plan,
+            let r = restore_run(
+                &path,
+                ck,
+                &options.scenario,
+                scenario,
+                mesh,
+                &output,
+                &stages,
                 &mut model,
                 &mut state,
                 &mut solver,
-                &mut observer,
+            )?;
+            let i = r.position.stage;
+            let mut observer =
+                run_observer(options, scenario, &stages, r.writer, r.monitors, r.position);
+            let (next_frame_time, last_frame_step) = r.frame_schedule;
+            observer
+                .frames
+                .set_schedule(next_frame_time, last_frame_step);
+            observer
+                .progress
+                .start_stage(&stages[i].name, planned_steps(&stages[i]));
+            (observer, i, Some(r.resume), r.summaries)
+        }
+    };
+    Ok(Run {
+        model,
+        state,
+        solver,
+        stages,
+        observer: Timed::new(observer, options.timings),
+        next_stage,
+        resume,
+        summaries,
+        checkpoints: 0,
+        checkpoint_path: checkpoint_path(&output),
+        scenario_hash: loaded.scenario_hash,
+        output,
+        dt,
+        critical_dt,
+        seconds: 0.0,
+    })
+}
+
+/// The output file of a new run, with its mesh.
+fn create_output(output: &Path, scenario: &Scenario, model: &Model) -> Result<H5Writer, FlemError> {
+    let element_nodes: Vec<u32> = (0..model.nodes.len() as u32).collect();
+    let reference: Vec<f64> = model.nodes.reference.as_flattened().to_vec();
+    let writer = H5Writer::create(
+        output,
+        &FileHeader {
+            flem_version: env!("CARGO_PKG_VERSION").to_string(),
+            scenario: scenario.source_text.clone(),
+        },
+        &MeshData {
+            element_nodes: &element_nodes,
+            junction: &model.nodes.junction,
+            reference_position: &reference,
+            material: &model.element_material,
+            extra: &[],
+        },
+    )?;
+    Ok(writer)
+}
+
+/// The observer of a run writing to `writer`, at `position`.
+fn run_observer(
+    options: &RunOptions,
+    scenario: &Scenario,
+    stages: &[StagePlan],
+    writer: H5Writer,
+    monitors: Monitors,
+    position: StagePosition,
+) -> RunObserver {
+    RunObserver {
+        frames: FrameWriter::new(writer, scenario.output.every),
+        progress: Progress::new(options.progress),
+        monitors,
+        error: None,
+        n_stages: stages.len(),
+        position,
+        rules: PauseRules {
+            checkpoint_every: scenario.output.checkpoint_every,
+            interrupt: options.interrupt.clone(),
+            stop_after_step: options.stop_after_step,
+        },
+        pause: None,
+    }
+}
+
+/// How a call of the stage runner ended for the driver.
+enum StageEnd {
+    /// The stage is over: the run goes on with the next one, or ends when the observer
+    /// stopped it.
+    Finished(StageOutcome),
+    /// A checkpoint was written in the middle of the stage, which goes on from it.
+    Checkpointed,
+    /// Interrupted: the checkpoint is written (the final frame is not yet).
+    Interrupted(StageOutcome),
+}
+
+/// Why a run stopped with an error.
+enum RunFailure {
+    /// The stage failed (a numerical fault, or the observer could not write).
+    Stage(RunError),
+    /// A checkpoint or the final frame of an interruption could not be written.
+    Driver(FlemError),
+}
+
+impl Run {
+    /// Phase 3, the stages: each to its end, with the checkpoints the observer asks for,
+    /// until the last, a stop, or an interruption (returned).
+    fn run_stages(&mut self) -> Result<Option<Interrupted>, RunFailure> {
+        let mut stage_seconds = 0.0;
+        while self.next_stage < self.stages.len() {
+            let started = Instant::now();
+            let end = self.run_stage_part();
+            let seconds = started.elapsed().as_secs_f64();
+            self.seconds += seconds;
+            stage_seconds += seconds;
+            match end? {
+                StageEnd::Checkpointed => {}
+                StageEnd::Interrupted(outcome) => {
+                    self.push_summary(outcome, stage_seconds);
+                    self.observer
+                        .inner
+                        .finish_interrupted(&self.model, &self.state)
+                        .map_err(RunFailure::Driver)?;
+                    return Ok(Some(Interrupted {
+                        checkpoint: self.checkpoint_path.clone(),
+                        step: self.state.step,
+                        time: self.state.time,
+                    }));
+                }
+                StageEnd::Finished(outcome) => {
+                    self.push_summary(outcome, stage_seconds);
+                    stage_seconds = 0.0;
+                    if outcome.stopped {
+                        break;
+                    }
+                    self.next_stage += 1;
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    /// Runs (or resumes) the next stage until it ends or the observer pauses it, and
+    /// writes the checkpoint a pause asks for.
+    fn run_stage_part(&mut self) -> Result<StageEnd, RunFailure> {
+        let i = self.next_stage;
+        let plan = &self.stages[i];
+        let outcome = match self.resume.take() {
+            Some(r) => resume_stage(
+                i,
+                plan,
+                &mut self.model,
+                &mut self.state,
+                &mut self.solver,
+                &mut self.observer,
                 &r,
             ),
             None => run_stage(
                 i,
                 plan,
-                &mut model,
-                &mut state,
-                &mut solver,
-                &mut observer,
+                &mut self.model,
+                &mut self.state,
+                &mut self.solver,
+                &mut self.observer,
                 Some(flem_core::implicit::solve_elastic_equilibrium),
             ),
+        }
+        .map_err(RunFailure::Stage)?;
+        let Some(pause) = self.observer.inner.pause.take() else {
+            return Ok(StageEnd::Finished(outcome));
         };
-        stage_seconds += started.elapsed().as_secs_f64();
-        match result {
-            Ok(outcome) => {
-                if let Some(pause) = observer.pause.take() {
-                    let r = write_checkpoint(
-                        &mut observer,
-                        &model,
-                        &state,
-                        &solver,
-                        &summaries,
-                        &ckpt_path,
-                        scenario_hash,
-                    );
-                    if let Err(e) = r {
-                        observer.progress.finish();
-                        let _ = observer.frames.close();
-                        return Err(e);
-                    }
-                    checkpoints += 1;
-                    if pause == Pause::Interrupt {
-                        summaries.push(StageSummary {
-                            name: plan.name.clone(),
-                            outcome,
-                            seconds: stage_seconds,
-                            end_time: state.time,
-                            equilibrium: matches!(plan.kind, StageKind::Equilibrium { .. }),
-                        });
-                        observer.finish_interrupted(&model, &state)?;
-                        interrupted = Some(Interrupted {
-                            checkpoint: ckpt_path.clone(),
-                            step: state.step,
-                            time: state.time,
-                        });
-                        break;
-                    }
-                    resume = Some(StageResume {
-                        steps_done: observer.stage_steps,
-                        start_time: observer.stage_start_time,
-                        unbalanced_ratio: observer.stage_ratio,
-                    });
-                    continue;
-                }
-                summaries.push(StageSummary {
-                    name: plan.name.clone(),
-                    outcome,
-                    seconds: stage_seconds,
-                    end_time: state.time,
-                    equilibrium: matches!(plan.kind, StageKind::Equilibrium { .. }),
-                });
-                stage_seconds = 0.0;
-                if outcome.stopped {
-                    break;
-                }
-                i += 1;
-            }
-            Err(source) => {
-                observer.progress.finish();
-                let frames = observer.frames.frames_written();
-                // An output error is reported as such; the file keeps what was committed.
-                if let Some(e) = observer.error.take() {
-                    let _ = observer.frames.close();
-                    return Err(FlemError::Output(e));
-                }
-                let _ = observer.frames.close();
-                return Err(FlemError::Run {
-                    source,
-                    output,
-                    frames,
-                });
-            }
+        self.checkpoint().map_err(RunFailure::Driver)?;
+        if pause == Pause::Interrupt {
+            return Ok(StageEnd::Interrupted(outcome));
         }
-    }
-    observer.progress.finish();
-    let frames = observer.frames.frames_written();
-    observer.frames.close()?;
-    Ok(RunSummary {
-        output,
-        frames,
-        n_elements: model.n_elements(),
-        dt,
-        critical_dt,
-        stages: summaries,
-        checkpoints,
-        interrupted,
-    })
-}
-
-/// Commits what the output buffers, then writes the checkpoint of the current state.
-fn write_checkpoint(
-    observer: &mut RunObserver,
-    model: &Model,
-    state: &State,
-    solver: &Solver,
-    summaries: &[StageSummary],
-    path: &Path,
-    scenario_hash: u64,
-) -> Result<(), FlemError> {
-    // The file then holds at least what the checkpoint counts.
-    observer.frames.writer_mut().flush()?;
-    observer.monitors.committed();
-    let snapshot = observer.monitors.snapshot();
-    let mut series: Vec<(String, u64)> = Vec::new();
-    if observer.separation_events > 0 {
-        for p in SEPARATION_SERIES {
-            series.push((p.to_string(), observer.separation_events));
-        }
-    }
-    series.extend(
-        observer
-            .monitors
-            .series_lengths(&snapshot)
-            .into_iter()
-            .filter(|(_, n)| *n > 0),
-    );
-    let (next_frame_time, last_frame_step) = observer.frames.schedule();
-    let ck = Checkpoint {
-        stage: observer.stage as u64,
-        steps_done: observer.stage_steps,
-        stage_start_time: observer.stage_start_time,
-        stage_ratio: observer.stage_ratio,
-        separation_events: observer.separation_events,
-        last_info: observer.last_info,
-        group: model.nodes.group.clone(),
-        reference: model.nodes.reference.clone(),
-        state: state.clone(),
-        contact_history: solver.contact().map(|c| c.history()),
-        frames: observer.frames.frames_written(),
-        next_frame_time,
-        last_frame_step,
-        series,
-        monitors: snapshot,
-        finished: summaries
-            .iter()
-            .map(|s| StageRecord {
-                name: s.name.clone(),
-                outcome: s.outcome,
-                seconds: s.seconds,
-                end_time: s.end_time,
-                equilibrium: s.equilibrium,
-            })
-            .collect(),
-    };
-    ck.write(path, scenario_hash).map_err(|reason| {
-        FlemError::Output(OutputError::Create {
-            path: path.to_path_buf(),
-            reason: format!("checkpoint: {reason}"),
-        })
-    })
-}
-
-/// Why the observer handed control back to the driver in the middle of a stage.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Pause {
-    /// A periodic checkpoint is due; the stage goes on after it.
-    Checkpoint,
-    /// Interrupted: checkpoint, final frame, stop.
-    Interrupt,
-}
-
-/// Writes frames and draws progress while the stages run.
-struct RunObserver {
-    frames: FrameWriter,
-    progress: Progress,
-    stage_name: String,
-    error: Option<flem_io::output::OutputError>,
-    monitors: Monitors,
-    n_stages: usize,
-    /// The report of the last step (for the monitors' last sample).
-    last_info: Option<StepInfo>,
-    /// The stage running, its steps so far, its start time and last measured ratio.
-    stage: usize,
-    stage_steps: u64,
-    stage_start_time: f64,
-    stage_ratio: f64,
-    /// Separation events since the start of the run.
-    separation_events: u64,
-    checkpoint_every: Option<u64>,
-    interrupt: Option<Arc<AtomicBool>>,
-    stop_after_step: Option<u64>,
-    pause: Option<Pause>,
-}
-
-impl RunObserver {
-    fn write(
-        &mut self,
-        model: &Model,
-        state: &State,
-        stage: usize,
-    ) -> flem_core::stage::ObserverResult<()> {
-        match self.frames.write(model, state, stage, &self.stage_name) {
-            Ok(_) => {
-                // The frame's commit carries the buffered history samples.
-                self.monitors.committed();
-                Ok(())
-            }
-            Err(e) => {
-                let msg = e.to_string();
-                self.error = Some(e);
-                Err(msg.into())
-            }
-        }
-    }
-
-    /// After the checkpoint of an interruption: the monitors' last samples and a final
-    /// frame of the state, then the file is closed by the caller. (A restart drops
-    /// both: the checkpoint counts neither.)
-    fn finish_interrupted(&mut self, model: &Model, state: &State) -> Result<(), FlemError> {
-        let info = self.last_info;
-        let r = self
-            .monitors
-            .finish(self.frames.writer_mut(), model, state, info.as_ref());
-        let r = self.monitor_result(r).and_then(|()| {
-            if self.frames.has_step(state.step) {
-                Ok(())
-            } else {
-                self.write(model, state, self.stage)
-            }
+        let p = &self.observer.inner.position;
+        self.resume = Some(StageResume {
+            steps_done: p.steps,
+            start_time: p.start_time,
+            unbalanced_ratio: p.ratio,
         });
-        self.progress.finish();
-        match r {
-            Ok(()) => Ok(()),
-            Err(e) => Err(match self.error.take() {
-                Some(o) => FlemError::Output(o),
-                None => FlemError::Usage(e.to_string()),
-            }),
-        }
+        Ok(StageEnd::Checkpointed)
     }
-}
 
-impl RunObserver {
-    /// Keeps a monitor error for the caller and turns it into an observer error.
-    fn monitor_result(
-        &mut self,
-        r: Result<(), MonitorError>,
-    ) -> flem_core::stage::ObserverResult<()> {
-        match r {
-            Ok(()) => Ok(()),
-            Err(MonitorError::Output(e)) => {
-                let msg = e.to_string();
-                self.error = Some(e);
-                Err(msg.into())
-            }
-            Err(MonitorError::Scenario(e)) => Err(e.to_string().into()),
-        }
+    /// Writes a checkpoint of the run as it is now (timed as output).
+    fn checkpoint(&mut self) -> Result<(), FlemError> {
+        let started = self.observer.times.start();
+        write_checkpoint(
+            &mut self.observer.inner,
+            &self.model,
+            &self.state,
+            &self.solver,
+            &self.summaries,
+            &self.checkpoint_path,
+            self.scenario_hash,
+        )?;
+        self.observer.times.lap(Phase::Output, started);
+        self.checkpoints += 1;
+        Ok(())
     }
-}
 
-impl StageObserver for RunObserver {
-    fn stage_started(
-        &mut self,
-        stage: usize,
-        plan: &StagePlan,
-        model: &Model,
-        state: &State,
-    ) -> flem_core::stage::ObserverResult<()> {
-        self.stage_name = plan.name.clone();
-        self.stage = stage;
-        self.stage_steps = 0;
-        self.stage_start_time = state.time;
-        self.stage_ratio = f64::INFINITY;
-        let steps = match plan.kind {
-            StageKind::Dynamic { duration } => {
-                Some(flem_core::stage::dynamic_step_count(duration, plan.dt))
+    fn push_summary(&mut self, outcome: StageOutcome, seconds: f64) {
+        let plan = &self.stages[self.next_stage];
+        self.summaries.push(StageSummary {
+            name: plan.name.clone(),
+            outcome,
+            seconds,
+            end_time: self.state.time,
+            equilibrium: matches!(plan.kind, StageKind::Equilibrium { .. }),
+        });
+    }
+
+    /// Phase 4, finish: the progress line removed, the output closed, the summary.
+    fn finish(self, interrupted: Option<Interrupted>) -> Result<RunSummary, FlemError> {
+        let timings = self.timings();
+        let mut observer = self.observer.inner;
+        observer.progress.finish();
+        let frames = observer.frames.frames_written();
+        observer.frames.close()?;
+        Ok(RunSummary {
+            output: self.output,
+            frames,
+            n_elements: self.model.n_elements(),
+            dt: self.dt,
+            critical_dt: self.critical_dt,
+            stages: self.summaries,
+            checkpoints: self.checkpoints,
+            interrupted,
+            timings,
+        })
+    }
+
+    /// Ends a failed run: the progress line removed and the output closed with what it
+    /// committed; an output error is reported as such.
+    fn abort(self, failure: RunFailure) -> FlemError {
+        let mut observer = self.observer.inner;
+        observer.progress.finish();
+        let frames = observer.frames.frames_written();
+        let error = match failure {
+            RunFailure::Driver(e) => e,
+            RunFailure::Stage(_) if observer.error.is_some() => {
+                FlemError::Output(observer.error.take().expect("checked"))
             }
-            StageKind::Equilibrium { .. } => None,
+            RunFailure::Stage(source) => FlemError::Run {
+                source,
+                output: self.output,
+                frames,
+            },
         };
-        self.progress.start_stage(&plan.name, steps);
-        if stage == 0 {
-            let r = self.monitors.start(self.frames.writer_mut(), model, state);
-            self.monitor_result(r)?;
-        }
-        // A stage opens with a frame unless the previous stage ended on this very state.
-        if !self.frames.has_step(state.step) || plan.reset_displacement || plan.reset_velocity {
-            self.write(model, state, stage)?;
-        }
-        Ok(())
+        let _ = observer.frames.close();
+        error
     }
 
-    fn step_done(
-        &mut self,
-        model: &Model,
-        state: &State,
-        info: &StepInfo,
-    ) -> flem_core::stage::ObserverResult<Control> {
-        self.progress.step(
-            info.stage_step,
-            state.time,
-            info.ratio_checked.then_some(info.report.unbalanced_ratio),
-        );
-        self.last_info = Some(*info);
-        let r = self
-            .monitors
-            .step(self.frames.writer_mut(), model, state, info);
-        self.monitor_result(r)?;
-        if self.frames.due(state) {
-            self.write(model, state, info.stage)?;
-        }
-        self.stage_steps = info.stage_step;
-        if info.ratio_checked {
-            self.stage_ratio = info.report.unbalanced_ratio;
-        }
-        // Stopping hands control back to the driver (which has the solver and its
-        // contact history) for the checkpoint; it then resumes the stage.
-        let interrupted = self
-            .interrupt
-            .as_ref()
-            .is_some_and(|f| f.load(Ordering::Relaxed))
-            || self.stop_after_step == Some(state.step);
-        if interrupted {
-            self.pause = Some(Pause::Interrupt);
-            return Ok(Control::Stop);
-        }
-        if self
-            .checkpoint_every
-            .is_some_and(|n| state.step.is_multiple_of(n))
-        {
-            self.pause = Some(Pause::Checkpoint);
-            return Ok(Control::Stop);
-        }
-        Ok(Control::Continue)
+    /// The `--timings` table, when asked for.
+    fn timings(&self) -> Option<RunTimings> {
+        self.observer
+            .times
+            .enabled()
+            .then(|| RunTimings::new(self.seconds, &[self.solver.timings(), &self.observer.times]))
     }
-
-    fn wants_contacts(&self, state: &State, count: usize) -> bool {
-        self.frames.wants_contacts(state, count)
-    }
-
-    fn may_want_contacts(&self, step: u64, time: f64, last_count: usize) -> bool {
-        self.frames.may_want_contacts(step, time, last_count)
-    }
-
-    fn contacts(
-        &mut self,
-        _model: &Model,
-        state: &State,
-        records: &[flem_contact::ContactRecord],
-    ) -> flem_core::stage::ObserverResult<()> {
-        self.frames.offer_contacts(state, records);
-        Ok(())
-    }
-
-    fn separated(
-        &mut self,
-        _model: &Model,
-        _state: &State,
-        events: &[flem_core::SeparationEvent],
-    ) -> flem_core::stage::ObserverResult<()> {
-        self.monitors.separated(events.len());
-        self.separation_events += events.len() as u64;
-        match self.frames.separations(events) {
-            Ok(()) => Ok(()),
-            Err(e) => {
-                let msg = e.to_string();
-                self.error = Some(e);
-                Err(msg.into())
-            }
-        }
-    }
-
-    fn stage_finished(
-        &mut self,
-        stage: usize,
-        plan: &StagePlan,
-        model: &Model,
-        state: &State,
-        outcome: &StageOutcome,
-    ) -> flem_core::stage::ObserverResult<()> {
-        if self.pause.is_some() {
-            // Not the end of the stage: the driver checkpoints and resumes it.
-            return Ok(());
-        }
-        if stage + 1 == self.n_stages || outcome.stopped {
-            // The last state of the run. The last step's report describes it unless the
-            // stage took no step (an implicit solve).
-            let info = self.last_info.filter(|_| outcome.steps > 0);
-            let r = self
-                .monitors
-                .finish(self.frames.writer_mut(), model, state, info.as_ref());
-            self.monitor_result(r)?;
-        }
-        // An implicit solve moves the state without a step: its step number is still the
-        // one of the stage's opening frame, which shows the state before the solve.
-        if solved_without_steps(plan, outcome) || !self.frames.has_step(state.step) {
-            self.write(model, state, stage)?;
-        }
-        Ok(())
-    }
-}
-
-/// Whether a stage changed the state by a direct solve, taking no step.
-fn solved_without_steps(plan: &StagePlan, outcome: &StageOutcome) -> bool {
-    let implicit = matches!(
-        plan.kind,
-        StageKind::Equilibrium {
-            method: EquilibriumMethod::Implicit,
-            ..
-        }
-    );
-    implicit && outcome.steps == 0
 }

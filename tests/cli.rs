@@ -246,3 +246,60 @@ every_steps = 1
     }
     assert!(err.contains(&format!("({n} frames)")), "{err}");
 }
+
+/// `flem run --timings` ends its summary with the table of where the time went: every
+/// stage of the step by name, seconds and a share, the shares summing to 100% (each is
+/// rounded to 0.1%, so the sum is within 0.05% per row); without the flag, no table.
+#[test]
+fn timings_flag_prints_the_stages_and_their_shares() {
+    let dir = scratch("timings");
+    let run = |extra: &[&str]| {
+        stdout_of_success(
+            flem()
+                .args(["run", "--quiet", "-o"])
+                .arg(dir.join("column.h5"))
+                .arg(concat!(
+                    env!("CARGO_MANIFEST_DIR"),
+                    "/data/column/column.toml"
+                ))
+                .args(extra),
+        )
+    };
+    let stdout = run(&["--timings"]);
+    let table: Vec<&str> = stdout
+        .lines()
+        .skip_while(|l| !l.starts_with("where the time went"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .collect();
+    let names = [
+        "element pass",
+        "gather and integration",
+        "external loads",
+        "contact",
+        "separation check",
+        "implicit solve",
+        "output",
+        "other",
+    ];
+    assert_eq!(table.len(), names.len(), "{stdout}");
+    let mut shares = 0.0;
+    for (line, name) in table.iter().zip(names) {
+        assert!(line.trim_start().starts_with(name), "{line} is not {name}");
+        let share: f64 = line
+            .trim_end()
+            .strip_suffix('%')
+            .and_then(|l| l.split_whitespace().last())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("no share in {line}"));
+        assert!(line.contains(" s "), "no seconds in {line}");
+        shares += share;
+    }
+    assert!(
+        (shares - 100.0).abs() <= 0.05 * names.len() as f64,
+        "{shares}%: {stdout}"
+    );
+    assert!(!run(&[]).contains("where the time went"));
+    let help = flem().args(["run", "--help"]).output().unwrap();
+    assert!(String::from_utf8_lossy(&help.stdout).contains("--timings"));
+}

@@ -5,9 +5,9 @@
 //! on the same point ends on the value of that frame.
 
 mod common;
-use common::{rel, M_SOIL, RHO_SOIL};
+use common::{column_text, rel, scratch, stdout_of_success, M_SOIL, RHO_SOIL};
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use flem::io::output::{Frame, H5Reader};
@@ -15,13 +15,6 @@ use flem::{run_scenario, RunOptions};
 
 const G: f64 = 9.81;
 const POISSON: f64 = 0.3;
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// The shipped column with its stage solved directly.
 fn implicit_column() -> String {
@@ -95,16 +88,11 @@ component = "y"
     )
     .unwrap();
     let out = dir.join("column.h5");
-    let run = Command::new(env!("CARGO_BIN_EXE_flem"))
-        .args(["run", "--quiet", "-o"])
-        .arg(&out)
-        .arg(&scenario)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "flem run failed: {}",
-        String::from_utf8_lossy(&run.stderr)
+    stdout_of_success(
+        Command::new(env!("CARGO_BIN_EXE_flem"))
+            .args(["run", "--quiet", "-o"])
+            .arg(&out)
+            .arg(&scenario),
     );
     let h = 10.0;
     let last = last_frame(&out);
@@ -157,37 +145,15 @@ component = "y"
 #[test]
 fn implicit_block_under_surface_pressure_matches_closed_form() {
     let (h, p) = (2.0, 1.0e5);
-    let text = format!(
-        r#"
-gravity = [0.0, 0.0]
-
-[[mesh.region]]
-name = "soil"
-kind = "rectangle"
-origin = [0.0, 0.0]
-size = [1.0, {h:?}]
-divisions = [3, 6]
-material = "soil"
-
-[[material]]
-name = "soil"
-model = "elastic"
-density = 2000.0
-young = 1.0e8
-poisson = {POISSON:?}
-
-[[boundary]]
-nodes = "left"
-fix = "x"
-
-[[boundary]]
-nodes = "right"
-fix = "x"
-
-[[boundary]]
-nodes = "bottom"
-fix = "xy"
-
+    // The test soil of `column_text`: E 100 MPa, nu 0.3.
+    let text = column_text(
+        1.0,
+        h,
+        3,
+        6,
+        false,
+        &format!(
+            r#"
 [[pressure]]
 edges = "top"
 value = {p:?}
@@ -200,6 +166,7 @@ method = "implicit"
 [output]
 file = "block.h5"
 "#
+        ),
     );
     let dir = scratch("issue_24_block");
     let scenario = dir.join("block.toml");

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 mod common;
-use common::pulled_plate;
+use common::{column_text, pulled_plate};
 use flem::io::output::{ArrayData, H5Reader};
 use flem::{run_scenario, RunOptions, RunSummary};
 
@@ -27,6 +27,7 @@ fn run(scenario: &Path, output: &Path, stop: Option<u64>, restart: Option<&Path>
         restart: restart.map(Path::to_path_buf),
         interrupt: None,
         stop_after_step: stop,
+        timings: false,
     })
     .unwrap_or_else(|e| panic!("{e}"))
 }
@@ -336,36 +337,13 @@ fn checkpoints_of_another_scenario_or_damaged_are_refused() {
 
 #[test]
 fn implicit_start_then_dynamic_stage_restarts_bit_for_bit() {
-    let text = r#"
-gravity = [0.0, -9.81]
-
-[[mesh.region]]
-name = "soil"
-kind = "rectangle"
-origin = [0.0, 0.0]
-size = [2.0, 6.0]
-divisions = [4, 12]
-material = "soil"
-
-[[material]]
-name = "soil"
-model = "elastic"
-density = 2000.0
-young = 1.0e8
-poisson = 0.3
-
-[[boundary]]
-nodes = "left"
-fix = "x"
-
-[[boundary]]
-nodes = "right"
-fix = "x"
-
-[[boundary]]
-nodes = "bottom"
-fix = "xy"
-
+    let text = column_text(
+        2.0,
+        6.0,
+        4,
+        12,
+        true,
+        r#"
 [[stage]]
 name = "gravity"
 kind = "equilibrium"
@@ -387,8 +365,9 @@ quantity = "displacement"
 point = [0.0, 6.0]
 component = "y"
 every_steps = 10
-"#;
-    let (reference, full) = check_restarts("restart_implicit", text, 95, &[]);
+"#,
+    );
+    let (reference, full) = check_restarts("restart_implicit", &text, 95, &[]);
     assert_eq!(full.stages[0].outcome.steps, 0);
     assert!(full.stages[1].outcome.steps > 95 + 70);
     // Step 0 has the opening frame and the solved one (the dynamic stage starts from it

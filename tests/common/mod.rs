@@ -2,7 +2,8 @@
 //! its stages with an observer that records what the test needs.
 #![allow(dead_code)]
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 use flem::core::stage::{
     run_stage, Control, ObserverResult, StageObserver, StageOutcome, StepInfo,
@@ -19,6 +20,25 @@ pub fn build(text: &str) -> (Scenario, Mesh, BuiltModel) {
     let mesh = scenario.build_mesh().unwrap_or_else(|e| panic!("{e}"));
     let built = build_model(&scenario, &mesh).unwrap_or_else(|e| panic!("{e}"));
     (scenario, mesh, built)
+}
+
+/// A fresh folder under the target directory for one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs a `flem` command line, asserts that it succeeds and returns its standard output.
+pub fn stdout_of_success(command: &mut Command) -> String {
+    let out = command.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{command:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
 }
 
 /// Calls a closure after every step.

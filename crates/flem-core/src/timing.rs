@@ -15,7 +15,8 @@ pub enum Phase {
     ExternalLoads,
     /// Edge-to-node contact forces.
     Contact,
-    /// The separation check between steps, and the regrouping where points separate.
+    /// The separation check between steps, and where points separate the regrouping
+    /// and the observer's record of the events.
     Separation,
     /// The direct solve of an implicit equilibrium stage.
     ImplicitSolve,
