@@ -12,7 +12,7 @@ use flem_core::{Model, Par, Phase, Solver, State};
 use flem_io::mesh::Mesh;
 use flem_io::model_build::{build_model, BuiltModel};
 use flem_io::output::{FileHeader, H5Writer, MeshData};
-use flem_io::scenario::Scenario;
+use flem_io::scenario::{separation_summary, Scenario};
 
 use crate::checkpoint::{checkpoint_path, fnv1a64, Checkpoint};
 use crate::error::FlemError;
@@ -193,6 +193,7 @@ pub fn check_scenario(path: &Path) -> Result<String, FlemError> {
             "material `{}`: {:?}, density {} kg/m^3, {} elements",
             m.name, m.model, m.density, n
         );
+        let _ = writeln!(out, "  {}", separation_summary(m));
     }
     let _ = writeln!(
         out,
@@ -288,6 +289,12 @@ struct LoadedRun {
 /// checkpoint of a restart, all checked before the output is touched.
 fn load_run(options: &RunOptions) -> Result<LoadedRun, FlemError> {
     let (scenario, mesh, built) = load(&options.scenario)?;
+    if options.progress {
+        // The header: whether each material's points separate, before a long run starts.
+        for m in &scenario.materials {
+            println!("material `{}`: {}", m.name, separation_summary(m));
+        }
+    }
     let output = options
         .output
         .clone()

@@ -110,6 +110,26 @@ fn check_reports_the_model() {
     assert!(text.contains("total mass: 2.000000e4"), "{text}");
 }
 
+/// `flem check` says per material whether its points separate (on by default for
+/// Mohr-Coulomb: the shipped slope) and how to turn it off.
+#[test]
+fn check_says_which_materials_separate() {
+    let out = flem()
+        .args([
+            "check",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/data/slope/slope.toml"),
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    assert!(
+        text.contains("points separate where the averaged nodal stress reaches c = 2.000000e4 Pa"),
+        "{text}"
+    );
+    assert!(text.contains("enabled = false"), "{text}");
+}
+
 /// Runs `flem check` on `text` and returns stderr (asserting failure).
 fn check_error(name: &str, text: &str) -> String {
     let dir = scratch(name);

@@ -13,6 +13,7 @@
 #![allow(clippy::result_large_err)]
 
 mod build;
+mod describe;
 mod error;
 mod locate;
 mod parse;
@@ -23,6 +24,7 @@ mod validate;
 
 use std::path::Path;
 
+pub use describe::separation_summary;
 pub use error::ScenarioError;
 pub use spec::*;
 pub use validate::{

@@ -1,0 +1,172 @@
+//! One line per material saying whether its points separate and at what strength, for
+//! `flem check` and the header of `flem run`. Separation is on by default for
+//! Mohr-Coulomb materials (the method's default), which surprises a user who wanted
+//! plasticity only; this line says so and how to turn it off.
+
+use super::spec::{MaterialModel, MaterialSpec, SeparationModeSpec, SeparationSpec};
+
+/// What separates where, for one material: "points separate ... (mode full)", or why
+/// they never do, with the key that changes it.
+pub fn separation_summary(m: &MaterialSpec) -> String {
+    match (&m.model, &m.separation) {
+        (MaterialModel::Elastic { .. }, None) => {
+            "points never separate (elastic, no [material.separation])".to_string()
+        }
+        (MaterialModel::MohrCoulomb { .. }, None) => {
+            "points never separate ([material.separation] enabled = false)".to_string()
+        }
+        (model, Some(s)) => format!(
+            "points separate where the averaged nodal stress reaches {} ({}, tolerance {:e}); \
+             {}",
+            strength(model, s),
+            mode_name(s.mode),
+            s.tolerance,
+            match model {
+                MaterialModel::MohrCoulomb { .. } => {
+                    "for plasticity only write [material.separation] enabled = false"
+                }
+                MaterialModel::Elastic { .. } => "set in [material.separation]",
+            }
+        ),
+    }
+}
+
+/// The strength values of the criterion: the separation table's where given, else the
+/// material's own (marked so). A cohesion or friction given without a tension caps the
+/// cut-off at the criterion's apex `c / tan(phi)`, as the check does.
+fn strength(model: &MaterialModel, s: &SeparationSpec) -> String {
+    let (own_c, own_phi, own_t, softens) = match *model {
+        MaterialModel::MohrCoulomb {
+            cohesion,
+            friction,
+            tension,
+            softening,
+            ..
+        } => (
+            Some(cohesion),
+            Some(friction),
+            tension.or_else(|| (friction > 0.0).then(|| cohesion / friction.tan())),
+            softening.is_some(),
+        ),
+        MaterialModel::Elastic { .. } => (None, None, None, false),
+    };
+    let own = if softens {
+        " (the material's, before softening)"
+    } else {
+        " (the material's)"
+    };
+    let mark = |given: bool| if given { "" } else { own };
+    let c = s.cohesion.or(own_c);
+    let phi = s.friction.or(own_phi);
+    let apex = match (c, phi) {
+        (Some(c), Some(phi)) if phi > 0.0 => Some(c / phi.tan()),
+        _ => None,
+    };
+    let t = match s.tension {
+        Some(t) => Some(t),
+        None if s.cohesion.is_some() || s.friction.is_some() => match (own_t, apex) {
+            (Some(o), Some(a)) => Some(o.min(a)),
+            (o, a) => o.or(a),
+        },
+        None => own_t,
+    };
+    let mut parts = Vec::new();
+    if let Some(c) = c {
+        parts.push(format!("c = {c:.6e} Pa{}", mark(s.cohesion.is_some())));
+    }
+    if let Some(phi) = phi {
+        parts.push(format!(
+            "phi = {:.4} deg{}",
+            phi.to_degrees(),
+            mark(s.friction.is_some())
+        ));
+    }
+    match t {
+        Some(t) => parts.push(format!(
+            "tension cut-off {t:.6e} Pa{}",
+            mark(s.tension.is_some() || s.cohesion.is_some() || s.friction.is_some())
+        )),
+        None => parts.push("no tension cut-off".to_string()),
+    }
+    parts.join(", ")
+}
+
+fn mode_name(mode: SeparationModeSpec) -> &'static str {
+    match mode {
+        SeparationModeSpec::Full => "mode full: every element node freed",
+        SeparationModeSpec::Plane => "mode plane: split along the failure plane",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mohr_coulomb(separation: Option<SeparationSpec>) -> MaterialSpec {
+        MaterialSpec {
+            name: "sand".into(),
+            density: 2000.0,
+            model: MaterialModel::MohrCoulomb {
+                young: 1e7,
+                poisson: 0.3,
+                cohesion: 1e4,
+                friction: 30f64.to_radians(),
+                dilation: 0.0,
+                tension: None,
+                softening: None,
+            },
+            separation,
+        }
+    }
+
+    fn own() -> SeparationSpec {
+        SeparationSpec {
+            cohesion: None,
+            friction: None,
+            tension: None,
+            tolerance: 1e-3,
+            mode: SeparationModeSpec::Full,
+        }
+    }
+
+    #[test]
+    fn a_default_mohr_coulomb_material_says_it_separates_and_how_to_stop_it() {
+        let line = separation_summary(&mohr_coulomb(Some(own())));
+        // c / tan(30 deg) = 17320.5 Pa, the material's own cut-off.
+        assert!(
+            line.contains("c = 1.000000e4 Pa (the material's)"),
+            "{line}"
+        );
+        assert!(
+            line.contains("phi = 30.0000 deg (the material's)"),
+            "{line}"
+        );
+        assert!(line.contains("tension cut-off 1.732051e4 Pa"), "{line}");
+        assert!(line.contains("enabled = false"), "{line}");
+    }
+
+    #[test]
+    fn a_given_cohesion_caps_the_cut_off_at_the_apex_of_its_criterion() {
+        let s = SeparationSpec {
+            cohesion: Some(2e3),
+            ..own()
+        };
+        let line = separation_summary(&mohr_coulomb(Some(s)));
+        // 2000 / tan(30 deg) = 3464.10 Pa < the material's 17320.5 Pa.
+        assert!(line.contains("c = 2.000000e3 Pa,"), "{line}");
+        assert!(line.contains("tension cut-off 3.464102e3 Pa"), "{line}");
+    }
+
+    #[test]
+    fn switched_off_and_elastic_materials_say_they_never_separate() {
+        assert!(separation_summary(&mohr_coulomb(None)).contains("never separate"));
+        let elastic = MaterialSpec {
+            model: MaterialModel::Elastic {
+                young: 1e7,
+                poisson: 0.3,
+            },
+            ..mohr_coulomb(None)
+        };
+        assert!(separation_summary(&elastic).contains("never separate (elastic"));
+    }
+}
