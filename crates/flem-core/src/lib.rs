@@ -14,11 +14,13 @@
 
 pub mod contact;
 pub mod curve;
+pub mod elastic;
 pub mod element;
 pub mod error;
 mod flagged_groups;
 pub mod implicit;
 pub mod material;
+pub mod material_params;
 pub mod model;
 pub mod mohr_coulomb;
 pub mod par;

@@ -67,129 +67,11 @@
 //! properties are evaluated at the `kappa` of the start of the update (explicit, as FLAC
 //! does).
 
-use crate::material::{ElasticParams, MaterialConstants};
-
-/// Linear softening (or hardening) of the strength with the plastic shear strain `kappa`:
-/// each property goes linearly from its initial value at `kappa = 0` to its residual
-/// value at `kappa = plastic_strain_residual`, and stays there.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Softening {
-    /// Residual cohesion [Pa], `>= 0`.
-    pub cohesion_residual: f64,
-    /// Residual friction angle [rad], in `[0, pi/2)`.
-    pub friction_angle_residual: f64,
-    /// Residual tension cut-off [Pa]; `None`: `cohesion_residual / tan(friction_angle_residual)`
-    /// (no cut-off when that angle is 0, which needs the initial cut-off absent too).
-    pub tension_cutoff_residual: Option<f64>,
-    /// Plastic shear strain [-] at which the residual values are reached, `> 0`.
-    pub plastic_strain_residual: f64,
-}
-
-/// Mohr-Coulomb parameters as the user gives them.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MohrCoulombParams {
-    /// Elastic part (density [kg/m^3], Young's modulus [Pa], Poisson's ratio [-]).
-    pub elastic: ElasticParams,
-    /// Cohesion `c` [Pa], `>= 0` (`> 0` when `phi = 0`).
-    pub cohesion: f64,
-    /// Friction angle `phi` [rad], in `[0, pi/2)`.
-    pub friction_angle: f64,
-    /// Dilation angle `psi` [rad], in `[0, phi]` (`psi = phi`: associated flow).
-    pub dilation_angle: f64,
-    /// Tension cut-off `sigma_t` [Pa], in `[0, c / tan(phi)]`. `None`: the maximum
-    /// `c / tan(phi)` (the apex of the Mohr-Coulomb pyramid); for `phi = 0` (Tresca)
-    /// `None` means no cut-off at all.
-    pub tension_cutoff: Option<f64>,
-    /// Optional linear softening; `None`: perfectly plastic.
-    pub softening: Option<Softening>,
-}
-
-/// Angle in degrees for messages, without trailing zeros ("30", "27.5").
-fn deg(x: f64) -> String {
-    let s = format!("{:.3}", x.to_degrees());
-    s.trim_end_matches('0').trim_end_matches('.').to_string()
-}
-
-/// The largest admissible cut-off `c / tan(phi)` [Pa] (infinite for `phi = 0`).
-fn max_cutoff(c: f64, phi: f64) -> f64 {
-    if phi > 0.0 {
-        c / phi.tan()
-    } else {
-        f64::INFINITY
-    }
-}
-
-/// Checks one strength set (initial or residual); `tag` is "" or "_residual".
-fn check_strength(c: f64, phi: f64, t: Option<f64>, tag: &str) -> Result<(), String> {
-    if !(c >= 0.0 && c.is_finite()) {
-        return Err(format!("cohesion{tag} must be >= 0 Pa (got {c})"));
-    }
-    if !(0.0..std::f64::consts::FRAC_PI_2).contains(&phi) {
-        return Err(format!(
-            "friction_angle{tag} phi must lie in [0, 90) deg (got {} deg)",
-            deg(phi)
-        ));
-    }
-    if phi == 0.0 && c <= 0.0 {
-        return Err(format!(
-            "cohesion{tag} must be > 0 Pa when phi = 0 (no strength at all)"
-        ));
-    }
-    if let Some(t) = t {
-        let max = max_cutoff(c, phi);
-        if !(t >= 0.0 && t.is_finite()) {
-            return Err(format!("tension_cutoff{tag} must be >= 0 Pa (got {t})"));
-        }
-        if t > max * (1.0 + 1e-12) {
-            return Err(format!(
-                "tension_cutoff{tag} ({t} Pa) must not exceed c / tan(phi) = {max} Pa"
-            ));
-        }
-    }
-    Ok(())
-}
+use crate::elastic::MaterialConstants;
+use crate::material_params::max_cutoff;
+pub use crate::material_params::{MohrCoulombParams, Softening};
 
 impl MohrCoulombParams {
-    /// Checks the values; the message names the bad value and the admissible range.
-    pub fn validate(&self) -> Result<(), String> {
-        self.elastic.validate()?;
-        let (c, phi, psi) = (self.cohesion, self.friction_angle, self.dilation_angle);
-        check_strength(c, phi, self.tension_cutoff, "")?;
-        if !(psi >= 0.0) {
-            return Err(format!(
-                "dilation_angle psi must be >= 0 (got {} deg)",
-                deg(psi)
-            ));
-        }
-        if psi > phi {
-            return Err(format!(
-                "dilation_angle: psi ({} deg) must not exceed phi ({} deg)",
-                deg(psi),
-                deg(phi)
-            ));
-        }
-        if let Some(s) = &self.softening {
-            let (cr, phir) = (s.cohesion_residual, s.friction_angle_residual);
-            check_strength(cr, phir, s.tension_cutoff_residual, "_residual")?;
-            if !(s.plastic_strain_residual > 0.0 && s.plastic_strain_residual.is_finite()) {
-                return Err(format!(
-                    "plastic_strain_residual must be > 0 (got {})",
-                    s.plastic_strain_residual
-                ));
-            }
-            let t0 = self.tension_cutoff.unwrap_or(max_cutoff(c, phi));
-            let t1 = s.tension_cutoff_residual.unwrap_or(max_cutoff(cr, phir));
-            if t0.is_finite() != t1.is_finite() {
-                return Err(
-                    "tension_cutoff and tension_cutoff_residual must both be finite \
-                            or both absent (give them explicitly when a friction angle is 0)"
-                        .to_string(),
-                );
-            }
-        }
-        Ok(())
-    }
-
     /// Precomputes the constants of the stress update. Call [`Self::validate`] first:
     /// invalid values give meaningless constants.
     pub fn constants(&self) -> MohrCoulombConstants {
@@ -675,6 +557,7 @@ pub fn update_stress(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::material_params::ElasticParams;
 
     const C: f64 = 1e4;
 
