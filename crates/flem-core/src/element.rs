@@ -26,6 +26,9 @@ use crate::mohr_coulomb::PointState;
 /// Corner indices of the four sub-triangles; triangles `2o` and `2o+1` form overlay `o`.
 pub const TRIANGLES: [[usize; 3]; 4] = [[0, 1, 2], [0, 2, 3], [1, 2, 3], [1, 3, 0]];
 
+/// The sub-triangles (of [`crate::element::TRIANGLES`]) that contain each corner.
+pub const CORNER_TRIANGLES: [[usize; 3]; 4] = [[0, 1, 3], [0, 2, 3], [0, 1, 2], [1, 2, 3]];
+
 /// Stress of one sub-triangle `[sxx, syy, sxy, szz]` [Pa].
 pub type Stress = [f64; 4];
 
@@ -182,7 +185,7 @@ pub fn update_element(
 }
 
 /// [`update_element`], and a bound on how much any of the element's corner stresses
-/// (see [`crate::separation`], "Nodal stress") changed in this step: the largest change
+/// (eq. 4, see [`crate::separation`], "Nodal stress") changed in this step: the largest change
 /// of a component `[sxx, syy, sxy, szz]`, infinite if a stress is not finite. The
 /// separation check uses the bound to skip the points that cannot have reached their
 /// trigger since it last evaluated them.
@@ -195,8 +198,8 @@ pub fn update_element(
 /// `w'_t - w_t = (dA_t - w'_t dS) / S`, so `sum_t |w'_t - w_t| <= 2 sum_t |dA_t| / S`;
 /// over the four triangles, with `S` the smallest three-triangle sum at the start, this
 /// holds for every corner. The changes come from the strain pass
-/// ([`strain_and_area_increments`]): the bound costs about 3-4% of a Mohr-Coulomb
-/// element update.
+/// ([`strain_and_area_increments`]). The solver takes this bound only while its stress
+/// clock runs ([`crate::stress_clock`]).
 #[inline(always)]
 pub fn update_element_with_drift(
     x: &[[f64; 2]; 4],
@@ -231,8 +234,7 @@ fn update<const DRIFT: bool>(
     let mut changes = StressChanges::new(&stress[0]);
     for t in 0..4 {
         // Each triangle's change taken right after its update: four values live across
-        // the update instead of sixteen (measured at 100k, one thread: the bound costs
-        // 3-4% of the Mohr-Coulomb pass, against 6-9% taken after all four).
+        // the update instead of sixteen.
         let before = stress[t];
         rotate_stress(&mut stress[t], dw[t]);
         plastic[t] = material.update(&mut stress[t], de[t], &mut points[t]) as u8;
@@ -564,7 +566,7 @@ mod tests {
     /// the three sub-triangles that contain the corner.
     fn corner(x: &[[f64; 2]; 4], stress: &[Stress; 4], k: usize) -> Stress {
         let a = triangle_geometry(x).area2;
-        let tris = crate::separation::CORNER_TRIANGLES[k];
+        let tris = CORNER_TRIANGLES[k];
         let total: f64 = tris.iter().map(|&t| a[t]).sum();
         std::array::from_fn(|c| tris.iter().map(|&t| a[t] * stress[t][c]).sum::<f64>() / total)
     }

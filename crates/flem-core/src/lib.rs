@@ -17,7 +17,6 @@ pub mod curve;
 pub mod elastic;
 pub mod element;
 pub mod error;
-mod flagged_groups;
 pub mod implicit;
 pub mod material;
 pub mod material_params;
@@ -25,10 +24,11 @@ pub mod model;
 pub mod mohr_coulomb;
 pub mod par;
 pub mod separation;
+pub mod separation_params;
 pub mod stage;
 pub mod step;
+pub mod stress_clock;
 pub mod timestep;
-pub mod trigger_reach;
 
 #[cfg(test)]
 mod test_support;

@@ -14,7 +14,7 @@ use crate::element::{lumped_masses, triangle_geometry, Stress};
 use crate::error::{CoreError, Result};
 use crate::material::{Material, MaterialConstants, MaterialKernel};
 use crate::mohr_coulomb::PointState;
-use crate::separation::SeparationParams;
+use crate::separation_params::SeparationParams;
 
 /// One row per element node (`4 * n_elements` rows).
 #[derive(Debug, Clone, Default)]
@@ -201,6 +201,16 @@ pub struct State {
 }
 
 impl Model {
+    /// Whether the elements of material `m` can separate (they have a criterion and are
+    /// Mohr-Coulomb), and whether they are checked where they never yielded (the
+    /// criterion gives bond values of its own, which may be weaker than the element).
+    pub fn separation_role(&self, m: usize) -> (bool, bool) {
+        match (self.separation.get(m).copied().flatten(), &self.kernels[m]) {
+            (Some(p), MaterialKernel::MohrCoulomb(_)) => (true, p.is_explicit()),
+            _ => (false, false),
+        }
+    }
+
     /// Builds a model from mesh points, quads (point ids, counter-clockwise) and their
     /// materials. Every mesh point starts as one intact junction.
     pub fn new(

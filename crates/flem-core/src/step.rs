@@ -30,11 +30,7 @@ use crate::element::{element_forces, update_element, update_element_with_drift};
 use crate::error::{CoreError, Result};
 use crate::model::{DofKind, Model, Motion, State};
 use crate::par::{Par, ELEMENT_CHUNK, GROUP_CHUNK};
-use crate::separation::StressClock;
-
-/// The stress clock starts once more than this fraction of the elements is flagged for
-/// the separation check (see [`Solver::stress_clock`]).
-const CLOCK_FRACTION: f64 = 1.0 / 64.0;
+use crate::stress_clock::{ChunkDrift, ClockKeeper, StressClock};
 
 /// Damping and step size of a stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,15 +60,6 @@ struct GroupPartial {
     fault: Option<u32>,
 }
 
-/// Per element chunk of the element pass: see [`Solver::stress_clock`].
-#[derive(Debug, Clone, Copy, Default)]
-struct ChunkDrift {
-    /// The largest corner-stress change bound [Pa] (while the clock runs).
-    bound: f64,
-    /// Elements flagged for the separation check (until the clock runs).
-    flagged: u32,
-}
-
 /// What a step reports.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepReport {
@@ -97,17 +84,8 @@ pub struct Solver {
     /// Per element chunk: the largest corner-stress change bound of the last step, and
     /// (until the clock runs) its flagged elements (see [`Solver::stress_clock`]).
     element_drift: Vec<ChunkDrift>,
-    /// Per material: whether its elements can separate (the element pass bounds the
-    /// corner-stress changes of those only: the separation check reads no other), and
-    /// whether they are flagged for the check wherever they are.
-    separating: Vec<(bool, bool)>,
-    /// Whether the stress clock runs (see [`Solver::stress_clock`]).
-    clock_runs: bool,
-    /// The sum over the steps taken since the clock started of the largest corner-stress
-    /// change bound.
-    stress_drift: f64,
-    /// Tells this solver's clock from any other's.
-    clock_source: u64,
+    /// The stress clock the element pass fills (see [`crate::stress_clock`]).
+    clock: ClockKeeper,
     curve_velocity: Vec<f64>,
     curve_load: Vec<f64>,
     /// The contact pipeline (made on first use when the model has contact). It keeps the
@@ -123,10 +101,7 @@ impl Solver {
             group_partials: Vec::new(),
             element_faults: Vec::new(),
             element_drift: Vec::new(),
-            separating: Vec::new(),
-            clock_runs: false,
-            stress_drift: 0.0,
-            clock_source: StressClock::new_source(),
+            clock: ClockKeeper::new(),
             curve_velocity: Vec::new(),
             curve_load: Vec::new(),
             contact: None,
@@ -142,9 +117,8 @@ impl Solver {
         self.element_faults = vec![None; model.n_elements().div_ceil(ELEMENT_CHUNK)];
         self.element_drift =
             vec![ChunkDrift::default(); model.n_elements().div_ceil(ELEMENT_CHUNK)];
-        self.separating = (0..model.materials.len())
-            .map(|m| crate::separation::material_flags(model, m))
-            .collect();
+        self.clock
+            .set_roles((0..model.materials.len()).map(|m| model.separation_role(m)));
         self.curve_velocity = vec![1.0; model.curves.len()];
         self.curve_load = vec![1.0; model.curves.len()];
     }
@@ -203,23 +177,9 @@ impl Solver {
 
     /// The clock the separation check skips points by: how much any corner stress of a
     /// separating material may have changed over the steps this solver took since the
-    /// clock started (the sum of each step's largest bound, see
-    /// [`crate::element::update_element_with_drift`]). `None` until it runs.
-    ///
-    /// The bound costs about 3-4% of the element pass (0-3% of the step), so the clock
-    /// starts only once the check has work to skip: after a step that leaves more than a
-    /// sixty-fourth of the elements flagged for it (yielded, or of a material with given
-    /// bond values). Then it runs for the solver's life. Measured in a block failing as it
-    /// is sheared (80k elements, `mohr_coulomb_failing_*`): starting at an eighth instead,
-    /// the check cost 5-13% of the step while 3-12% of the elements were flagged, against
-    /// 5-10% with the clock.
-    /// Only the steps change stresses within a stage; anything else that writes them
-    /// needs a fresh [`crate::separation::CheckScratch`] (as each stage takes).
+    /// clock started (see [`crate::stress_clock`]). `None` until it runs.
     pub fn stress_clock(&self) -> Option<StressClock> {
-        self.clock_runs.then_some(StressClock {
-            source: self.clock_source,
-            total: self.stress_drift,
-        })
+        self.clock.reading()
     }
 
     /// The contact stage, mutable (to restore a history).
@@ -396,8 +356,8 @@ impl Solver {
         let material = &model.element_material;
         let kernels = &model.kernels;
 
-        let separating = &self.separating;
-        let clock_runs = self.clock_runs;
+        let separating = self.clock.roles();
+        let clock_runs = self.clock.runs();
         #[allow(clippy::type_complexity)]
         let body = |chunk_index: usize,
                     stress: &mut [[crate::element::Stress; 4]],
@@ -478,21 +438,8 @@ impl Solver {
                     .for_each(|(ci, (((((s, f), pt), pl), fa), d))| body(ci, s, f, pt, pl, fa, d));
             }
         }
-        if self.clock_runs {
-            // The largest of the chunks' bounds (the same for any thread count).
-            self.stress_drift += self
-                .element_drift
-                .iter()
-                .fold(0.0f64, |a, d| a.max(d.bound));
-        } else {
-            // Started for the next steps: budgets are set by the checks from now on.
-            let flagged: u64 = self
-                .element_drift
-                .iter()
-                .map(|d| u64::from(d.flagged))
-                .sum();
-            self.clock_runs = flagged as f64 > CLOCK_FRACTION * model.n_elements() as f64;
-        }
+        self.clock
+            .finish_step(&self.element_drift, model.n_elements());
         if let Some((e, inv)) = self.element_faults.iter().flatten().next() {
             return Err(CoreError::InvertedElement {
                 element: *e,

@@ -1,13 +1,11 @@
 //! The node groups that hold a flagged element node, kept from one separation check to
-//! the next ([`crate::separation`], its branch for few flagged elements).
+//! the next ([`super::schedule`], its branch for few flagged elements).
 //!
-//! Finding them afresh at every check took a pass over the elements (setting a mark per
-//! group of each flagged element) and a pass over every group's mark, and in a block
-//! failing through a tenth of its elements (80k) those two passes cost as much as
-//! evaluating the due groups: about 0.3 of a 1.0 ms check, 4% of the step. Here the
-//! check's count of flagged elements (a pass it makes anyway) also notes the elements
-//! flagged since it last looked, so only their groups are added, and the list is rebuilt
-//! only when the grouping changes.
+//! Finding them afresh at every check takes a pass over the elements and one over every
+//! group, which costs as much as evaluating the few due groups. Here the check's count of
+//! flagged elements (a pass it makes anyway) also notes the elements flagged since it
+//! last looked, so only their groups are added, and the list is rebuilt only when the
+//! grouping changes.
 //!
 //! The list is a superset of the groups with a flagged element node: an element that was
 //! flagged keeps its groups listed (a plastic state never returns to elastic, and a
@@ -357,7 +355,7 @@ mod tests {
     fn a_change_of_the_grouping_rebuilds_the_list() {
         // After a split the element nodes of the split point belong to new groups: the
         // list follows (a list kept from before names the old group only).
-        use crate::separation::{apply_separation, check_separation};
+        use super::super::{apply_separation, check_separation};
         let (points, elements) = grid(4, 4, |_, _| [0.0; 2]);
         let ne = elements.len();
         let mut model = Model::new(

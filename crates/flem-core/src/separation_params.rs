@@ -1,0 +1,82 @@
+//! The separation criterion of a material as the user gives it ([`SeparationParams`]) and
+//! how a failed point splits ([`SeparationMode`]); what the values mean is in
+//! [`crate::separation`]. A leaf module (it imports nothing of the crate), so that the
+//! model can hold these values without depending on the check that reads them.
+
+/// Default relative tolerance of the trigger.
+pub const DEFAULT_TOLERANCE: f64 = 1e-3;
+
+/// How a failed point splits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SeparationMode {
+    /// Every element node becomes independent (the paper).
+    #[default]
+    Full,
+    /// Two groups, split along the failure plane.
+    Plane,
+}
+
+/// The separation criterion of a material (see [`crate::separation`], "Criterion").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeparationParams {
+    /// Cohesion [Pa]; `None`: the element's own (softened) cohesion.
+    pub cohesion: Option<f64>,
+    /// Friction angle [rad]; `None`: the element's own.
+    pub friction: Option<f64>,
+    /// Tension cut-off [Pa]; `None`: the element's own (capped at `c / tan(phi)` when
+    /// `c` or `phi` is given).
+    pub tension: Option<f64>,
+    /// Relative tolerance of the trigger, in `[0, 1)`.
+    pub tolerance: f64,
+    /// Full or plane split.
+    pub mode: SeparationMode,
+}
+
+impl Default for SeparationParams {
+    fn default() -> Self {
+        SeparationParams {
+            cohesion: None,
+            friction: None,
+            tension: None,
+            tolerance: DEFAULT_TOLERANCE,
+            mode: SeparationMode::Full,
+        }
+    }
+}
+
+impl SeparationParams {
+    /// Checks the values; the message names the bad one.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if let Some(c) = self.cohesion {
+            if !(c >= 0.0 && c.is_finite()) {
+                return Err(format!("separation cohesion must be >= 0 Pa (got {c})"));
+            }
+        }
+        if let Some(phi) = self.friction {
+            if !(0.0..std::f64::consts::FRAC_PI_2).contains(&phi) {
+                return Err(format!(
+                    "separation friction must lie in [0, 90) deg (got {} deg)",
+                    phi.to_degrees()
+                ));
+            }
+        }
+        if let Some(t) = self.tension {
+            if !(t >= 0.0 && t.is_finite()) {
+                return Err(format!("separation tension must be >= 0 Pa (got {t})"));
+            }
+        }
+        if !(0.0..1.0).contains(&self.tolerance) {
+            return Err(format!(
+                "separation tolerance must lie in [0, 1) (got {})",
+                self.tolerance
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether any strength value is given (then the criterion may be weaker than the
+    /// element's and is evaluated even where the elements never yielded).
+    pub fn is_explicit(&self) -> bool {
+        self.cohesion.is_some() || self.friction.is_some() || self.tension.is_some()
+    }
+}
