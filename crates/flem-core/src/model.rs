@@ -204,6 +204,7 @@ impl Model {
     /// Whether the elements of material `m` can separate (they have a criterion and are
     /// Mohr-Coulomb), and whether they are checked where they never yielded (the
     /// criterion gives bond values of its own, which may be weaker than the element).
+    #[inline]
     pub fn separation_role(&self, m: usize) -> (bool, bool) {
         match (self.separation.get(m).copied().flatten(), &self.kernels[m]) {
             (Some(p), MaterialKernel::MohrCoulomb(_)) => (true, p.is_explicit()),

@@ -108,7 +108,7 @@ pub(super) fn dense_check(
                     return;
                 }
                 // One pass over the members: whether one is flagged, whether all share
-                // one constant criterion, the sum of [`trigger_stress`] in its order
+                // one constant criterion, the sum of `trigger_stress` in its order
                 // (the same result) and the largest component (for the budget).
                 let code_of = |en: u32| info[en as usize / 4 - lo] & !FLAGGED;
                 let code0 = code_of(members[0]);

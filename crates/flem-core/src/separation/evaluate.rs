@@ -20,6 +20,7 @@ pub(super) const NO_CONSTANT: u8 = 0x7f;
 /// constants with the arithmetic of [`group_criterion`] (the same bits). This skips the
 /// per-node work, the larger part of an evaluation, also at the points between
 /// materials. With it, whether the criterion is constant (a budget then holds).
+#[inline]
 pub(super) fn group_criterion_with(
     model: &Model,
     state: &State,
@@ -69,7 +70,8 @@ pub(super) fn constant_mean(
 /// (every group's corners) where the budgets leave few groups to evaluate.
 pub(super) const UNFLAGGED: f64 = f64::NAN;
 
-/// What one evaluation of a group gives (the trigger and the reach of the physics): the `Cause` code (0 none) and its new budget.
+/// What one evaluation of a group gives: the `Cause` code of the trigger (0 none) and its
+/// new budget (the clock now plus the [`reach`]; none without a clock).
 #[inline(always)]
 pub(super) fn outcome(
     cr: Option<(Criterion, bool)>,
@@ -99,7 +101,7 @@ pub(super) fn due(budget: f64, now: Option<f64>) -> bool {
 }
 
 /// Evaluates group `g` on its own (the sparse paths): whether a member is flagged, its
-/// criterion, [`trigger_stress`] and the budget.
+/// criterion, [`super::physics::trigger_stress`] and the budget.
 pub(super) fn evaluate_group(
     model: &Model,
     state: &State,

@@ -198,6 +198,7 @@ pub(crate) struct Bond {
 /// The bond of a material's element at plastic shear strain `kappa`: a Mohr-Coulomb
 /// element's own (softened) strength; `None` for a material without a strength of its
 /// own (elastic), whose points separate only on given values.
+#[inline]
 pub(crate) fn material_bond(kernel: &MaterialKernel, kappa: f64) -> Option<Bond> {
     match kernel {
         MaterialKernel::MohrCoulomb(mc) => {
@@ -214,6 +215,7 @@ pub(crate) fn material_bond(kernel: &MaterialKernel, kappa: f64) -> Option<Bond>
 }
 
 /// Whether [`material_bond`] is the same at every plastic strain.
+#[inline]
 pub(crate) fn bond_is_constant(kernel: &MaterialKernel) -> bool {
     match kernel {
         MaterialKernel::MohrCoulomb(mc) => mc.is_perfectly_plastic(),
@@ -257,6 +259,7 @@ impl Criterion {
 /// in `params` overrides the element's; with `c` or `phi` given but no tension, the
 /// cut-off is the element's capped at `c / tan(phi)` of the values in force (section 3:
 /// the cut-off is at most `c / tan(phi)`).
+#[inline]
 pub(crate) fn criterion_at(params: &SeparationParams, own: &Bond) -> Criterion {
     let cohesion = params.cohesion.unwrap_or(own.cohesion);
     let (sin_phi, cos_phi) = params
@@ -295,6 +298,7 @@ fn corner_plastic_strain(state: &State, e: usize, k: usize) -> f64 {
 }
 
 /// The criterion of element node `en`, or `None` when it cannot separate.
+#[inline]
 pub(crate) fn node_criterion(model: &Model, state: &State, en: usize) -> Option<Criterion> {
     let (e, k) = (en / 4, en % 4);
     let m = model.element_material[e] as usize;
@@ -305,6 +309,7 @@ pub(crate) fn node_criterion(model: &Model, state: &State, en: usize) -> Option<
 
 /// The criterion of every element node of material `m` when it does not depend on the
 /// plastic strain, else `None`.
+#[inline]
 pub(crate) fn constant_criterion(model: &Model, m: usize) -> Option<Criterion> {
     let params = model.separation.get(m).copied().flatten()?;
     let kernel = &model.kernels[m];
@@ -336,6 +341,7 @@ pub(crate) fn mean_criterion(
 /// The criterion of group `g`: the plain mean over its element nodes (like the stress),
 /// the tolerance and mode of its first one; `None` when it cannot separate (a lone
 /// element node, or a member that cannot).
+#[inline]
 pub(crate) fn group_criterion(model: &Model, state: &State, g: usize) -> Option<Criterion> {
     let members = model.groups.members_of(g);
     if members.len() < 2 {

@@ -42,7 +42,7 @@ pub struct CheckScratch {
     /// Per material: its criterion when constant ([`constant_criterion`]).
     constant: Vec<Option<Criterion>>,
     /// Per group: the clock reading below which it cannot fire (the clock at its last
-    /// evaluation plus its [`reach`]); `-inf`: evaluate it, `+inf`: it can never fire
+    /// evaluation plus its [`super::reach`]); `-inf`: evaluate it, `+inf`: it can never fire
     /// (it cannot separate, and only its own split could change that); NaN
     /// ([`UNFLAGGED`]): it had no flagged member when last looked at, and is looked at
     /// again at every call (a member may have yielded since).
