@@ -53,8 +53,8 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::h5::{frame_group_path, tmp_path};
-use super::{Center, H5Reader, OutputError, ValueType};
+use super::names::{frame_group_path, tmp_path};
+use super::{Center, OutputError, ValueType};
 
 /// One field listed in a grid of the index.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -80,7 +80,9 @@ pub struct XdmfFrame {
     pub fields: Vec<XdmfField>,
 }
 
-/// Everything the index needs besides the `.h5` file name.
+/// Everything the index needs besides the `.h5` file name
+/// ([`XdmfDescription::from_reader`], beside the reader, builds it from a
+/// file).
 #[derive(Clone, Debug, PartialEq)]
 pub struct XdmfDescription {
     /// Number of elements of the mesh.
@@ -89,30 +91,6 @@ pub struct XdmfDescription {
     pub n_element_nodes: usize,
     /// The frames, in order.
     pub frames: Vec<XdmfFrame>,
-}
-
-impl XdmfDescription {
-    /// Describes every committed frame of an output file, reading only
-    /// dataset metadata (shapes, types, `center` attributes).
-    pub fn from_reader(reader: &H5Reader) -> Result<XdmfDescription, OutputError> {
-        let mesh_shape = reader.series("/mesh/material")?.rows();
-        let n_element_nodes = reader.series("/mesh/junction")?.rows();
-        let times = reader.frame_times()?;
-        let mut frames = Vec::with_capacity(times.len());
-        for (index, time) in times.into_iter().enumerate() {
-            let index = index as u64;
-            frames.push(XdmfFrame {
-                index,
-                time,
-                fields: reader.frame_field_info(index)?,
-            });
-        }
-        Ok(XdmfDescription {
-            n_elements: mesh_shape,
-            n_element_nodes,
-            frames,
-        })
-    }
 }
 
 /// The `.xdmf` path beside an `.h5` file: same name, extension `xdmf`.
@@ -337,7 +315,7 @@ fn escape(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::output::h5::{H5Writer, WriterOptions, XdmfUpdate};
+    use crate::output::h5::{H5Reader, H5Writer, WriterOptions, XdmfUpdate};
     use crate::output::test_support::{header, SampleFrame, SampleMesh};
 
     /// The text between `start` and the next `end` after each occurrence of

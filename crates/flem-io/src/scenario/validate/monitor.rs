@@ -36,7 +36,7 @@ impl Checker<'_> {
     fn monitor(&self, table: &S<MonitorTable>) -> Result<MonitorSpec> {
         let t = table.get_ref();
         let name = t.name.get_ref();
-        if !crate::output::h5::valid_name(name) {
+        if !crate::output::names::valid_name(name) {
             return Err(self
                 .src
                 .invalid(
