@@ -7,7 +7,10 @@ Checks, with h5py, the root attributes, the shapes and types of /mesh, of every
 frame's datasets and of /time and /step (one entry per frame, /time finite and
 non-decreasing); then reads path/to/run.xdmf with meshio's
 XDMF TimeSeriesReader and compares its mesh, its time steps and the point
-positions of the last step with the .h5 file. When the vtk package is
+positions of the last step with the .h5 file. Where frames carry the optional
+corner stresses (`[output] corner_stress = true`), checks their shape, type,
+centre and finiteness, and that the XDMF index offers them as point data. When
+the vtk package is
 installed, it also reads the last step with VTK's vtkXdmfReader (ParaView's
 legacy XDMF reader).
 
@@ -105,6 +108,14 @@ def check_h5(path, np, h5py):
                 need(ds.shape == shape and ds.dtype == np.float64,
                      f"/{name}/{ds_name} has shape {ds.shape} and type {ds.dtype}, "
                      f"expected {shape} float64")
+            if "corner_stress" in g:
+                cs = g["corner_stress"]
+                need(cs.shape == (nn, 4) and cs.dtype == np.float64,
+                     f"/{name}/corner_stress has shape {cs.shape} and type {cs.dtype}, "
+                     f"expected ({nn}, 4) float64")
+                need("center" in cs.attrs and text(cs.attrs["center"]) == "node",
+                     f"/{name}/corner_stress is not node-centred")
+                need(np.all(np.isfinite(cs[()])), f"/{name}/corner_stress holds non-finite values")
             for ds_name, ds in g.items():
                 center = text(ds.attrs["center"]) if "center" in ds.attrs else "other"
                 rows = {"node": nn, "cell": ne}.get(center)
@@ -114,10 +125,11 @@ def check_h5(path, np, h5py):
                          f"expected {rows}")
         last_position = f[f"frames/{n - 1:06d}/position"][()] if n else None
         first_position = f["frames/000000/position"][()] if n else None
-        return ids, time, first_position, last_position
+        corner_frames = {k for k in range(n) if "corner_stress" in f[f"frames/{k:06d}"]}
+        return ids, time, first_position, last_position, corner_frames
 
 
-def check_xdmf(xdmf, np, meshio, ids, time, first_position, last_position):
+def check_xdmf(xdmf, np, meshio, ids, time, first_position, last_position, corner_frames):
     need(xdmf.exists(), f"{xdmf} does not exist")
     with meshio.xdmf.TimeSeriesReader(str(xdmf)) as reader:
         points, cells = reader.read_points_cells()
@@ -131,6 +143,12 @@ def check_xdmf(xdmf, np, meshio, ids, time, first_position, last_position):
         point_data = {}
         for k in range(reader.num_steps):
             t, point_data, cell_data = reader.read_data(k)
+            if k in corner_frames:
+                need("corner_stress" in point_data,
+                     f"XDMF step {k} has no point data `corner_stress`")
+                need(point_data["corner_stress"].shape == (len(first_position), 4),
+                     f"XDMF step {k}: corner_stress has shape "
+                     f"{point_data['corner_stress'].shape}")
             need(t == time[k], f"XDMF step {k} has time {t}, /time has {time[k]}")
             for name in ("position", "displacement", "velocity"):
                 need(name in point_data, f"XDMF step {k} has no point data `{name}`")
@@ -184,10 +202,10 @@ def main(argv):
         return 1
     try:
         need(path.exists(), f"{path} does not exist")
-        ids, time, first, last = check_h5(path, np, h5py)
+        ids, time, first, last, corner_frames = check_h5(path, np, h5py)
         if len(time) > 0:
             xdmf = path.with_suffix(".xdmf")
-            check_xdmf(xdmf, np, meshio, ids, time, first, last)
+            check_xdmf(xdmf, np, meshio, ids, time, first, last, corner_frames)
             check_vtk_xdmf2(xdmf, np, time, ids.shape[0], 4 * ids.shape[0], last)
     except CheckError as e:
         print(f"output check: FAILED: {path}: {e}", file=sys.stderr)
@@ -195,7 +213,8 @@ def main(argv):
     except (OSError, KeyError, ValueError) as e:
         print(f"output check: FAILED: {path}: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
-    print(f"output check: OK ({len(time)} frames)")
+    corners = f", corner stresses in {len(corner_frames)}" if corner_frames else ""
+    print(f"output check: OK ({len(time)} frames{corners})")
     return 0
 
 

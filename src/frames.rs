@@ -1,8 +1,9 @@
 //! Writing frames of a running model to the HDF5 output (the observer side of a run).
 
+use flem_core::separation::corner_stress;
 use flem_core::{Model, SeparationEvent, State};
 use flem_io::output::{AttrScalar, Field, FieldValues, FrameData, H5Writer, OutputError};
-use flem_io::scenario::OutputInterval;
+use flem_io::scenario::{OutputInterval, OutputSpec};
 
 /// Decides when to write and turns the state into output arrays; buffers are reused, so
 /// writing a frame allocates nothing in the solver's arrays.
@@ -20,6 +21,9 @@ pub struct FrameWriter {
     junction_size: Vec<u32>,
     plastic_state: Vec<u8>,
     plastic_strain: Vec<f64>,
+    /// Per element node, the stress of its element at that corner; `None` unless
+    /// `[output] corner_stress = true`.
+    corner_stress: Option<Vec<[f64; 4]>>,
     contacts: ContactTable,
 }
 
@@ -95,11 +99,11 @@ impl ContactTable {
 const CONTACTS_ALWAYS_KEPT: usize = 1 << 16;
 
 impl FrameWriter {
-    /// Writes frames to `writer` at `interval`.
-    pub fn new(writer: H5Writer, interval: OutputInterval) -> Self {
+    /// Writes frames to `writer` at the interval and with the fields `output` asks for.
+    pub fn new(writer: H5Writer, output: &OutputSpec) -> Self {
         FrameWriter {
             writer,
-            interval,
+            interval: output.every,
             next_time: 0.0,
             last_step: None,
             position: Vec::new(),
@@ -111,6 +115,7 @@ impl FrameWriter {
             junction_size: Vec::new(),
             plastic_state: Vec::new(),
             plastic_strain: Vec::new(),
+            corner_stress: output.corner_stress.then(Vec::new),
             contacts: ContactTable::default(),
         }
     }
@@ -229,6 +234,14 @@ impl FrameWriter {
             Field::cell("plastic_strain", 1, FieldValues::F64(&self.plastic_strain)),
         ];
         let mut fields: Vec<Field<'_>> = base.to_vec();
+        if let Some(corner_stress) = &mut self.corner_stress {
+            fill_corner_stress(model, state, corner_stress);
+            fields.push(Field::node(
+                "corner_stress",
+                4,
+                FieldValues::F64(flat4(corner_stress)),
+            ));
+        }
         if with_contacts {
             fields.extend_from_slice(&contact_fields);
         }
@@ -295,6 +308,16 @@ impl FrameWriter {
     pub fn close(self) -> Result<(), OutputError> {
         self.writer.close()
     }
+}
+
+/// The stress of each element at each of its corners (element node `4e + k` is corner
+/// `k` of element `e`): what the separation test evaluates there (METHOD.md eq. 4).
+fn fill_corner_stress(model: &Model, state: &State, out: &mut Vec<[f64; 4]>) {
+    out.clear();
+    out.extend(
+        (0..model.n_elements())
+            .flat_map(|e| (0..4).map(move |k| corner_stress(model, state, e, k))),
+    );
 }
 
 fn flat2(v: &[[f64; 2]]) -> &[f64] {

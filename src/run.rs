@@ -505,7 +505,7 @@ pub fn run_scenario(options: &RunOptions) -> Result<RunSummary, FlemError> {
     };
     drop(mesh);
     let mut observer = RunObserver {
-        frames: FrameWriter::new(writer, scenario.output.every),
+        frames: FrameWriter::new(writer, &scenario.output),
         progress: Progress::new(options.progress),
         stage_name: String::new(),
         error: None,

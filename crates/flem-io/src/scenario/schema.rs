@@ -780,7 +780,19 @@ pub struct StageTable {
     pub reset_velocity: Option<S<bool>>,
 }
 
-/// `[output]`.
+/// `[output]`: the result file and what goes in it.
+///
+/// ```toml
+/// [output]
+/// file = "run.h5"          # default: the scenario's name with .h5
+/// every_steps = 500        # or every_time = 0.01 (s); default every_steps = 1000
+/// checkpoint_every = 100000
+/// corner_stress = true     # optional (default false): also the stresses at the corners
+/// ```
+///
+/// Every frame holds `position`, `displacement`, `velocity` (per element node), `stress`
+/// (element mean: sxx, syy, sxy, szz \[Pa\]) and the separation and plasticity fields;
+/// `corner_stress = true` adds `corner_stress` (per element node, the same four columns).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputTable {
@@ -797,4 +809,13 @@ pub struct OutputTable {
     /// when the run is interrupted by Ctrl-C or SIGTERM). `flem run SCENARIO --restart
     /// CHECKPOINT` continues from it.
     pub checkpoint_every: Option<S<u64>>,
+    /// Also write each frame's corner stresses (default `false`): the dataset
+    /// `corner_stress`, f64 \[Pa\], one row per element node (element `e`'s corner `k`
+    /// is element node `4e + k`, counter-clockwise as `/mesh/element_nodes`), columns
+    /// sxx, syy, sxy, szz, tension positive. A corner's stress is the area-weighted mean
+    /// of the three sub-triangles of its element that contain it, the stress the
+    /// separation test (METHOD.md eq. 4) evaluates there; `stress` holds the element
+    /// mean. Listed in the `.xdmf` index as node data, so ParaView draws it over each
+    /// element from its corners without extrapolation.
+    pub corner_stress: Option<S<bool>>,
 }

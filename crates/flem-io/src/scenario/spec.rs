@@ -433,6 +433,9 @@ pub struct OutputSpec {
     pub every: OutputInterval,
     /// Steps of the run between restart checkpoints (`None`: only on an interruption).
     pub checkpoint_every: Option<u64>,
+    /// Whether frames carry the per-corner stresses (`corner_stress`, see
+    /// [`OutputTable::corner_stress`](super::schema::OutputTable::corner_stress)).
+    pub corner_stress: bool,
 }
 
 /// How often to write frames.

@@ -209,6 +209,9 @@ impl Checker<'_> {
             file,
             every,
             checkpoint_every,
+            corner_stress: o
+                .and_then(|o| o.corner_stress.as_ref())
+                .is_some_and(|c| *c.get_ref()),
         })
     }
 }
