@@ -68,6 +68,9 @@ enum Command {
         /// `step`.
         #[arg(long, value_name = "OTHER", requires = "history")]
         versus: Option<String>,
+        /// With --history: only the samples of stage NAME (as named in the scenario).
+        #[arg(long, value_name = "NAME", requires = "history")]
+        stage: Option<String>,
         /// Figure file, PNG (default: beside FILE, named after the frame or history).
         #[arg(short, long, value_name = "FIG.png")]
         output: Option<PathBuf>,
@@ -100,7 +103,9 @@ Separated element nodes are marked with black dots.
 Examples:
   flem plot out.h5                          last frame, default field
   flem plot out.h5 --frame 3 --field stress.yy -o syy.png
-  flem plot out.h5 --history energy --versus displacement -o curve.png";
+  flem plot out.h5 --history energy --versus displacement -o curve.png
+  flem plot out.h5 --history push --versus delta --stage shear
+Axis labels carry the unit of what each [[monitor]] measures (m, m/s, Pa, N/m, J/m).";
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -154,10 +159,13 @@ fn main() -> ExitCode {
             field,
             history,
             versus,
+            stage,
             output,
             scale,
             size,
-        } => plot_command(file, frame, field, history, versus, output, scale, size),
+        } => plot_command(
+            file, frame, field, history, versus, stage, output, scale, size,
+        ),
         Command::Info { file } => info::info(&file).map(|s| println!("{s}")),
     };
     match result {
@@ -181,6 +189,7 @@ fn plot_command(
     field: Option<String>,
     history: Option<String>,
     versus: Option<String>,
+    stage: Option<String>,
     output: Option<PathBuf>,
     scale: Option<f64>,
     size: Option<plot::Size>,
@@ -189,13 +198,17 @@ fn plot_command(
     let summary = match history {
         Some(name) => {
             let output = output.unwrap_or_else(|| {
-                plot::default_figure_path(&file, &format!("_history_{}", file_safe(&name)))
+                let stage = stage
+                    .as_deref()
+                    .map_or(String::new(), |s| format!("_{}", file_safe(s)));
+                plot::default_figure_path(&file, &format!("_history_{}{stage}", file_safe(&name)))
             });
             plot::plot_history(
                 &reader,
                 &plot::HistoryPlot {
                     name,
                     versus,
+                    stage,
                     output,
                     size,
                 },

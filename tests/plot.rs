@@ -398,3 +398,103 @@ fn plot_draws_histories() {
     let e = fails(cmd);
     assert!(e.contains("no histories"), "{e}");
 }
+
+/// A column settling under gravity, then shaken for a while: two stages, with monitors
+/// of a displacement (m) and a reaction (N/m).
+fn two_stage_column(dir: &Path) -> PathBuf {
+    let text = column_text(
+        1.0,
+        4.0,
+        2,
+        8,
+        true,
+        r#"
+[[stage]]
+name = "settle"
+kind = "equilibrium"
+method = "explicit"
+tolerance = 1e-5
+max_steps = 20000
+
+[[stage]]
+name = "hold"
+kind = "dynamic"
+duration = 0.2
+
+[[monitor]]
+name = "settlement"
+quantity = "displacement"
+point = [0.0, 4.0]
+component = "y"
+every_steps = 20
+
+[[monitor]]
+name = "base"
+quantity = "reaction"
+nodes = "bottom"
+component = "y"
+every_steps = 20
+
+[output]
+file = "unused.h5"
+every_steps = 500
+"#,
+    );
+    run_scenario(dir, "two_stage", &text)
+}
+
+#[test]
+fn history_axes_carry_units_and_one_stage_can_be_plotted() {
+    let dir = scratch("plot_history_stage");
+    let file = two_stage_column(&dir);
+
+    let fig = dir.join("all.png");
+    let mut cmd = flem();
+    cmd.args(["plot", "--history", "base", "--versus", "settlement"])
+        .arg(&file)
+        .arg("-o")
+        .arg(&fig);
+    let text = ok(cmd);
+    assert!(text.contains("base [N/m] versus settlement [m],"), "{text}");
+    check_png(&fig, 1400, 960);
+
+    // The samples of each stage, by the steps of its frames: the second stage's start
+    // step is the first's end, whose sample belongs to the first.
+    let reader = H5Reader::open(&file).unwrap();
+    let steps = reader.frame_steps().unwrap();
+    let stages: Vec<String> = (0..reader.frame_count())
+        .map(|i| reader.frame_stage(i).unwrap().1)
+        .collect();
+    let end_of_settle = steps[stages.iter().rposition(|s| s == "settle").unwrap()];
+    let sample_steps = reader.series_f64("/history/base/step").unwrap();
+    let in_hold = sample_steps
+        .iter()
+        .filter(|&&s| s > end_of_settle as f64)
+        .count();
+    let in_settle = sample_steps.len() - in_hold;
+    assert!(in_hold > 5 && in_settle > 5, "{in_settle} + {in_hold}");
+
+    for (stage, count) in [("hold", in_hold), ("settle", in_settle)] {
+        let mut cmd = flem();
+        cmd.args(["plot", "--history", "settlement", "--stage", stage])
+            .arg(&file);
+        let text = ok(cmd);
+        assert!(
+            text.contains(&format!(
+                "settlement [m] versus time [s] in stage `{stage}`, {count} points"
+            )),
+            "{text}"
+        );
+        let fig = dir.join(format!("two_stage_history_settlement_{stage}.png"));
+        check_png(&fig, 1400, 960);
+    }
+
+    let mut cmd = flem();
+    cmd.args(["plot", "--history", "settlement", "--stage", "shear"])
+        .arg(&file);
+    let e = fails(cmd);
+    assert!(
+        e.contains("no frames of a stage `shear`") && e.contains("settle, hold"),
+        "{e}"
+    );
+}

@@ -8,6 +8,8 @@ use flem::FlemError;
 use plotters::prelude::*;
 
 use super::colormap::tick_label;
+use super::stage_samples::StageSteps;
+use super::units::AxisLabels;
 use super::{
     check_figure_path, draw_error, figure_size, register_font, titled_canvas, Fonts, Size,
 };
@@ -18,6 +20,8 @@ pub(crate) struct HistoryPlot {
     pub(crate) name: String,
     /// History on the x axis (default: time).
     pub(crate) versus: Option<String>,
+    /// Only the samples of this stage (default: all).
+    pub(crate) stage: Option<String>,
     /// Figure file (PNG).
     pub(crate) output: PathBuf,
     /// Figure size.
@@ -88,9 +92,10 @@ pub(crate) fn plot_history(reader: &H5Reader, opts: &HistoryPlot) -> Result<Stri
     check_figure_path(&opts.output)?;
     let path = reader.path();
     let y = read_history(reader, &opts.name)?;
-    let (x, x_label): (Vec<f64>, String) = match opts.versus.as_deref() {
+    let labels = AxisLabels::new(reader);
+    let (x, x_name): (Vec<f64>, String) = match opts.versus.as_deref() {
         None | Some("time") if y.time.is_some() => {
-            (y.time.clone().unwrap_or_default(), "time [s]".into())
+            (y.time.clone().unwrap_or_default(), "time".into())
         }
         Some("step") if y.step.is_some() => (y.step.clone().unwrap_or_default(), "step".into()),
         None => (
@@ -117,20 +122,29 @@ pub(crate) fn plot_history(reader: &H5Reader, opts: &HistoryPlot) -> Result<Stri
             (v.value, other.to_string())
         }
     };
+    let in_stage = stage_filter(reader, opts, &y)?;
     let n = x.len().min(y.value.len());
     let pts: Vec<(f64, f64)> = x[..n]
         .iter()
         .zip(&y.value[..n])
-        .map(|(&a, &b)| (a, b))
+        .zip(&in_stage)
+        .filter(|(_, &keep)| keep)
+        .map(|((&a, &b), _)| (a, b))
         .filter(|p| p.0.is_finite() && p.1.is_finite())
         .collect();
+    let of_stage = opts
+        .stage
+        .as_ref()
+        .map_or_else(String::new, |s| format!(" in stage `{s}`"));
     if pts.is_empty() {
         return Err(FlemError::Usage(format!(
-            "{}: history `{}` has no finite values to plot",
+            "{}: history `{}` has no finite values to plot{of_stage}",
             path.display(),
             opts.name
         )));
     }
+    let x_label = labels.label(&x_name);
+    let y_label = labels.label(&opts.name);
     let range = |f: fn(&(f64, f64)) -> f64| {
         let lo = pts.iter().map(f).fold(f64::INFINITY, f64::min);
         let hi = pts.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
@@ -152,7 +166,7 @@ pub(crate) fn plot_history(reader: &H5Reader, opts: &HistoryPlot) -> Result<Stri
     let file_name = path
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    let title = format!("{file_name}: {} versus {x_label}", opts.name);
+    let title = format!("{file_name}: {} versus {x_name}{of_stage}", opts.name);
     let (root, body) = titled_canvas(out, (width, height), &title, &fonts)?;
     let mut chart = ChartBuilder::on(&body)
         .margin((fonts.label * 0.8) as u32)
@@ -170,7 +184,7 @@ pub(crate) fn plot_history(reader: &H5Reader, opts: &HistoryPlot) -> Result<Stri
     chart
         .configure_mesh()
         .x_desc(x_label.as_str())
-        .y_desc(opts.name.as_str())
+        .y_desc(y_label.as_str())
         .x_labels(8)
         .y_labels(8)
         .x_label_formatter(&x_fmt)
@@ -197,9 +211,29 @@ pub(crate) fn plot_history(reader: &H5Reader, opts: &HistoryPlot) -> Result<Stri
     }
     root.present().map_err(|e| draw_error(out, e))?;
     Ok(format!(
-        "wrote {} ({width}x{height}): history `{}` versus {x_label}, {} points",
+        "wrote {} ({width}x{height}): {y_label} versus {x_label}{of_stage}, {} points",
         out.display(),
-        opts.name,
         pts.len()
     ))
+}
+
+/// Per sample of `y`, whether it is plotted: all of them, or with `--stage` those taken
+/// in that stage (by the steps the history stores).
+fn stage_filter(reader: &H5Reader, opts: &HistoryPlot, y: &Series) -> Result<Vec<bool>, FlemError> {
+    let Some(stage) = &opts.stage else {
+        return Ok(vec![true; y.value.len()]);
+    };
+    let Some(steps) = &y.step else {
+        return Err(FlemError::Usage(format!(
+            "{}: history `{}` stores no steps (/history/{}/step), which --stage needs to \
+             tell the stages apart; plot it without --stage",
+            reader.path().display(),
+            opts.name,
+            opts.name
+        )));
+    };
+    let range = StageSteps::find(reader, stage)?;
+    let mut keep: Vec<bool> = steps.iter().map(|&s| range.contains(s)).collect();
+    keep.resize(y.value.len(), false);
+    Ok(keep)
 }

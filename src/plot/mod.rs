@@ -10,6 +10,8 @@ mod colormap;
 mod field;
 mod history;
 mod mesh;
+mod stage_samples;
+mod units;
 
 use std::path::{Path, PathBuf};
 use std::str::FromStr;

@@ -245,6 +245,26 @@ impl H5Reader {
         })
     }
 
+    /// The stage index and name of frame `index`, from its attributes alone (no
+    /// field is read).
+    pub fn frame_stage(&self, index: u64) -> Result<(u32, String), OutputError> {
+        let group_path = self.frame_path(index)?;
+        let group = self.group(&group_path)?;
+        let attrs = group.attrs().map_err(|e| self.read_error(&group_path, e))?;
+        let stage = attrs
+            .get("stage")
+            .and_then(|v| v.as_u64())
+            .and_then(|s| u32::try_from(s).ok());
+        let name = attrs.get("stage_name").and_then(|v| v.as_str());
+        match (stage, name) {
+            (Some(stage), Some(name)) => Ok((stage, name.to_string())),
+            _ => Err(self.malformed(
+                &group_path,
+                "attribute `stage` or `stage_name` missing or of the wrong type".into(),
+            )),
+        }
+    }
+
     /// One field of frame `index` (cheaper than [`frame`](Self::frame) when
     /// only one is needed).
     pub fn frame_field(&self, index: u64, name: &str) -> Result<FieldArray, OutputError> {
