@@ -1,49 +1,14 @@
-//! Structured generators: rectangles and mapped four-sided regions.
+//! Structured generators: rectangles, mapped four-sided regions (straight or circular
+//! sides) and ring sectors, with uniform or graded divisions.
 
 use std::collections::BTreeMap;
 
-use super::{join, polygon_area, Mesh, MeshError, GLOBAL_SET_NAMES, SIDE_NAMES};
+use super::grading::{check_ratio, graded};
+use super::shape::Mapping;
+use super::{join, Mesh, MeshError, Shape, GLOBAL_SET_NAMES, SIDE_NAMES};
 
 /// Points and edges `(element, k)` along one side of a region.
 type Side = (Vec<u32>, Vec<(u32, u8)>);
-
-/// Geometry of a region.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Shape {
-    /// Axis-aligned rectangle.
-    Rectangle {
-        /// Lower-left corner `[x, y]`, metres.
-        origin: [f64; 2],
-        /// `[width, height]`, metres, both positive.
-        size: [f64; 2],
-    },
-    /// Four-sided region with straight sides, meshed by bilinear (transfinite) mapping.
-    Quad {
-        /// Corners, counter-clockwise. Divisions `nx` run along corner 0 -> 1, `ny`
-        /// along corner 1 -> 2.
-        corners: [[f64; 2]; 4],
-    },
-}
-
-impl Shape {
-    /// The four corners, counter-clockwise, starting at the "bottom-left" one.
-    pub fn corners(&self) -> [[f64; 2]; 4] {
-        match *self {
-            Shape::Rectangle { origin: o, size: s } => [
-                o,
-                [o[0] + s[0], o[1]],
-                [o[0] + s[0], o[1] + s[1]],
-                [o[0], o[1] + s[1]],
-            ],
-            Shape::Quad { corners } => corners,
-        }
-    }
-
-    /// Signed area of the corner polygon (positive when counter-clockwise), m².
-    pub fn signed_area(&self) -> f64 {
-        polygon_area(&self.corners())
-    }
-}
 
 /// One structured block of the mesh.
 #[derive(Debug, Clone, PartialEq)]
@@ -55,6 +20,10 @@ pub struct Region {
     pub shape: Shape,
     /// `[nx, ny]`: divisions along side 0 -> 1 and along side 1 -> 2, both >= 1.
     pub divisions: [u32; 2],
+    /// `[rx, ry]`: growth of the element size from one division to the next along side
+    /// 0 -> 1 and along side 1 -> 2 (FLAC's `ratio`); `[1.0, 1.0]` for uniform
+    /// divisions. Positive.
+    pub ratio: [f64; 2],
     /// Material index written to [`Mesh::element_material`].
     pub material: u32,
 }
@@ -71,16 +40,13 @@ impl Region {
 
     /// The region's mesh with only its own (prefixed) sets.
     pub(crate) fn part(&self) -> Result<Mesh, MeshError> {
-        self.validate()?;
+        let mapping = self.validate()?;
         let [nx, ny] = self.divisions;
-        let c = self.shape.corners();
-        let (px, py) = (nx as usize + 1, ny as usize + 1);
-        let mut points = Vec::with_capacity(px * py);
-        for j in 0..py {
-            let eta = j as f64 / ny as f64;
-            for i in 0..px {
-                let xi = i as f64 / nx as f64;
-                points.push(bilinear(&c, xi, eta));
+        let (xis, etas) = (graded(nx, self.ratio[0]), graded(ny, self.ratio[1]));
+        let mut points = Vec::with_capacity(xis.len() * etas.len());
+        for &eta in &etas {
+            for &xi in &xis {
+                points.push(mapping.point(xi, eta));
             }
         }
         let pid = |i: u32, j: u32| j * (nx + 1) + i;
@@ -112,9 +78,15 @@ impl Region {
         ];
         let mut node_sets = BTreeMap::new();
         let mut edge_sets = BTreeMap::new();
+        let aliases = self.shape.side_aliases();
         for (k, (mut nodes, mut edges)) in sides.into_iter().enumerate() {
             nodes.sort_unstable();
             edges.sort_unstable();
+            if let Some(alias) = aliases {
+                let set = format!("{}.{}", self.name, alias[k]);
+                node_sets.insert(set.clone(), nodes.clone());
+                edge_sets.insert(set, edges.clone());
+            }
             let set = format!("{}.{}", self.name, SIDE_NAMES[k]);
             node_sets.insert(set.clone(), nodes);
             edge_sets.insert(set, edges);
@@ -134,7 +106,8 @@ impl Region {
         })
     }
 
-    fn validate(&self) -> Result<(), MeshError> {
+    /// Checks the description and returns the shape's map from the unit square.
+    fn validate(&self) -> Result<Mapping, MeshError> {
         let fail = |message: String| {
             Err(MeshError::InvalidRegion {
                 region: self.name.clone(),
@@ -155,6 +128,11 @@ impl Region {
         if nx == 0 || ny == 0 {
             return fail(format!("divisions must be at least 1, got [{nx}, {ny}]"));
         }
+        for (d, n) in [nx, ny].into_iter().enumerate() {
+            if let Err(why) = check_ratio(n, self.ratio[d]) {
+                return fail(format!("ratio[{d}]: {why}"));
+            }
+        }
         let points = (nx as u64 + 1) * (ny as u64 + 1);
         if points > u32::MAX as u64 / 4 {
             return fail(format!("divisions [{nx}, {ny}] give too many points"));
@@ -167,6 +145,10 @@ impl Region {
                 ));
             }
         }
+        let mapping = match self.shape.mapping() {
+            Ok(m) => m,
+            Err(why) => return fail(why),
+        };
         let corners = self.shape.corners();
         if corners.iter().flatten().any(|v| !v.is_finite()) {
             return fail("coordinates must be finite".into());
@@ -178,24 +160,8 @@ impl Region {
                  make sure they are distinct"
             ));
         }
-        Ok(())
+        Ok(mapping)
     }
-}
-
-/// Bilinear map of the unit square onto the quadrilateral `c`.
-fn bilinear(c: &[[f64; 2]; 4], xi: f64, eta: f64) -> [f64; 2] {
-    let w = [
-        (1.0 - xi) * (1.0 - eta),
-        xi * (1.0 - eta),
-        xi * eta,
-        (1.0 - xi) * eta,
-    ];
-    let mut p = [0.0; 2];
-    for (wk, ck) in w.iter().zip(c) {
-        p[0] += wk * ck[0];
-        p[1] += wk * ck[1];
-    }
-    p
 }
 
 /// Meshes a rectangle as a single-region mesh (material 0).
@@ -213,6 +179,7 @@ pub fn rectangle(
         name: name.to_owned(),
         shape: Shape::Rectangle { origin, size },
         divisions: [nx, ny],
+        ratio: [1.0, 1.0],
         material: 0,
     }
     .mesh()
@@ -228,6 +195,7 @@ pub fn quad(name: &str, corners: [[f64; 2]; 4], nx: u32, ny: u32) -> Result<Mesh
         name: name.to_owned(),
         shape: Shape::Quad { corners },
         divisions: [nx, ny],
+        ratio: [1.0, 1.0],
         material: 0,
     }
     .mesh()

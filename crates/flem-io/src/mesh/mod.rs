@@ -1,7 +1,8 @@
 //! Structured quadrilateral meshes with named sets.
 //!
-//! A [`Mesh`] is built from one or more [`Region`]s (rectangles or mapped four-sided
-//! regions, see [`generate()`]); regions that touch are joined by merging coincident points
+//! A [`Mesh`] is built from one or more [`Region`]s (rectangles, mapped four-sided
+//! regions with straight or circular sides, ring sectors, each with uniform or graded
+//! divisions; see [`generate()`]); regions that touch are joined by merging coincident points
 //! ([`join`]). A mesh can also be read from a Gmsh `.msh` 4.1 file ([`read_gmsh`], module
 //! [`gmsh`]), its physical groups becoming named sets. Every mesh carries named sets of
 //! points, edges and elements: the automatic ones listed on [`Mesh`], plus user
@@ -9,21 +10,26 @@
 //!
 //! This module is independent of the solver's types: ids are plain `u32` indices.
 
+mod arc;
 mod check;
 mod error;
 mod generate;
 pub mod gmsh;
+mod grading;
 mod merge;
 mod sets;
+mod shape;
 
 use std::collections::BTreeMap;
 
 pub use check::check_elements;
 pub use error::{ElementFault, MeshError, SetKind};
-pub use generate::{generate, quad, rectangle, Region, Shape};
+pub use generate::{generate, quad, rectangle, Region};
 pub use gmsh::{parse_gmsh, read_gmsh, GmshError, GmshMesh, PhysicalGroup};
+pub(crate) use grading::check_ratio;
 pub use merge::{join, MERGE_TOLERANCE};
 pub use sets::{EdgeSelector, ElementSelector, NodeSelector, BOX_TOLERANCE};
+pub use shape::{Shape, RING_SECTOR_SIDE_NAMES};
 
 /// Names of the sets that [`join`] computes for the whole mesh (and removes from its parts).
 ///
@@ -179,5 +185,7 @@ pub(crate) fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
+#[cfg(test)]
+mod generate_tests;
 #[cfg(test)]
 mod tests;

@@ -13,6 +13,7 @@ fn side_by_side(ny_right: u32) -> Result<Mesh, MeshError> {
                 size: [1.0, 1.0],
             },
             divisions: [2, 2],
+            ratio: [1.0, 1.0],
             material: 0,
         },
         Region {
@@ -22,6 +23,7 @@ fn side_by_side(ny_right: u32) -> Result<Mesh, MeshError> {
                 size: [1.0, 1.0],
             },
             divisions: [2, ny_right],
+            ratio: [1.0, 1.0],
             material: 1,
         },
     ])
@@ -140,6 +142,7 @@ fn duplicate_region_names_are_rejected() {
             size: [1.0, 1.0],
         },
         divisions: [1, 1],
+        ratio: [1.0, 1.0],
         material: 0,
     };
     let err = generate(&[r.clone(), r]).unwrap_err();

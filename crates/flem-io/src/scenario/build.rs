@@ -28,6 +28,7 @@ impl Scenario {
                         name: r.name.clone(),
                         shape: r.shape.clone(),
                         divisions: r.divisions,
+                        ratio: r.ratio,
                         material: r.material as u32,
                     })
                     .collect();

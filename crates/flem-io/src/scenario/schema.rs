@@ -382,15 +382,53 @@ pub struct SurfaceTable {
 pub enum RegionKind {
     /// Axis-aligned rectangle: keys `origin` and `size`.
     Rectangle,
-    /// Four straight sides: key `corners`.
+    /// Four sides, straight or circular arcs: keys `corners` and optionally `arcs`.
     Quad,
+    /// A ring sector (a quarter annulus, ...): keys `center`, `radii`, `angles`.
+    RingSector,
 }
 
 /// `[[mesh.region]]`: one structured block of quadrilaterals.
 ///
 /// Automatic sets: element set `<name>`; node and edge sets `<name>.bottom`,
 /// `<name>.right`, `<name>.top`, `<name>.left` (for a quad: sides corner 0 -> 1, 1 -> 2,
-/// 2 -> 3, 3 -> 0). With a single region also `bottom`, `right`, `top`, `left`.
+/// 2 -> 3, 3 -> 0). With a single region also `bottom`, `right`, `top`, `left`. A ring
+/// sector's sides are also named `<name>.start` (the straight side at the start angle,
+/// = `.bottom`), `<name>.outer` (the outer arc, = `.right`), `<name>.end` (= `.top`) and
+/// `<name>.inner` (the inner arc, = `.left`).
+///
+/// ```toml
+/// [[mesh.region]]          # a graded rectangle: elements grow 10% a column to the right
+/// name = "soil"
+/// kind = "rectangle"
+/// origin = [0.0, 0.0]
+/// size = [20.0, 5.0]
+/// divisions = [30, 10]
+/// ratio = [1.1, 1.0]       # optional, default [1.0, 1.0]
+/// material = "soil"
+///
+/// [[mesh.region]]          # a quarter ring about the origin (a tunnel's surroundings)
+/// name = "ring"
+/// kind = "ring-sector"
+/// center = [0.0, 0.0]
+/// radii = [1.0, 5.0]       # inner, outer [m]
+/// angles = [0.0, 90.0]     # start, end [degrees], counter-clockwise from +x
+/// divisions = [16, 12]     # radial, around
+/// ratio = [1.15, 1.0]      # elements grow outwards
+/// material = "rock"
+///
+/// [[mesh.region]]          # a quad whose top side is an arc of radius 8 m
+/// name = "cap"
+/// kind = "quad"
+/// corners = [[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]]
+/// arcs = [0.0, 0.0, 8.0, 0.0]   # per side: 0 straight, > 0 bulges out, < 0 in
+/// divisions = [8, 4]
+/// material = "rock"
+/// ```
+///
+/// The points of an arc side lie on the arc; regions that share an arc (the ring's
+/// outer arc and a quad's side, say) join where their points coincide, so give the
+/// shared arc the same divisions and opposite signs of radius.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RegionTable {
@@ -405,8 +443,27 @@ pub struct RegionTable {
     pub size: Option<S<Fixed<f64, 2>>>,
     /// Quad only: four corners `[[x, y], ...]` \[m\], counter-clockwise.
     pub corners: Option<S<Fixed<Fixed<f64, 2>, 4>>>,
-    /// `[nx, ny]`: elements along x (quad: side 0 -> 1) and along y (quad: side 1 -> 2).
+    /// Quad only, optional: `[r0, r1, r2, r3]` \[m\], side `k` (corner `k` -> `k + 1`) a
+    /// circular arc of radius `|rk|` through its two corners (the shorter one), or
+    /// straight where `rk = 0`. Positive bulges out of the region, negative into it; at
+    /// least half the distance between the side's corners. Two regions sharing an arc
+    /// give it opposite signs.
+    pub arcs: Option<S<Fixed<f64, 4>>>,
+    /// Ring sector only: centre `[x, y]` \[m\].
+    pub center: Option<S<Fixed<f64, 2>>>,
+    /// Ring sector only: `[inner, outer]` radius \[m\], `0 < inner < outer`.
+    pub radii: Option<S<Fixed<f64, 2>>>,
+    /// Ring sector only: `[start, end]` angle \[degrees\], counter-clockwise from +x,
+    /// `0 < end - start < 360`.
+    pub angles: Option<S<Fixed<f64, 2>>>,
+    /// `[nx, ny]`: elements along x (quad: side 0 -> 1) and along y (quad: side 1 -> 2);
+    /// for a ring sector `[radial, around]`.
     pub divisions: S<Fixed<u32, 2>>,
+    /// Optional `[rx, ry]` (default `[1.0, 1.0]`, uniform): graded divisions, each
+    /// element's size along x (side 0 -> 1; ring sector: outwards) is `rx` times the
+    /// previous one's, along y (side 1 -> 2; ring sector: counter-clockwise) `ry` times,
+    /// as FLAC's `gen zone ... ratio`. Positive.
+    pub ratio: Option<S<Fixed<f64, 2>>>,
     /// Name of the `[[material]]` of its elements.
     pub material: S<String>,
 }

@@ -123,6 +123,9 @@ pub struct RegionSpec {
     pub shape: Shape,
     /// `[nx, ny]`, both >= 1.
     pub divisions: [u32; 2],
+    /// `[rx, ry]`: each element's size over the previous one's, per direction (1 for
+    /// uniform divisions).
+    pub ratio: [f64; 2],
     /// Index into [`Scenario::materials`].
     pub material: usize,
     /// Byte range of the region's table header.

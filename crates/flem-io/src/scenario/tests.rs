@@ -1346,3 +1346,133 @@ fn output_checkpoint_every() {
     );
     assert!(parse(&negative).is_err());
 }
+
+#[test]
+fn output_corner_stress_is_off_unless_asked() {
+    assert!(!parse(COLUMN).unwrap().output.corner_stress);
+    let text = mutate("[output]", "[output]\ncorner_stress = true");
+    assert!(parse(&text).unwrap().output.corner_stress);
+    let e = err(&mutate("[output]", "[output]\ncorner_stress = \"yes\""));
+    assert_has(&e, &["corner_stress"]);
+}
+
+/// The column's region replaced by `region` (the body of a `[[mesh.region]]`).
+fn with_region(region: &str) -> String {
+    mutate(
+        "kind = \"rectangle\"\norigin = [0.0, 0.0]         # m\nsize = [1.0, 10.0]          # m\ndivisions = [2, 20]",
+        region,
+    )
+}
+
+#[test]
+fn graded_and_curved_regions_parse_and_mesh() {
+    let s = parse(&with_region(
+        "kind = \"rectangle\"\norigin = [0.0, 0.0]\nsize = [1.0, 10.0]\ndivisions = [2, 20]\n\
+         ratio = [1.0, 0.9]",
+    ))
+    .unwrap();
+    assert_eq!(s.mesh.regions[0].ratio, [1.0, 0.9]);
+    assert_eq!(parse(COLUMN).unwrap().mesh.regions[0].ratio, [1.0, 1.0]);
+
+    let ring = with_region(
+        "kind = \"ring-sector\"\ncenter = [0.0, 0.0]\nradii = [1.0, 3.0]\n\
+         angles = [0.0, 90.0]\ndivisions = [4, 6]",
+    )
+    .replace("nodes = \"left\"", "nodes = \"soil.start\"")
+    .replace("nodes = \"right\"", "nodes = \"soil.end\"")
+    .replace("nodes = \"bottom\"", "nodes = \"soil.inner\"");
+    let s = parse(&ring).unwrap();
+    match s.mesh.regions[0].shape {
+        crate::mesh::Shape::RingSector { radii, angles, .. } => {
+            assert_eq!(radii, [1.0, 3.0]);
+            approx::assert_relative_eq!(angles[1], std::f64::consts::FRAC_PI_2);
+        }
+        ref other => panic!("{other:?}"),
+    }
+    let mesh = s.build_mesh().unwrap();
+    assert_eq!(mesh.num_elements(), 24);
+    assert_eq!(mesh.node_sets["soil.outer"].len(), 7);
+
+    let s = parse(&with_region(
+        "kind = \"quad\"\ncorners = [[0.0, 0.0], [1.0, 0.0], [1.0, 10.0], [0.0, 10.0]]\n\
+         arcs = [0.0, 0.0, 2.0, 0.0]\ndivisions = [2, 20]",
+    ))
+    .unwrap();
+    assert!(matches!(
+        s.mesh.regions[0].shape,
+        crate::mesh::Shape::CurvedQuad { .. }
+    ));
+    // All-zero arcs are a plain quad.
+    let s = parse(&with_region(
+        "kind = \"quad\"\ncorners = [[0.0, 0.0], [1.0, 0.0], [1.0, 10.0], [0.0, 10.0]]\n\
+         arcs = [0.0, 0.0, 0.0, 0.0]\ndivisions = [2, 20]",
+    ))
+    .unwrap();
+    assert!(matches!(
+        s.mesh.regions[0].shape,
+        crate::mesh::Shape::Quad { .. }
+    ));
+}
+
+#[test]
+fn bad_grading_and_arcs_are_located_with_the_fix() {
+    let text = with_region(
+        "kind = \"rectangle\"\norigin = [0.0, 0.0]\nsize = [1.0, 10.0]\ndivisions = [2, 20]\n\
+         ratio = [0.0, 1.0]",
+    );
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "ratio = [0.0"));
+    assert_has(
+        &e,
+        &[
+            "column.toml",
+            "ratio",
+            "[[mesh.region]]",
+            "positive",
+            "help:",
+            "uniform",
+        ],
+    );
+
+    let text = with_region(
+        "kind = \"quad\"\ncorners = [[0.0, 0.0], [1.0, 0.0], [1.0, 10.0], [0.0, 10.0]]\n\
+         arcs = [0.0, 0.0, 0.4, 0.0]\ndivisions = [2, 20]",
+    );
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "arcs ="));
+    assert_has(
+        &e,
+        &[
+            "column.toml",
+            "arcs",
+            "side 2",
+            "cannot join",
+            "at least half",
+            "help:",
+        ],
+    );
+
+    let ring = |radii: &str, angles: &str| {
+        with_region(&format!(
+            "kind = \"ring-sector\"\ncenter = [0.0, 0.0]\nradii = {radii}\nangles = {angles}\n\
+             divisions = [4, 6]"
+        ))
+    };
+    let text = ring("[3.0, 1.0]", "[0.0, 90.0]");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "radii ="));
+    assert_has(&e, &["inner < outer", "help:"]);
+    let text = ring("[1.0, 3.0]", "[90.0, 0.0]");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "angles ="));
+    assert_has(&e, &["360 degrees", "help:"]);
+    let e = err(&with_region(
+        "kind = \"ring-sector\"\ncenter = [0.0, 0.0]\nradii = [1.0, 3.0]\ndivisions = [4, 6]",
+    ));
+    assert_has(&e, &["missing key `angles`", "ring-sector"]);
+    let e = err(&with_region(
+        "kind = \"rectangle\"\norigin = [0.0, 0.0]\nsize = [1.0, 10.0]\ndivisions = [2, 20]\n\
+         radii = [1.0, 2.0]",
+    ));
+    assert_has(&e, &["`radii` is not allowed", "ring-sector"]);
+}

@@ -3,14 +3,13 @@
 use std::path::{Path, PathBuf};
 
 use super::{line_column, set_ref, Checker, Names, Result};
-use crate::mesh::{EdgeSelector, ElementSelector, NodeSelector, Shape, GLOBAL_SET_NAMES};
+use crate::mesh::{EdgeSelector, ElementSelector, NodeSelector};
 use crate::scenario::schema::{
-    EdgeSetTable, ElementSetTable, Fixed, MeshTable, NodeSetTable, RegionKind, RegionTable,
-    SplitTable, S,
+    EdgeSetTable, ElementSetTable, Fixed, MeshTable, NodeSetTable, SplitTable, S,
 };
 use crate::scenario::spec::{
-    EdgeSetSpec, ElementSetSpec, MeshFileSpec, MeshSpec, NodeSetSpec, RegionSpec, SetRef, SetSpans,
-    SetSpec, SplitSpec, SurfaceSpec, MAX_SPLITS,
+    EdgeSetSpec, ElementSetSpec, MeshFileSpec, MeshSpec, NodeSetSpec, SetRef, SetSpans, SetSpec,
+    SplitSpec, SurfaceSpec, MAX_SPLITS,
 };
 
 impl Checker<'_> {
@@ -164,117 +163,6 @@ impl Checker<'_> {
             table_span: mesh.span(),
             surfaces,
         }))
-    }
-
-    fn region(&self, table: &S<RegionTable>, materials: &Names) -> Result<RegionSpec> {
-        let r = table.get_ref();
-        let name = r.name.get_ref();
-        if name.contains('.') || GLOBAL_SET_NAMES.contains(&name.as_str()) {
-            return Err(self
-                .src
-                .invalid(
-                    r.name.span(),
-                    format!(
-                        "`{name}` cannot name a region (no `.`, and not one of: {})",
-                        GLOBAL_SET_NAMES.join(", ")
-                    ),
-                )
-                .with_help("these names are used by the automatic sets; pick another"));
-        }
-        let material = self.lookup(&r.material, materials)?;
-        let [nx, ny] = r.divisions.get_ref().0;
-        if nx == 0 || ny == 0 {
-            return Err(self.src.invalid(
-                r.divisions.span(),
-                format!("both must be at least 1, got [{nx}, {ny}]"),
-            ));
-        }
-        let ctx = self.src.at(&r.kind.span()).context;
-        let missing = |key: &str, kind: &str, keys: &str| {
-            self.src.error(
-                r.kind.span(),
-                format!("missing key `{key}` in {ctx}: a {kind} region needs {keys}"),
-            )
-        };
-        let shape = match r.kind.get_ref() {
-            RegionKind::Rectangle => {
-                let why = "it is only for kind = \"quad\"";
-                self.reject(
-                    &r.corners,
-                    "corners",
-                    why,
-                    "use origin and size for a rectangle, or set kind = \"quad\"",
-                )?;
-                let origin = r.origin.as_ref().ok_or_else(|| {
-                    missing(
-                        "origin",
-                        "rectangle",
-                        "origin = [x, y] and size = [width, height]",
-                    )
-                })?;
-                let size = r.size.as_ref().ok_or_else(|| {
-                    missing(
-                        "size",
-                        "rectangle",
-                        "origin = [x, y] and size = [width, height]",
-                    )
-                })?;
-                let origin = self.finite_array(origin)?;
-                let size_v = self.finite_array(size)?;
-                if !(size_v[0] > 0.0 && size_v[1] > 0.0) {
-                    return Err(self.src.invalid(
-                        size.span(),
-                        format!(
-                            "width and height must be positive, got [{}, {}]",
-                            size_v[0], size_v[1]
-                        ),
-                    ));
-                }
-                Shape::Rectangle {
-                    origin,
-                    size: size_v,
-                }
-            }
-            RegionKind::Quad => {
-                let why = "it is only for kind = \"rectangle\"";
-                let help = "give the four corners instead, or set kind = \"rectangle\"";
-                self.reject(&r.origin, "origin", why, help)?;
-                self.reject(&r.size, "size", why, help)?;
-                let corners = r.corners.as_ref().ok_or_else(|| {
-                    missing(
-                        "corners",
-                        "quad",
-                        "corners = [[x0, y0], [x1, y1], [x2, y2], [x3, y3]]",
-                    )
-                })?;
-                let c = corners.get_ref().0.map(|p| p.0);
-                if c.iter().flatten().any(|x| !x.is_finite()) {
-                    return Err(self
-                        .src
-                        .invalid(corners.span(), "all coordinates must be finite"));
-                }
-                let area = Shape::Quad { corners: c }.signed_area();
-                if area <= 0.0 {
-                    let why = if area < 0.0 {
-                        format!("the corners are clockwise (signed area {area})")
-                    } else {
-                        "the corners enclose no area".to_string()
-                    };
-                    return Err(self
-                        .src
-                        .invalid(corners.span(), why)
-                        .with_help("list the four corners counter-clockwise"));
-                }
-                Shape::Quad { corners: c }
-            }
-        };
-        Ok(RegionSpec {
-            name: name.clone(),
-            shape,
-            divisions: [nx, ny],
-            material,
-            span: table.span(),
-        })
     }
 
     fn bbox(&self, b: &S<Fixed<f64, 4>>) -> Result<[f64; 4]> {

@@ -8,6 +8,7 @@ mod contact;
 mod items;
 mod mesh;
 mod monitor;
+mod region;
 mod stage;
 
 use std::collections::HashMap;
