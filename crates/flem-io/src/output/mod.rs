@@ -84,34 +84,31 @@
 //!
 //! # Reading a file that is being written
 //!
-//! The writer holds an exclusive advisory lock (`flock`) on the file for the
-//! whole run; [`H5Writer::create`] refuses to replace a file another writer
-//! holds. [`H5Reader`] takes no lock and reads the frames committed when it
-//! was opened ([`H5Reader::refresh`] picks up newer ones). The reference HDF5
-//! library (h5py, ParaView) takes a shared lock when it opens a file, which
-//! fails while a run is writing it: set `HDF5_USE_FILE_LOCKING=FALSE` in the
-//! environment (h5py: `h5py.File(path, "r", locking=False)`) to look at a
-//! running output. Such a reader sees a consistent file as of some commit;
+//! For the whole run the writer holds a shared advisory lock (`flock`) on the
+//! file, and `hdf5-pure`'s session takes none of its own. The reference HDF5
+//! library (h5py, ParaView) takes a shared lock when it opens a file, so it
+//! opens a running output as it is, without `HDF5_USE_FILE_LOCKING=FALSE`;
+//! another writer needs an exclusive lock and is refused, and
+//! [`H5Writer::create`] refuses to replace a file that another process holds
+//! (a run writing it, or a reader that has it open). [`H5Reader`] takes no lock
+//! and reads the frames committed when it was opened ([`H5Reader::refresh`]
+//! picks up newer ones). Any reader sees a consistent file as of some commit;
 //! the writer later reuses the space its commits free (old copies of the
-//! root, `/frames`, `/time`, `/step` and series), so reopen rather than keep
-//! a reader open across many frames.
+//! root, `/frames`, `/time`, `/step` and series), so reopen rather than keep a
+//! reader open across many frames.
 //!
 //! # Cost per frame
 //!
-//! A frame's data is written once, contiguously: a frame of 4 M element nodes
-//! (252 MB with the standard fields plus three extra ones) takes about 1.6 to
-//! 2.2 s on the development machine, whose disk does ~220 MB/s with `fsync`.
-//!
-//! On top of that, every commit in `hdf5-pure` 0.47 that rebuilds a group
-//! other than the root (here `/frames`, which gains a link per frame) or
-//! relocates a dataset header (the appends to `/time`, `/step` and series)
-//! walks the whole link graph once, parsing every object header in the file
-//! (`count_incoming_hard_links`). The fixed cost per frame therefore grows
-//! with the number of objects already written (about 10 per frame): with
-//! small frames it went from 0.7 ms for the first frames to ~30 ms at frame
-//! 1000 and ~90 ms at frame 2000. Large runs with many thousands of frames
-//! pay this; putting the frame groups directly under the root would avoid the
-//! walk (the root is exempt), at the price of a different layout.
+//! A frame's data is written once, contiguously, so a large frame costs what
+//! the disk takes to write it. On top of that, every commit in `hdf5-pure`
+//! 0.47 that rebuilds a group other than the root (here `/frames`, which
+//! gains a link per frame) or relocates a dataset header (the appends to
+//! `/time`, `/step` and series) walks the whole link graph once
+//! (`count_incoming_hard_links`), so the fixed cost per frame grows with the
+//! objects already written (about 10 per frame) and runs with many thousands
+//! of frames pay for it; putting the frame groups directly under the root
+//! would avoid the walk (the root is exempt), at the price of a different
+//! layout. Measured costs: `benches/README.md`.
 //!
 //! # XDMF
 //!

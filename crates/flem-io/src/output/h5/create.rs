@@ -4,7 +4,7 @@
 use std::io::Write as _;
 use std::path::Path;
 
-use hdf5_pure::{AttrValue, FileAccessProperties, FileBuilder, MaxExtent, SyncPolicy};
+use hdf5_pure::{AttrValue, FileAccessProperties, FileBuilder, FileLocking, MaxExtent, SyncPolicy};
 
 use super::values::field_dataset;
 use super::writer::WriterOptions;
@@ -35,7 +35,9 @@ pub(super) fn check_parent_dir(path: &Path) -> Result<(), String> {
 }
 
 /// Refuses to replace a file another writer holds open: its run would lose
-/// its output. (A live [`H5Writer`](super::H5Writer) holds an exclusive advisory lock.)
+/// its output. (A live [`H5Writer`](super::H5Writer) holds a shared advisory
+/// lock, see [`hold_run_lock`]; so does the reference HDF5 library's reader
+/// while it has the file open.)
 pub(super) fn check_not_being_written(path: &Path) -> Result<(), String> {
     let Ok(file) = std::fs::File::open(path) else {
         return Ok(()); // absent (or unreadable: the rename will tell)
@@ -46,8 +48,9 @@ pub(super) fn check_not_being_written(path: &Path) -> Result<(), String> {
             Ok(())
         }
         Err(std::fs::TryLockError::WouldBlock) => Err(
-            "the file is being written by another process (it is locked); choose another \
-             output path or stop that run"
+            "the file is open in another process (it is locked: a run writing it, or a \
+             reader such as h5py or ParaView); choose another output path, or stop that run \
+             or close that reader"
                 .into(),
         ),
         // No locking on this filesystem: nothing to check.
@@ -55,13 +58,33 @@ pub(super) fn check_not_being_written(path: &Path) -> Result<(), String> {
     }
 }
 
+/// The writer's session takes no OS lock of its own: `hdf5-pure`'s would be an
+/// exclusive `flock` held for the whole run, which makes the reference HDF5
+/// library's readers (h5py, ParaView), which take a shared one, fail to open the
+/// file while it is written. The run's claim on the file is [`hold_run_lock`]'s
+/// shared lock instead. (`HDF5_USE_FILE_LOCKING` in the environment still
+/// overrides this, as in the reference library.)
 pub(super) fn access_properties(options: &WriterOptions) -> FileAccessProperties {
     let sync = if options.sync_each_frame {
         SyncPolicy::Always
     } else {
         SyncPolicy::OnClose
     };
-    FileAccessProperties::new().with_sync_policy(sync)
+    FileAccessProperties::new()
+        .with_sync_policy(sync)
+        .with_locking(FileLocking::Disabled)
+}
+
+/// A handle on `path` holding a shared advisory lock (`flock(LOCK_SH)`) for the
+/// run: readers that lock (h5py, ParaView) take shared locks too and open the
+/// file, while another writer, which needs an exclusive one, is refused (see
+/// [`check_not_being_written`]). `None` where the lock cannot be taken (a
+/// filesystem without locks, or `HDF5_USE_FILE_LOCKING=TRUE` having made the
+/// session lock exclusively itself); the run goes on without it.
+pub(super) fn hold_run_lock(path: &Path) -> Option<std::fs::File> {
+    let file = std::fs::File::open(path).ok()?;
+    file.try_lock_shared().ok()?;
+    Some(file)
 }
 
 /// The initial file: root attributes, `/mesh`, empty `/frames`, `/time` and

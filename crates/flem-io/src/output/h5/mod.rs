@@ -7,9 +7,10 @@
 //! empty `/time` and `/step`) in memory, writes it to `<file>.tmp`, `fsync`s it
 //! and renames it into place, so a half-written file never carries the final
 //! name. It then opens one `hdf5-pure` read-write session
-//! ([`hdf5_pure::File::open_rw`]) and keeps it for the whole run; the session
-//! holds an exclusive advisory lock on the file (see [Reading a file that is
-//! being written](crate::output#reading-a-file-that-is-being-written)).
+//! ([`hdf5_pure::File::open_rw`]) without `hdf5-pure`'s own lock and keeps it
+//! for the whole run, while a second handle holds a shared advisory lock on
+//! the file (see [Reading a file that is being
+//! written](crate::output#reading-a-file-that-is-being-written)).
 //!
 //! The files: `writer.rs` (the session, frames and series), `create.rs` (the
 //! initial file and the checks of the path), `check.rs` (the caller's arrays),

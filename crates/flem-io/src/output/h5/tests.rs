@@ -710,10 +710,7 @@ fn a_file_being_written_is_not_replaced() {
     let f = SampleFrame::new(0, &mesh.reference_position);
     first.write_frame(&f.data(&f.fields())).unwrap();
     let err = H5Writer::create(&path, &header(), &mesh.data(&[])).unwrap_err();
-    assert!(
-        err.to_string().contains("being written by another process"),
-        "{err}"
-    );
+    assert!(err.to_string().contains("open in another process"), "{err}");
     assert_eq!(H5Reader::open(&path).unwrap().frame_count(), 1);
     first.close().unwrap();
     // Once closed, it may be replaced.

@@ -9,7 +9,7 @@ use hdf5_pure::{AttrValue, File, MaxExtent};
 use super::check::{check_fields, check_mesh};
 use super::create::{
     access_properties, build_initial_file, check_not_being_written, check_parent_dir,
-    write_file_atomically,
+    hold_run_lock, write_file_atomically,
 };
 use super::values::{attr_value, extend, field_dataset, put_values};
 use crate::output::guard::FileGuard;
@@ -99,6 +99,9 @@ pub struct H5Writer {
     unusable: Option<String>,
     /// Notices the file being removed or replaced during the run (see `guard`).
     guard: Option<FileGuard>,
+    /// Holds the run's shared lock on the file until the writer is dropped (see
+    /// `create::hold_run_lock`).
+    _run_lock: Option<std::fs::File>,
 }
 
 impl H5Writer {
@@ -172,6 +175,7 @@ impl H5Writer {
             }
         })?;
 
+        let run_lock = hold_run_lock(&path);
         let guard = FileGuard::open(&path).ok();
         let mut groups = BTreeSet::new();
         groups.insert(String::new());
@@ -194,6 +198,7 @@ impl H5Writer {
             xdmf: xdmf_doc.unwrap_or_else(xdmf::XdmfDocument::disabled),
             unusable: None,
             guard,
+            _run_lock: run_lock,
         })
     }
 
