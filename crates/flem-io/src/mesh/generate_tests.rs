@@ -262,8 +262,18 @@ fn bad_blocks_are_refused_with_the_region_and_the_fix() {
     let cases = [
         ("soil", rect, [0.0, 1.0], &["ratio[0]", "positive"][..]),
         ("cap", short, [1.0, 1.0], &["side 0", "at least half"]),
-        ("ring", ring([2.0, 1.0], [0.0, 1.0]), [1.0, 1.0], &["inner < outer"]),
-        ("ring", ring([1.0, 2.0], [0.0, 2.0 * PI]), [1.0, 1.0], &["360"]),
+        (
+            "ring",
+            ring([2.0, 1.0], [0.0, 1.0]),
+            [1.0, 1.0],
+            &["inner < outer"],
+        ),
+        (
+            "ring",
+            ring([1.0, 2.0], [0.0, 2.0 * PI]),
+            [1.0, 1.0],
+            &["360"],
+        ),
     ];
     for (name, shape, ratio, parts) in cases {
         let e = refused(name, shape, ratio);

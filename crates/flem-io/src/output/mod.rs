@@ -42,7 +42,10 @@
 //!       velocity      f64 [n_element_nodes, 2]   m/s
 //!       stress        f64 [n_elements, 4]        Pa: sxx, syy, sxy, szz
 //!       <extra>       any extra field ([`Field`]), e.g. group, separated,
-//!                     plastic_state, plastic_strain, contacts
+//!                     plastic_state, plastic_strain, contacts, and with
+//!                     `[output] corner_stress = true` corner_stress
+//!                     (f64 [n_element_nodes, 4], Pa: each element's
+//!                     stress at its corners)
 //!     000001/ ...
 //!   time   f64 [n_frames]   chunked, unlimited: the time of each frame
 //!   step   u64 [n_frames]   chunked, unlimited: the step of each frame
