@@ -298,7 +298,7 @@ impl H5Reader {
         Ok(out)
     }
 
-    /// A series written with [`H5Writer::append_series`] (or any dataset, by
+    /// A series written with [`H5Writer::append_series`](crate::output::H5Writer::append_series) (or any dataset, by
     /// absolute path), typed.
     pub fn series(&self, path: &str) -> Result<FieldArray, OutputError> {
         let path = if path.starts_with('/') {

@@ -78,7 +78,7 @@ struct SeriesState {
     len: u64,
 }
 
-/// Writes a flem output file frame by frame. See [the module docs](self).
+/// Writes a flem output file frame by frame. See [the module docs](crate::output::h5).
 #[derive(Debug)]
 pub struct H5Writer {
     path: PathBuf,
