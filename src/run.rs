@@ -438,7 +438,7 @@ fn run_observer(
     position: StagePosition,
 ) -> RunObserver {
     RunObserver {
-        frames: FrameWriter::new(writer, scenario.output.every),
+        frames: FrameWriter::new(writer, &scenario.output),
         progress: Progress::new(options.progress),
         monitors,
         error: None,

@@ -123,6 +123,9 @@ pub struct RegionSpec {
     pub shape: Shape,
     /// `[nx, ny]`, both >= 1.
     pub divisions: [u32; 2],
+    /// `[rx, ry]`: each element's size over the previous one's, per direction (1 for
+    /// uniform divisions).
+    pub ratio: [f64; 2],
     /// Index into [`Scenario::materials`].
     pub material: usize,
     /// Byte range of the region's table header.
@@ -433,6 +436,9 @@ pub struct OutputSpec {
     pub every: OutputInterval,
     /// Steps of the run between restart checkpoints (`None`: only on an interruption).
     pub checkpoint_every: Option<u64>,
+    /// Whether frames carry the per-corner stresses (`corner_stress`, see
+    /// [`OutputTable::corner_stress`](super::schema::OutputTable::corner_stress)).
+    pub corner_stress: bool,
 }
 
 /// How often to write frames.
