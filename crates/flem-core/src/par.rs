@@ -1,19 +1,9 @@
 //! Parallelism as an explicit argument (as faer's `Par`), and the fixed chunk sizes that
 //! make every reduction independent of the thread count.
 
-/// How a pass runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Par {
-    /// On the calling thread.
-    Seq,
-    /// On the current rayon pool (`--threads` sets its size). Drive the run from a
-    /// worker of that pool (`ThreadPool::install`, as `flem run` does): called from
-    /// another thread, every pass is handed to the pool and waited for, and the short
-    /// passes between steps (the separation check) lost about a fifth of their time to
-    /// those hand-overs (80k elements, 2 threads).
-    #[default]
-    Rayon,
-}
+/// How a pass runs: defined in the leaf crate `flem-par`, so that flem-contact takes the
+/// same argument.
+pub use flem_par::Par;
 
 /// Elements per work chunk. Fixed (never derived from the thread count), so that per-chunk
 /// partial sums, reduced in chunk order, give the same bits with 1 or N threads.
