@@ -12,9 +12,8 @@
 //!   `set_keep_records(false)`), and as a frame's step makes it, keeping them (their
 //!   records are not made).
 //!
-//! Both on one thread (`Par::Seq`, a contact configuration without `parallel`), then,
-//! where rayon's pool has several threads, both again on all of them (`Par::Rayon`,
-//! `parallel`; the steps without a frame only). Each batch is timed per element; the
+//! Both on one thread (`Par::Seq`), then, where rayon's pool has several threads, both
+//! again on all of them (`Par::Rayon`; the steps without a frame only). Each batch is timed per element; the
 //! two alternate, so that both see the same machine (a shared machine drifts by tens of
 //! percent between runs) and each finds the caches as the other left them, as in a
 //! step. Prints the least and the median batch of each and their ratios. Criterion is
@@ -62,18 +61,18 @@ fn main() {
     let g = contact_grid::grid(158);
     let du = vec![[0.0; 2]; g.x.len()];
     let mut force = vec![[0.0; 2]; g.x.len()];
-    let contact_of = |parallel: bool| {
-        let mut c = ContactSystem::new(contact_grid::config(parallel));
+    let contact_of = || {
+        let mut c = ContactSystem::new(contact_grid::config());
         c.update_topology(&g.elements, &g.material, &g.group, &g.x)
             .unwrap();
         c
     };
-    let (mut contact, mut contact_par) = (contact_of(false), contact_of(true));
+    let (mut contact, mut contact_par) = (contact_of(), contact_of());
     let first = contact
-        .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
+        .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force, Par::Seq)
         .unwrap();
     contact_par
-        .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
+        .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force, Par::Rayon)
         .unwrap();
     let contact_elements = g.elements.len();
 
@@ -88,12 +87,12 @@ fn main() {
         }
         per_element(t, ELEMENT_PASSES * n_elements)
     };
-    let mut contact_stage = |contact: &mut ContactSystem, keep: bool| {
+    let mut contact_stage = |contact: &mut ContactSystem, keep: bool, par: Par| {
         contact.set_keep_records(keep);
         let t = Instant::now();
         for _ in 0..CONTACT_STEPS {
             let stats = contact
-                .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
+                .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force, par)
                 .unwrap();
             assert!(!stats.refreshed, "the grid is at rest: no refresh");
             black_box(stats);
@@ -104,11 +103,11 @@ fn main() {
     let mut all = [(); 2].map(|_| Vec::new());
     for _ in 0..batches {
         one[0].push(element_pass(&mut seq));
-        one[1].push(contact_stage(&mut contact, false));
-        one[2].push(contact_stage(&mut contact, true));
+        one[1].push(contact_stage(&mut contact, false, Par::Seq));
+        one[2].push(contact_stage(&mut contact, true, Par::Seq));
         if threads > 1 {
             all[0].push(element_pass(&mut solver));
-            all[1].push(contact_stage(&mut contact_par, false));
+            all[1].push(contact_stage(&mut contact_par, false, Par::Rayon));
         }
     }
     println!(

@@ -8,7 +8,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use flem_contact::{BroadPhase, ContactSystem, Surface};
+use flem_contact::{BroadPhase, ContactSystem, Par, Surface};
 
 mod common;
 use common::{config, grid};
@@ -26,7 +26,7 @@ fn bench(c: &mut Criterion) {
         group.throughput(Throughput::Elements(n_edges as u64));
         let surface = Surface::build(&g.elements, &g.material, &g.group).unwrap();
         assert_eq!(surface.edges().len(), n_edges);
-        let cfg = config(true);
+        let cfg = config();
         let mut broad = BroadPhase::new(cfg.margin(), cfg.depth_limit(), cfg.vertex_tolerance());
         broad.build(&surface, &g.x);
 
@@ -56,11 +56,12 @@ fn bench(c: &mut Criterion) {
         let du = vec![[0.0; 2]; n];
         let mut force = vec![[0.0; 2]; n];
         for parallel in [false, true] {
-            let mut sys = ContactSystem::new(config(parallel));
+            let par = if parallel { Par::Rayon } else { Par::Seq };
+            let mut sys = ContactSystem::new(config());
             sys.update_topology(&g.elements, &g.material, &g.group, &g.x)
                 .unwrap();
             let st = sys
-                .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
+                .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force, par)
                 .unwrap();
             if parallel {
                 eprintln!(
@@ -84,7 +85,7 @@ fn bench(c: &mut Criterion) {
                     let t0 = Instant::now();
                     for _ in 0..reps {
                         let st = sys
-                            .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
+                            .compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force, par)
                             .unwrap();
                         assert!(!st.refreshed);
                         black_box(st);
@@ -104,7 +105,7 @@ fn bench(c: &mut Criterion) {
                 BenchmarkId::new(format!("compute_no_refresh_{tag}"), n_edges),
                 |b| {
                     b.iter(|| {
-                        sys.compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force)
+                        sys.compute(&g.x, &du, &g.mass, &g.group, 1e-4, &mut force, par)
                             .unwrap()
                     })
                 },
@@ -122,7 +123,7 @@ fn bench(c: &mut Criterion) {
                             s[0] = p[0] + d;
                         }
                         let st = sys
-                            .compute(&shifted, &du, &g.mass, &g.group, 1e-4, &mut force)
+                            .compute(&shifted, &du, &g.mass, &g.group, 1e-4, &mut force, par)
                             .unwrap();
                         assert!(st.refreshed);
                         st

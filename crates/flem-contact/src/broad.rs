@@ -15,6 +15,8 @@ use parry2d_f64::math::Vector;
 use parry2d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
 use rayon::prelude::*;
 
+use flem_par::Par;
+
 use crate::{larger, Surface};
 
 /// Below this many candidate nodes the skin check runs sequentially (rayon's overhead
@@ -137,14 +139,14 @@ impl BroadPhase {
 
     /// Largest squared displacement [m^2] of a candidate node since the boxes were made
     /// (the skin check: refresh when it exceeds `(margin / 2)^2`).
-    pub fn max_drift_sq(&self, surface: &Surface, x: &[[f64; 2]], parallel: bool) -> f64 {
+    pub fn max_drift_sq(&self, surface: &Surface, x: &[[f64; 2]], par: Par) -> f64 {
         let drift = |(r, &n): (&[f64; 2], &u32)| {
             let p = x[n as usize];
             let (dx, dy) = (p[0] - r[0], p[1] - r[1]);
             dx * dx + dy * dy
         };
         let it = self.x_ref.iter().zip(surface.nodes());
-        if parallel && self.x_ref.len() >= PAR_MIN_NODES {
+        if par == Par::Rayon && self.x_ref.len() >= PAR_MIN_NODES {
             // The maximum is exact and order-free, so this equals the sequential result.
             self.x_ref
                 .par_iter()

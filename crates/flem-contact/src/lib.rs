@@ -19,7 +19,11 @@
 //! - narrow phase (`narrow`): local frame (eq. 5), touch test (eq. 6), incremental force
 //!   law (eqs. 7-15) with no tension, Coulomb limit, optional normal dashpot, reflex-vertex
 //!   gap, one of two consecutive edges (vertex rule), one face per element
-//!   and history handover between consecutive edges.
+//!   and history handover between consecutive edges: the law (`narrow::law`, one
+//!   function per equation), the fast kernel built from it (`narrow::kernel`) and a plain
+//!   reference the kernel is tested against.
+//! - schedule (`schedule`): the pair list in chunks, coloured so that chunks of one
+//!   colour write disjoint force entries, and the order they run in.
 //! - [`HistoryEntry`] (`history`): the contact history keyed by (node, element, local edge).
 //! - [`ContactParams`], [`ContactConfig`] (`params`): law parameters per material pair.
 //! - [`ContactSystem`] (`system`): owns all of it; `update_topology` and `compute` are the
@@ -38,11 +42,13 @@ mod error;
 mod history;
 mod narrow;
 mod params;
+mod schedule;
 mod surface;
 mod system;
 
 pub use broad::BroadPhase;
 pub use error::ContactError;
+pub use flem_par::Par;
 pub use history::HistoryEntry;
 pub use narrow::{to_edge_frame, LocalPoint};
 pub use params::{ContactConfig, ContactParams};

@@ -143,9 +143,6 @@ pub struct ContactConfig {
     /// at every refresh. Default 4 (see the benches: a rebuild costs a few refits, and a
     /// refitted tree degrades slowly under the small motions between refreshes).
     pub rebuild_interval: u32,
-    /// Run the narrow phase and the skin check on the rayon pool (default `true`). Results
-    /// are bitwise identical either way.
-    pub parallel: bool,
 }
 
 impl ContactConfig {
@@ -178,7 +175,7 @@ impl ContactConfig {
                 reason: "must be positive and finite",
             });
         }
-        // Each edge's record holds its material in 16 bits (see `narrow::EdgeGeom`). Checked
+        // Each edge's record holds its material in 16 bits (see `narrow::edge_table`). Checked
         // before the table, whose size (the count squared) could not be held anyway.
         let max = u16::MAX as usize + 1;
         if n_materials > max {
@@ -201,7 +198,6 @@ impl ContactConfig {
             n_materials,
             table,
             rebuild_interval: 4,
-            parallel: true,
         })
     }
 

@@ -1,149 +1,27 @@
 //! The contact system: surface, broad phase, pair list with history, and the per-step call.
 
-use std::ops::Range;
 use std::sync::{Mutex, OnceLock};
 
+use flem_par::Par;
 use rayon::prelude::*;
 
 use crate::coincident::coincident_nodes;
 use crate::history::{self, HistoryEntry};
-use crate::narrow::{
-    apply_contact, edge_geometry, edge_statics, record_of_pair, update_node_pairs, ChunkOut,
-    Counts, EdgeGeom, ForceSink, NodeOfRun, Pair, StepInput, Touching, ACTIVE,
-};
+use crate::narrow::edge_table::{edge_geometry, edge_statics, EdgeGeom};
+use crate::narrow::kernel::ForceSink;
+use crate::narrow::{record_of_pair, Pair, StepInput, ACTIVE};
 use crate::params::Law;
+use crate::schedule::{all_pairs, fill_chunks, run_narrow_phase, tally, Chunk, Colouring};
 use crate::{BroadPhase, ContactConfig, ContactError, Edge, Surface};
 
-/// Consecutive chunks coloured together and run in order, on one thread (see
-/// [`ContactSystem::colour_chunks`]): at least this many, and more in a long list, so
-/// that it has about [`COLOUR_BLOCKS`] blocks.
-const MIN_COLOUR_BLOCK: usize = 8;
-/// About this many blocks in a long pair list: enough for the threads to share each
-/// colour evenly (a few tens a colour), few enough that each block's chunks find most
-/// of their edges in the caches (a block's first chunks read edges its neighbours,
-/// which run in another colour, read too).
-const COLOUR_BLOCKS: usize = 128;
-
-/// At most this many colours of chunks (see [`ContactSystem::colour_chunks`]): each is a
-/// pass of its own over the chunks, and a pair list that needs more colours has little
-/// locality to run in parallel with.
-const MAX_COLOURS: usize = 16;
-// The colouring's marks hold one bit a colour.
-const _: () = assert!(MAX_COLOURS <= u16::BITS as usize);
-
-/// At least this many blocks a colour, on average, for the colours to be used (see
-/// [`ContactSystem::colour_chunks`]): fewer leave the threads little to share.
-const MIN_BLOCKS_PER_COLOUR: usize = 4;
-
-/// Below this many candidate pairs the narrow phase runs sequentially.
+/// Below this many candidate pairs the pair list is sorted on one thread.
 const PAR_MIN_PAIRS: usize = 4096;
 
-/// Below this many exposed edges the per-step edge geometry is made sequentially.
+/// Below this many exposed edges the per-step edge table is made on one thread.
 const PAR_MIN_EDGES: usize = 16384;
 
-/// Edges per parallel task of the edge geometry.
+/// Edges per parallel task of the edge table.
 const GEOM_CHUNK: usize = 4096;
-
-/// Target number of pairs in one chunk of the pair list (a chunk ends at the first node
-/// boundary after this many): the unit of parallel work of the narrow phase. The chunking
-/// depends on the pair list only, never on the number of threads.
-const CHUNK_PAIRS: usize = 1024;
-
-/// The narrow phase prefetches the edge records (the step's [`EdgeGeom`] and the surface's
-/// [`Edge`], whose ends the law reads) of the pairs up to this many past the end of the
-/// node it works on, about
-/// two nodes ahead. The pairs are in node order but their edges are scattered over the
-/// surface, and the loads of those records were where the kernel waited most (perf, 1e5
-/// edges, one thread). Measured with the bench's grid, one thread, prefetching on and
-/// off in alternated batches of one process: 4-13% less time per edge at 1e5 edges,
-/// 11-18% at 1e6, and 2-3% more at 1e4, where everything is in cache and only the
-/// prefetches' own instructions count. 8 pairs gained less; prefetching also the
-/// displacement increments of the edges' nodes gained nothing more. (The [`Edge`] record
-/// took the place of a per-step table of the ends' kinematics, see `edge_geometry`:
-/// without its prefetch the stage ran 4% slower on the Intel machine, eight alternated
-/// runs.)
-const PREFETCH_AHEAD: usize = 12;
-
-/// Chunks per thread in one wave of the parallel narrow phase (the scatter of a wave runs
-/// beside the making of the next): enough that the threads share each wave evenly, few
-/// enough that the last wave's scatter, which runs alone, is short. The waves change no
-/// sum (the scatter takes the chunks in order whatever their waves), so the size may
-/// follow the number of threads. Measured on two threads, 1e5 edges, alternated runs (very
-/// noisy): 32 the fastest of 2, 8, 32 and 64 by the least run of each in two sets of
-/// three, and 8-16% faster than one scatter after the whole narrow phase by the same
-/// measure.
-const WAVE_CHUNKS_PER_THREAD: usize = 32;
-
-/// The scatter prefetches the force entries of the edge nodes of the contact this many
-/// ahead.
-const SCATTER_AHEAD: usize = 8;
-
-/// Asks the processor to bring the cache line of `p` into its caches (all levels).
-#[inline(always)]
-#[allow(unsafe_code)]
-fn prefetch<T>(p: *const T) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch is a hint: it never dereferences its address (any address is
-    // allowed, and it cannot fault), and `sse`, which provides it, is part of every
-    // x86_64 target. The `unsafe` is for the measured gain given at `PREFETCH_AHEAD`:
-    // the standard library's prefetch is not stable.
-    unsafe {
-        std::arch::x86_64::_mm_prefetch(p.cast::<i8>(), std::arch::x86_64::_MM_HINT_T0)
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
-}
-
-/// A run of whole nodes of the sorted pair list, with the narrow phase's output for it.
-#[derive(Debug, Clone, Default)]
-struct Chunk {
-    pairs: Vec<Pair>,
-    /// The nodes of `pairs`, in order: each with the end of its pairs (the start is the
-    /// previous node's end). Made with the pair list, so that no step looks for the
-    /// boundaries, and the pairs need not carry their node.
-    nodes: Vec<NodeRun>,
-    /// Scratch of the narrow phase, as long as the chunk's longest run of one node's
-    /// pairs (sized with the pair list: the step allocates nothing).
-    scratch: Vec<[f64; 2]>,
-    out: ChunkOut,
-    /// The colour of its block: blocks of one colour write disjoint force entries (see
-    /// [`ContactSystem::colour_chunks`]).
-    colour: u8,
-}
-
-/// One node of a [`Chunk`]: its pairs end before `end`.
-#[derive(Debug, Clone, Copy)]
-struct NodeRun {
-    node: NodeOfRun,
-    end: u32,
-}
-
-impl Chunk {
-    /// The chunk's pairs, each with its node, in order.
-    fn node_pairs(&self) -> impl Iterator<Item = (u32, &Pair)> + '_ {
-        node_of_each_pair(&self.nodes).zip(&self.pairs)
-    }
-
-    /// As [`node_pairs`](Self::node_pairs), mutable.
-    fn node_pairs_mut(&mut self) -> impl Iterator<Item = (u32, &mut Pair)> + '_ {
-        node_of_each_pair(&self.nodes).zip(&mut self.pairs)
-    }
-}
-
-/// The runs of a chunk whose nodes are `nodes`: each node with the range of its pairs.
-fn runs(nodes: &[NodeRun]) -> impl Iterator<Item = (NodeOfRun, Range<usize>)> + '_ {
-    let mut start = 0;
-    nodes.iter().map(move |r| {
-        let run = start..r.end as usize;
-        start = run.end;
-        (r.node, run)
-    })
-}
-
-/// The node of each pair of a chunk whose nodes are `nodes`, in pair order.
-fn node_of_each_pair(nodes: &[NodeRun]) -> impl Iterator<Item = u32> + '_ {
-    runs(nodes).flat_map(|(n, run)| std::iter::repeat_n(n.node, run.len()))
-}
 
 /// One contact of the current step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -196,20 +74,10 @@ pub struct ContactStats {
 /// history, and scratch buffers; the state it keeps across steps is the history
 /// ([`history`](Self::history) / [`set_history`](Self::set_history) for restarts).
 ///
-/// Per step, [`compute`](Self::compute):
-/// 1. skin check: if a candidate node moved more than `margin / 2` since the last
-///    refresh, refit the trees (rebuild them every `rebuild_interval` refreshes) and
-///    rebuild the candidate pair list by a tree-against-tree traversal, dropping excluded
-///    pairs, sorted by (node, edge), history carried over by key;
-/// 2. narrow phase node by node, each contact's force added into `force` as it is made:
-///    the pair list's chunks in blocks coloured (at the refresh) so that the blocks of
-///    one colour write disjoint force entries, colour by colour, the blocks of a colour
-///    in parallel; so each entry receives its terms in an order fixed by the pair list,
-///    and the sums are the same for any number of threads;
-/// 3. only for a pair list that colours badly (nodes numbered without locality), on
-///    several threads: the narrow phase in waves that keep their contacts, each wave
-///    scattered into `force` sequentially in pair order beside the making of the next
-///    (one thread adds them as it makes them, in that same order).
+/// Per step, [`compute`](Self::compute) runs as named stages: the skin check, the refresh
+/// of the trees and of the candidate pair list where the skin is exceeded (or the
+/// topology or history changed), the step's edge table, the narrow phase (in the order
+/// the `schedule` module gives the pair list's chunks) and the tally of the counters.
 pub struct ContactSystem {
     config: ContactConfig,
     laws: Vec<Law>,
@@ -222,25 +90,14 @@ pub struct ContactSystem {
     chunks: Vec<Chunk>,
     n_chunks: usize,
     n_pairs: usize,
-    /// Colours of the chunks in use (0: the pair list colours badly, and the chunks are
-    /// processed in order; see [`colour_chunks`](Self::colour_chunks)).
-    n_colours: usize,
-    /// Chunks a block of one colour (see [`colour_chunks`](Self::colour_chunks)).
-    colour_block: usize,
-    /// The most blocks between two blocks that write one force entry (see [`sweep`]).
-    colour_lag: usize,
-    /// Scratch of the colouring: the colours of the blocks that write each element
-    /// node's force, one bit each ([`MAX_COLOURS`] bits), and the entries one block
-    /// writes.
-    node_colours: Vec<u16>,
-    colour_scratch: Vec<u32>,
-    edge_stamps: Vec<u32>,
-    first_block: Vec<u32>,
+    /// The colours of the chunks in use, and the colouring's scratch.
+    colouring: Colouring,
     /// Per element node: it coincided with a node of another junction when the surface
     /// was made (see `coincident`).
     doubled: Vec<bool>,
-    /// Per-step edge geometry (one entry per exposed edge).
+    /// The step's edge table (one entry per exposed edge).
     geom: Vec<EdgeGeom>,
+    /// The broad phase's pair keys (`candidate << 32 | edge`), scratch of the refresh.
     raw: Vec<u64>,
     /// History waiting to be merged into the next pair list.
     pending: Vec<HistoryEntry>,
@@ -289,13 +146,7 @@ impl ContactSystem {
             chunks: Vec::new(),
             n_chunks: 0,
             n_pairs: 0,
-            n_colours: 0,
-            colour_block: MIN_COLOUR_BLOCK,
-            colour_lag: 0,
-            node_colours: Vec::new(),
-            colour_scratch: Vec::new(),
-            edge_stamps: Vec::new(),
-            first_block: Vec::new(),
+            colouring: Colouring::default(),
             doubled: Vec::new(),
             geom: Vec::new(),
             raw: Vec::new(),
@@ -387,9 +238,10 @@ impl ContactSystem {
     /// `x`: current positions (end of the step's displacement), `du`: displacement
     /// increments over the step, `mass`: lumped mass per element node (used by the dashpot
     /// only), `group`: junction of each element node (must be the one given to the last
-    /// [`update_topology`](Self::update_topology)), `dt`: the step [s] (dashpot only).
-    /// All slices have one entry per element node. Allocates nothing once the buffers have
-    /// grown to the problem (except when a refresh finds more pairs than ever before).
+    /// [`update_topology`](Self::update_topology)), `dt`: the step [s] (dashpot only),
+    /// `par`: on this thread or the rayon pool (the same bits either way). All slices have
+    /// one entry per element node. Allocates nothing once the buffers have grown to the
+    /// problem (except when a refresh finds more pairs than ever before).
     #[allow(clippy::too_many_arguments)]
     pub fn compute(
         &mut self,
@@ -399,6 +251,7 @@ impl ContactSystem {
         group: &[u32],
         dt: f64,
         force: &mut [[f64; 2]],
+        par: Par,
     ) -> Result<ContactStats, ContactError> {
         if !self.has_topology {
             return Err(ContactError::NoTopology);
@@ -409,30 +262,50 @@ impl ContactSystem {
         check_len("mass", mass.len(), n)?;
         check_len("group", group.len(), n)?;
         check_len("force", force.len(), n)?;
-
         if let Some(v) = self.records.take() {
             *self.spare.get_mut().unwrap_or_else(|e| e.into_inner()) = v;
         }
         self.n_contacts = 0;
+        // A pool of one thread has nothing to share: the one-thread path, the same bits.
+        let par = if rayon::current_num_threads() > 1 {
+            par
+        } else {
+            Par::Seq
+        };
+
+        let refreshed = self.skin_exceeded(x, par) || self.pairs_stale;
+        if refreshed {
+            self.refresh_pairs(group, par);
+        }
+        self.make_edge_table(x, par);
+        self.narrow_phase(x, du, mass, group, dt, force, par);
+        let mut stats = ContactStats {
+            candidate_pairs: self.n_pairs,
+            refreshed,
+            ..ContactStats::default()
+        };
+        tally(&self.chunks[..self.n_chunks], &mut stats);
+        self.n_contacts = stats.contacts;
+        self.records_kept = self.keep_records;
+        Ok(stats)
+    }
+
+    /// The skin check: whether a candidate node moved more than `margin / 2` since the
+    /// trees were last fitted (then it refits or rebuilds them).
+    fn skin_exceeded(&mut self, x: &[[f64; 2]], par: Par) -> bool {
         let half = 0.5 * self.config.margin();
-        // A pool of one thread takes the one-thread path (the same results, bit for bit):
-        // it has nothing to share.
-        let parallel = self.config.parallel && rayon::current_num_threads() > 1;
-        let drifted = self.broad.max_drift_sq(&self.surface, x, parallel) > half * half;
-        let refreshed = drifted || self.pairs_stale;
+        let drifted = self.broad.max_drift_sq(&self.surface, x, par) > half * half;
         if drifted {
             self.update_trees(x);
         }
-        if refreshed {
-            self.refresh_pairs(group);
-        }
+        drifted
+    }
 
-        // The tables' other parts were made with the surface (`group` is the one given
-        // to `update_topology`).
+    /// The step's edge table at `x` (its other parts were made with the surface).
+    fn make_edge_table(&mut self, x: &[[f64; 2]], par: Par) {
         let edges = self.surface.edges();
-        // The narrow phase reads the tables unchecked by pair edge: see `StepInput::geom_of`.
-        assert!(self.geom.len() == edges.len());
-        if parallel && edges.len() >= PAR_MIN_EDGES {
+        assert!(self.geom.len() == edges.len(), "one table entry per edge");
+        if par == Par::Rayon && edges.len() >= PAR_MIN_EDGES {
             self.geom
                 .par_chunks_mut(GEOM_CHUNK)
                 .zip(edges.par_chunks(GEOM_CHUNK))
@@ -440,7 +313,20 @@ impl ContactSystem {
         } else {
             edge_geometry(edges, x, &mut self.geom);
         }
+    }
 
+    /// The narrow phase over the pair list, adding the contact forces into `force`.
+    #[allow(clippy::too_many_arguments)]
+    fn narrow_phase(
+        &mut self,
+        x: &[[f64; 2]],
+        du: &[[f64; 2]],
+        mass: &[f64],
+        group: &[u32],
+        dt: f64,
+        force: &mut [[f64; 2]],
+        par: Par,
+    ) {
         let inp = StepInput {
             x,
             du,
@@ -456,80 +342,16 @@ impl ContactSystem {
             vertex_tolerance: self.config.vertex_tolerance(),
             any_cohesion: self.any_cohesion,
         };
-        let chunks = &mut self.chunks[..self.n_chunks];
-        let many = parallel && self.n_pairs >= PAR_MIN_PAIRS;
-        let sink = ForceSink::new(force);
-        let keep = self.keep_records;
-        let waves = many && self.n_colours == 0;
-        if self.n_colours > 0 {
-            // Colour by colour, each block adding its contacts' forces as it makes them:
-            // the blocks of one colour write disjoint entries (in parallel), so each entry
-            // receives its terms colour by colour, and within a colour from one block in
-            // pair order, whatever the threads (see `colour_chunks`).
-            let block = |blk: &mut [Chunk]| {
-                for ch in blk {
-                    narrow_chunk_keeping::<true>(ch, &inp, sink, keep);
-                }
-            };
-            if many {
-                for colour in 0..self.n_colours as u8 {
-                    let of_colour = |blk: &&mut [Chunk]| blk[0].colour == colour;
-                    chunks
-                        .par_chunks_mut(self.colour_block)
-                        .filter(of_colour)
-                        .for_each(block);
-                }
-            } else {
-                // One thread: in a sweep nearly in block order (see `sweep`), which
-                // gives every entry its terms in the same order as colour by colour.
-                let size = self.colour_block;
-                let n_in_use = chunks.len();
-                let n_blocks = n_in_use.div_ceil(size);
-                for (b, colour) in sweep(n_blocks, self.n_colours, self.colour_lag) {
-                    let blk = &mut chunks[b * size..((b + 1) * size).min(n_in_use)];
-                    if blk[0].colour == colour {
-                        block(blk);
-                    }
-                }
-            }
-        } else if waves {
-            // A pair list that colours badly (nodes numbered without locality): in waves
-            // of consecutive chunks, the scatter of one wave (sequential, in chunk order,
-            // so the sums are the same for any number of threads) running on one thread
-            // while the others make the next wave, instead of after the last.
-            let wave = WAVE_CHUNKS_PER_THREAD * rayon::current_num_threads();
-            let (mut made, mut rest) = (&mut [][..], &mut chunks[..]);
-            while !made.is_empty() || !rest.is_empty() {
-                let w = wave.min(rest.len());
-                let (now, later) = std::mem::take(&mut rest).split_at_mut(w);
-                let last = std::mem::take(&mut made);
-                rayon::join(
-                    || scatter(last, sink),
-                    || {
-                        now.par_iter_mut()
-                            .for_each(|ch| narrow_chunk_keeping::<false>(ch, &inp, sink, keep))
-                    },
-                );
-                (made, rest) = (now, later);
-            }
-        } else {
-            // One thread, the same order as the waves' scatter (chunk by chunk, pair by
-            // pair), each contact's force added as it is made: the same sums bit for bit,
-            // and the contacts are not read a second time.
-            for ch in chunks.iter_mut() {
-                narrow_chunk_keeping::<true>(ch, &inp, sink, keep);
-            }
-        }
-
-        let mut stats = ContactStats {
-            candidate_pairs: self.n_pairs,
-            refreshed,
-            ..ContactStats::default()
-        };
-        tally(chunks, &mut stats);
-        self.n_contacts = stats.contacts;
-        self.records_kept = keep;
-        Ok(stats)
+        let sink = ForceSink::new(force, self.surface.n_element_nodes());
+        run_narrow_phase(
+            &mut self.chunks[..self.n_chunks],
+            &self.colouring,
+            self.n_pairs,
+            &inp,
+            sink,
+            self.keep_records,
+            par,
+        );
     }
 
     /// All candidate pairs with their nodes, in (node, edge) order.
@@ -548,8 +370,9 @@ impl ContactSystem {
         }
     }
 
-    /// New candidate pair list from the trees, with the history carried over.
-    fn refresh_pairs(&mut self, group: &[u32]) {
+    /// The refresh: a new candidate pair list from the trees, with the history carried
+    /// over, cut into chunks and coloured.
+    fn refresh_pairs(&mut self, group: &[u32], par: Par) {
         if !self.pending_set {
             self.pending.clear();
             history::extract(
@@ -573,46 +396,13 @@ impl ContactSystem {
                 && group[p] != group[edge.j as usize]
         });
         // Keys are unique, so an unstable sort gives one order whatever the threads.
-        if self.config.parallel && self.raw.len() >= PAR_MIN_PAIRS {
+        if par == Par::Rayon && self.raw.len() >= PAR_MIN_PAIRS {
             self.raw.par_sort_unstable();
         } else {
             self.raw.sort_unstable();
         }
         self.raw.dedup();
-        let mut nc = 0;
-        let mut prev = u32::MAX;
-        for &key in &self.raw {
-            let (c, e) = ((key >> 32) as u32, key as u32);
-            let node = s.nodes()[c as usize];
-            if nc == 0 || (node != prev && self.chunks[nc - 1].pairs.len() >= CHUNK_PAIRS) {
-                if nc == self.chunks.len() {
-                    self.chunks.push(Chunk::default());
-                }
-                self.chunks[nc].pairs.clear();
-                self.chunks[nc].nodes.clear();
-                nc += 1;
-            }
-            let ch = &mut self.chunks[nc - 1];
-            if node != prev || ch.nodes.is_empty() {
-                ch.nodes.push(NodeRun {
-                    node: NodeOfRun { node, cand: c },
-                    end: 0,
-                });
-            }
-            ch.pairs.push(Pair {
-                edge: e,
-                ..Pair::default()
-            });
-            let end = ch.pairs.len() as u32;
-            if let Some(r) = ch.nodes.last_mut() {
-                r.end = end;
-            }
-            prev = node;
-        }
-        for ch in &mut self.chunks[..nc] {
-            let longest = runs(&ch.nodes).map(|(_, run)| run.len()).max();
-            ch.scratch.resize(longest.unwrap_or(0), [0.0; 2]);
-        }
+        let nc = fill_chunks(&self.raw, s, &mut self.chunks);
         self.n_chunks = nc;
         self.n_pairs = self.raw.len();
         history::merge(
@@ -623,101 +413,8 @@ impl ContactSystem {
         self.pending.clear();
         self.pending_set = false;
         self.pairs_stale = false;
-        self.colour_chunks();
-    }
-
-    /// Colours the blocks of consecutive chunks of the new pair list (of
-    /// [`MIN_COLOUR_BLOCK`] chunks or more, about [`COLOUR_BLOCKS`] blocks) so that no two
-    /// blocks of one colour add into one force entry: a block adds into the forces of its
-    /// nodes and of the ends of its pairs' edges (a superset of what its contacts touch
-    /// at any step until the next refresh). Greedily, in order, each block takes the
-    /// least colour that no earlier block writing one of those entries has.
-    ///
-    /// Why: the blocks of one colour can then add their forces as they make them, in
-    /// parallel, and each entry receives its terms in an order fixed by the pair list
-    /// (colour by colour; within a colour from one block only, in pair order), so the
-    /// sums are the same for any number of threads, without storing each contact for a
-    /// sequential scatter. Nodes numbered with some locality (structured meshes, most
-    /// mesh generators) give a few colours (two in the bench's fully separated grid).
-    /// Blocks rather than chunks: a block's chunks run in order, each finding in the
-    /// caches the edges its predecessor read (chunk by chunk, six colours, one thread ran
-    /// 4-5% slower than in the natural order; in blocks of eight, within 1-3%).
-    ///
-    /// A pair list that needs more than [`MAX_COLOURS`] colours, or has fewer than
-    /// [`MIN_BLOCKS_PER_COLOUR`] blocks a colour (nodes numbered without locality, or a
-    /// small list), is left uncoloured (`n_colours == 0`): its chunks are processed in
-    /// order, on several threads in waves with a sequential scatter. The choice depends
-    /// on the pair list only, never on the threads.
-    ///
-    /// Cost: one sequential pass over the pairs, about 2.3 ms at 1e5 exposed edges (the
-    /// bench's grid), 3% of a step with a refresh there.
-    fn colour_chunks(&mut self) {
-        let n = self.surface.n_element_nodes();
-        self.node_colours.clear();
-        self.node_colours.resize(n, 0);
-        let (marks, edges) = (&mut self.node_colours, self.surface.edges());
-        // The entries a block writes, gathered once into a list (the marks are read and
-        // then set from it), each edge's ends once a block (an edge is in about six
-        // pairs, nearly all of one block): `stamps` holds the last block (+ 1) that
-        // listed each edge.
-        let (written, stamps) = (&mut self.colour_scratch, &mut self.edge_stamps);
-        stamps.clear();
-        stamps.resize(edges.len(), 0);
-        // The first block that writes each entry (where its mark is set), and the most
-        // blocks between two that write one entry (the one-thread sweep's lag).
-        let first = &mut self.first_block;
-        first.clear();
-        first.resize(n, 0);
-        let mut lag = 0;
-        let mut n_colours = 0;
-        let block = (self.n_chunks / COLOUR_BLOCKS).max(MIN_COLOUR_BLOCK);
-        self.colour_block = block;
-        for (stamp, blk) in (1..).zip(self.chunks[..self.n_chunks].chunks_mut(block)) {
-            written.clear();
-            for ch in blk.iter() {
-                for (node, run) in runs(&ch.nodes) {
-                    written.push(node.node);
-                    for pr in &ch.pairs[run] {
-                        let e = pr.edge as usize;
-                        if stamps[e] != stamp {
-                            stamps[e] = stamp;
-                            written.extend([edges[e].i, edges[e].j]);
-                        }
-                    }
-                }
-            }
-            // The colours of the earlier blocks that write an entry this one writes.
-            let taken = written.iter().fold(0, |t, &a| t | marks[a as usize]);
-            let colour = (!taken).trailing_zeros() as usize;
-            if colour >= MAX_COLOURS {
-                self.n_colours = 0;
-                return;
-            }
-            n_colours = n_colours.max(colour + 1);
-            let bit = 1 << colour;
-            let this = stamp as usize - 1;
-            for &a in written.iter() {
-                let a = a as usize;
-                if marks[a] == 0 {
-                    first[a] = this as u32;
-                } else {
-                    lag = lag.max(this - first[a] as usize);
-                }
-                marks[a] |= bit;
-            }
-            for ch in blk.iter_mut() {
-                ch.colour = colour as u8;
-            }
-        }
-        // Too few blocks a colour to share among threads (a small list, or nodes
-        // numbered without locality): the waves instead.
-        let n_blocks = self.n_chunks.div_ceil(block);
-        self.colour_lag = lag;
-        self.n_colours = if n_colours * MIN_BLOCKS_PER_COLOUR <= n_blocks {
-            n_colours
-        } else {
-            0
-        };
+        let n = s.n_element_nodes();
+        self.colouring.colour(&mut self.chunks[..nc], edges, n);
     }
 
     /// Whether the next [`compute`](Self::compute) calls keep their contacts, so that
@@ -777,7 +474,7 @@ impl ContactSystem {
     /// the colours one after another (0: the list colours badly and runs in waves with a
     /// sequential scatter; see `colour_chunks` in the source).
     pub fn chunk_colours(&self) -> usize {
-        self.n_colours
+        self.colouring.n_colours
     }
 
     /// Number of contacts of the last step.
@@ -852,156 +549,6 @@ impl ContactSystem {
     }
 }
 
-/// [`narrow_chunk`] with `KEEP` chosen at run time (`keep`: the step keeps a note of each
-/// contact for its records): the one place the three paths of `compute` pick the build.
-#[inline(always)]
-fn narrow_chunk_keeping<const APPLY: bool>(
-    ch: &mut Chunk,
-    inp: &StepInput,
-    force: ForceSink,
-    keep: bool,
-) {
-    if keep {
-        narrow_chunk::<APPLY, true>(ch, inp, force);
-    } else {
-        narrow_chunk::<APPLY, false>(ch, inp, force);
-    }
-}
-
-/// The narrow phase of one chunk, node by node, into its output: [`narrow_chunk_avx2`]
-/// where the processor has AVX2, else the build for the target's baseline.
-fn narrow_chunk<const APPLY: bool, const KEEP: bool>(
-    ch: &mut Chunk,
-    inp: &StepInput,
-    force: ForceSink,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: `narrow_chunk_avx2` needs nothing but a processor with AVX2 and the bit
-        // instructions it is built with, which `has_avx2` has just detected. The `unsafe`
-        // is for the measured gain given at `narrow_chunk_avx2`.
-        #[allow(unsafe_code)]
-        unsafe {
-            narrow_chunk_avx2::<APPLY, KEEP>(ch, inp, force)
-        };
-        return;
-    }
-    narrow_chunk_body::<APPLY, KEEP>(ch, inp, force);
-}
-
-/// Whether this processor has AVX2 and the bit instructions (BMI1, BMI2, LZCNT, POPCNT)
-/// that every processor with AVX2 has had since (the detection is made once and cached
-/// by the standard library). Tests can turn it off for their thread, to compare the two
-/// builds.
-#[cfg(target_arch = "x86_64")]
-#[inline]
-fn has_avx2() -> bool {
-    #[cfg(test)]
-    if crate::narrow::test_hooks::BASELINE_BUILD.get() {
-        return false;
-    }
-    std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("bmi1")
-        && std::arch::is_x86_feature_detected!("bmi2")
-        && std::arch::is_x86_feature_detected!("lzcnt")
-        && std::arch::is_x86_feature_detected!("popcnt")
-}
-
-/// [`narrow_chunk_body`] compiled for processors with AVX2 (nearly every x86_64
-/// processor since 2013-2015; the build's target, x86_64's baseline, has SSE2 only).
-///
-/// Why: the kernel is scalar double-precision arithmetic, and in the baseline's
-/// two-operand SSE2 code about a tenth of its instructions are register copies; with the
-/// three-operand AVX encoding they go. Measured with the bench's grid at 1e5 edges, one
-/// thread, the two builds alternated in batches of one process (five processes): 11%
-/// fewer instructions in the narrow phase (cachegrind), 4-8% less time per edge by the
-/// least batch, 1-19% by the median.
-///
-/// With it, the bit instructions of the same processors: the conflict choice and the law
-/// walk bit sets (`trailing_zeros`, `x & (x - 1)`), one instruction each with BMI1
-/// (`tzcnt`, `blsr`) instead of two or three: 2.3% fewer instructions in the narrow
-/// phase (cachegrind, the same grid).
-///
-/// The same arithmetic: AVX2 without FMA changes how the instructions are encoded, never
-/// a rounding (Rust does not contract `a * b + c` into a fused multiply-add), so the
-/// forces are the same bit for bit with either build (tested), on any x86_64 processor.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
-fn narrow_chunk_avx2<const APPLY: bool, const KEEP: bool>(
-    ch: &mut Chunk,
-    inp: &StepInput,
-    force: ForceSink,
-) {
-    narrow_chunk_body::<APPLY, KEEP>(ch, inp, force);
-}
-
-/// The narrow phase of one chunk (inlined into each build of it).
-#[inline(always)]
-fn narrow_chunk_body<const APPLY: bool, const KEEP: bool>(
-    ch: &mut Chunk,
-    inp: &StepInput,
-    force: ForceSink,
-) {
-    ch.out.clear();
-    // The chunk's counters, stored into its output at the end (see `Counts`).
-    let mut counts = Counts::default();
-    let (geom, edges) = (inp.geom, inp.surface.edges());
-    let pairs = &mut ch.pairs[..];
-    let n = pairs.len();
-    // Pairs before this one have their edge records prefetched (see `PREFETCH_AHEAD`); it
-    // only moves forward, as `end` does.
-    let mut ahead = 0;
-    // The touching pairs of a node, for its conflict choice (see `update_node_pairs`).
-    let mut table = Touching::new();
-    for (node, run) in runs(&ch.nodes) {
-        let to = (run.end + PREFETCH_AHEAD).min(n);
-        for pr in &pairs[ahead..to] {
-            prefetch(geom.as_ptr().wrapping_add(pr.edge as usize));
-            prefetch(edges.as_ptr().wrapping_add(pr.edge as usize));
-        }
-        ahead = to;
-        let ab = &mut ch.scratch[..run.len()];
-        update_node_pairs::<APPLY, KEEP>(
-            &mut pairs[run],
-            ab,
-            &mut table,
-            node,
-            inp,
-            &mut ch.out,
-            &mut counts,
-            force,
-        );
-    }
-    ch.out.counts = counts;
-}
-
-/// The order in which one thread runs the blocks `0..n_blocks` of `n_colours` colours:
-/// at each time `t` (from 0), for each colour `c` in turn, block `t - c * lag`, if it has
-/// that colour (the caller checks: the sweep yields `(block, colour)`).
-///
-/// Why: any order in which, of two blocks that write one entry, the one of lower colour
-/// runs first gives each entry its terms in the order the colours do one after another
-/// (each entry is written by at most one block a colour), so the sums are those of
-/// several threads. Two such blocks are at most `lag` blocks apart, so block `b` of
-/// colour `c` runs at `t = b + c * lag` no earlier than any block of lower colour it
-/// shares an entry with (and after it at the same `t`). The sweep stays near block
-/// order (two colours, `lag` 1: blocks 0, 2, 1, 4, 3, ...), each block finding its
-/// neighbours' edges in the caches; colour by colour, one thread ran 1-3% slower.
-fn sweep(n_blocks: usize, n_colours: usize, lag: usize) -> impl Iterator<Item = (usize, u8)> {
-    let times = n_blocks + n_colours.saturating_sub(1) * lag;
-    (0..times)
-        .flat_map(move |t| (0..n_colours).map(move |c| (t, c)))
-        .filter_map(move |(t, c)| {
-            let b = t.checked_sub(c * lag)?;
-            (b < n_blocks).then_some((b, c as u8))
-        })
-}
-
-/// The pairs of `chunks` with their nodes, in order.
-fn all_pairs(chunks: &[Chunk]) -> impl Iterator<Item = (u32, &Pair)> + '_ {
-    chunks.iter().flat_map(Chunk::node_pairs)
-}
-
 fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), ContactError> {
     if len == expected {
         Ok(())
@@ -1014,142 +561,30 @@ fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), Cont
     }
 }
 
-/// Eqs. (10)-(15): each contact's force into `force`, sequentially in pair order (so the
-/// sums are the same for any number of threads, and the same as the one-thread narrow
-/// phase's, which adds them as it goes).
-fn scatter(chunks: &[Chunk], force: ForceSink) {
-    for ch in chunks {
-        let contacts = &ch.out.contacts;
-        for (k, ct) in contacts.iter().enumerate() {
-            // The edge's nodes are scattered over the arrays: their force entries are
-            // fetched a few contacts ahead (see `SCATTER_AHEAD`).
-            if let Some(ahead) = contacts.get(k + SCATTER_AHEAD) {
-                prefetch(force.as_ptr().wrapping_add(ahead.ends[0] as usize));
-            }
-            apply_contact(force, ct);
-        }
-    }
-}
-
-/// The step's counters from the chunks' outputs (sums and a maximum: independent of the
-/// order).
-fn tally(chunks: &[Chunk], stats: &mut ContactStats) {
-    for ch in chunks {
-        let o = &ch.out.counts;
-        stats.broken += o.broken;
-        stats.handovers += o.handovers;
-        stats.sliding += o.sliding;
-        stats.max_penetration = stats.max_penetration.max(o.max_penetration);
-        stats.contacts += o.n_contacts;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::narrow::test_hooks::{BASELINE_BUILD, EAGER, REJECTED};
+    use crate::narrow::reference::Reference;
+    use crate::schedule::tests::check_colouring;
     use crate::ContactParams;
 
-    /// The one-thread sweep runs every block once, and of two blocks at most `lag`
-    /// apart the one of lower colour first (as colour by colour does), for colourings
-    /// of every kind; two alternating colours with `lag` 1 stay near block order.
-    #[test]
-    fn the_sweep_runs_each_block_once_lower_colours_first_within_the_lag() {
-        let mut seed = 7u64;
-        let mut rnd = |m: usize| {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 33) as usize % m
-        };
-        for _ in 0..200 {
-            let (n_blocks, n_colours, lag) = (1 + rnd(40), 1 + rnd(5), rnd(6));
-            let colour: Vec<u8> = (0..n_blocks).map(|_| rnd(n_colours) as u8).collect();
-            let order: Vec<usize> = sweep(n_blocks, n_colours, lag)
-                .filter(|&(b, c)| colour[b] == c)
-                .map(|(b, _)| b)
-                .collect();
-            let mut seen = order.clone();
-            seen.sort_unstable();
-            assert_eq!(
-                seen,
-                (0..n_blocks).collect::<Vec<_>>(),
-                "{colour:?} lag {lag}"
-            );
-            let at: Vec<usize> = {
-                let mut at = vec![0; n_blocks];
-                order.iter().enumerate().for_each(|(k, &b)| at[b] = k);
-                at
-            };
-            for a in 0..n_blocks {
-                for b in a.saturating_sub(lag)..(a + lag + 1).min(n_blocks) {
-                    if colour[a] < colour[b] {
-                        assert!(at[a] < at[b], "{colour:?} lag {lag}: {a} before {b}");
-                    }
-                }
-            }
-        }
-        let alternating: Vec<usize> = sweep(6, 2, 1)
-            .filter(|&(b, c)| b % 2 == c as usize)
-            .map(|(b, _)| b)
-            .collect();
-        assert_eq!(alternating, [0, 2, 1, 4, 3, 5]);
-    }
-
     /// The colouring's claim, checked directly on a pair list that colours (the 64 x 64
-    /// grid): no two blocks of one colour write one force entry (a block writes the
-    /// forces of its nodes and of its pairs' edge ends), and two blocks that share an
-    /// entry are at most the sweep's lag apart. The bitwise thread-count tests would
-    /// catch a race only by chance.
+    /// grid). The bitwise thread-count tests would catch a race only by chance.
     #[test]
     fn no_two_blocks_of_one_colour_write_one_force_entry() {
         let (elements, material, group, x) = shaken_grid(64);
         let params = plain_params();
-        let mut cfg = ContactConfig::new(0.02, 0.1, 2, vec![params; 4]).unwrap();
-        cfg.parallel = true;
+        let cfg = ContactConfig::new(0.02, 0.1, 2, vec![params; 4]).unwrap();
         let mut sys = ContactSystem::new(cfg);
         sys.update_topology(&elements, &material, &group, &x)
             .unwrap();
         let n = x.len();
         let (du, mass, mut force) = (vec![[0.0; 2]; n], vec![1.0; n], vec![[0.0; 2]; n]);
-        sys.compute(&x, &du, &mass, &group, 1e-4, &mut force)
+        sys.compute(&x, &du, &mass, &group, 1e-4, &mut force, Par::Rayon)
             .unwrap();
-        assert!(sys.n_colours >= 2, "colours: {}", sys.n_colours);
-        let edges = sys.surface.edges();
-        let blocks: Vec<&[Chunk]> = sys.chunks[..sys.n_chunks]
-            .chunks(sys.colour_block)
-            .collect();
-        assert!(blocks.len() >= sys.n_colours * MIN_BLOCKS_PER_COLOUR);
-        // Per entry, the blocks that write it, each once, in block order.
-        let mut writers: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for (b, blk) in blocks.iter().enumerate() {
-            assert!(blk.iter().all(|ch| ch.colour == blk[0].colour), "block {b}");
-            for ch in blk.iter() {
-                for (node, run) in runs(&ch.nodes) {
-                    let edge = |pr: &Pair| &edges[pr.edge as usize];
-                    let ends = ch.pairs[run].iter().flat_map(|pr| [edge(pr).i, edge(pr).j]);
-                    for a in std::iter::once(node.node).chain(ends) {
-                        let w = &mut writers[a as usize];
-                        if w.last() != Some(&b) {
-                            w.push(b);
-                        }
-                    }
-                }
-            }
-        }
-        let colour = |b: usize| blocks[b][0].colour;
-        let mut shared = 0;
-        for (a, w) in writers.iter().enumerate() {
-            for (k, &b1) in w.iter().enumerate() {
-                for &b2 in &w[k + 1..] {
-                    shared += 1;
-                    assert_ne!(colour(b1), colour(b2), "entry {a}: blocks {b1}, {b2}");
-                    assert!(b2 - b1 <= sys.colour_lag, "entry {a}: blocks {b1}, {b2}");
-                }
-            }
-        }
-        // The check has something to check: blocks do share entries.
-        assert!(shared > 0);
+        assert!(sys.chunk_colours() >= 2, "colours: {}", sys.chunk_colours());
+        let chunks = &sys.chunks[..sys.n_chunks];
+        check_colouring(chunks, &sys.colouring, sys.surface.edges(), n);
     }
 
     /// A contact law without cohesion or damping, for the tests that look at the pair
@@ -1193,9 +628,31 @@ mod tests {
         (elements, material, group, x)
     }
 
-    /// Runs the grid sheared and shaken for `steps` steps; returns every step's forces.
-    fn run(eager: bool, side: usize, steps: usize) -> Vec<Vec<[f64; 2]>> {
-        run_keeping(eager, side, steps, |_| true).forces
+    /// The shaken grid's motion at step `s`: sheared, with a wobble per element.
+    fn shake(x: &mut [[f64; 2]], du: &mut [[f64; 2]], side: usize, s: usize, amplitude: f64) {
+        let t = s as f64 * 1e-3;
+        for k in 0..x.len() {
+            let (px, py) = (x[k][0], x[k][1]);
+            let e = (k / 4) as f64;
+            du[k] = [
+                2e-5 * (py - 0.5 * side as f64) * (1.0 + (t + 0.1 * e).sin())
+                    + amplitude * (3.0 * t + e).cos(),
+                -1e-5 * py / side as f64 + amplitude * (2.0 * t + 0.7 * e + px).sin(),
+            ];
+            x[k] = [px + du[k][0], py + du[k][1]];
+        }
+    }
+
+    /// The shaken grid's two materials: cohesion and damping on the diagonal of the table.
+    fn shaken_params() -> Vec<ContactParams> {
+        let p = |cohesion: f64, zeta: f64| ContactParams {
+            normal_stiffness: 1.614e6,
+            shear_stiffness: 4.03e5,
+            friction: 30f64.to_radians(),
+            cohesion,
+            damping_ratio: zeta,
+        };
+        vec![p(9806.65, 0.1), p(0.0, 0.0), p(0.0, 0.0), p(100.0, 0.3)]
     }
 
     /// What [`run_keeping`] saw: per step the forces, the counters and the number of
@@ -1207,19 +664,11 @@ mod tests {
         history: Vec<HistoryEntry>,
     }
 
-    /// [`run`], keeping the contact records at the steps `keep` says.
-    fn run_keeping(eager: bool, side: usize, steps: usize, keep: impl Fn(usize) -> bool) -> Seen {
+    /// Runs the grid sheared and shaken for `steps` steps on one thread, keeping the
+    /// contact records at the steps `keep` says.
+    fn run_keeping(side: usize, steps: usize, keep: impl Fn(usize) -> bool) -> Seen {
         let (elements, material, group, mut x) = shaken_grid(side);
-        let p = |cohesion: f64, zeta: f64| ContactParams {
-            normal_stiffness: 1.614e6,
-            shear_stiffness: 4.03e5,
-            friction: 30f64.to_radians(),
-            cohesion,
-            damping_ratio: zeta,
-        };
-        let params = vec![p(9806.65, 0.1), p(0.0, 0.0), p(0.0, 0.0), p(100.0, 0.3)];
-        let mut cfg = ContactConfig::new(0.02, 0.1, 2, params).unwrap();
-        cfg.parallel = false;
+        let cfg = ContactConfig::new(0.02, 0.1, 2, shaken_params()).unwrap();
         let mut sys = ContactSystem::new(cfg);
         sys.update_topology(&elements, &material, &group, &x)
             .unwrap();
@@ -1232,30 +681,18 @@ mod tests {
             records: Vec::with_capacity(steps),
             history: Vec::new(),
         };
-        EAGER.set(eager);
         for s in 0..steps {
-            let t = s as f64 * 1e-3;
-            for k in 0..n {
-                let (px, py) = (x[k][0], x[k][1]);
-                let e = (k / 4) as f64;
-                du[k] = [
-                    2e-5 * (py - 0.5 * side as f64) * (1.0 + (t + 0.1 * e).sin())
-                        + 3e-5 * (3.0 * t + e).cos(),
-                    -1e-5 * py / side as f64 + 3e-5 * (2.0 * t + 0.7 * e + px).sin(),
-                ];
-                x[k] = [px + du[k][0], py + du[k][1]];
-            }
+            shake(&mut x, &mut du, side, s, 3e-5);
             let mut force = vec![[0.0; 2]; n];
             sys.set_keep_records(keep(s));
             let stats = sys
-                .compute(&x, &du, &mass, &group, 1e-4, &mut force)
+                .compute(&x, &du, &mass, &group, 1e-4, &mut force, Par::Seq)
                 .unwrap();
             seen.forces.push(force);
             seen.stats.push(stats);
             seen.records
                 .push(sys.try_contacts().map(<[ContactRecord]>::len));
         }
-        EAGER.set(false);
         seen.history = sys.history();
         seen
     }
@@ -1263,8 +700,8 @@ mod tests {
     #[test]
     fn steps_that_keep_no_contact_records_give_the_same_forces_counters_and_history() {
         let (side, steps) = (12, 600);
-        let kept = run_keeping(false, side, steps, |_| true);
-        let some = run_keeping(false, side, steps, |s| s % 3 == 0);
+        let kept = run_keeping(side, steps, |_| true);
+        let some = run_keeping(side, steps, |s| s % 3 == 0);
         for s in 0..steps {
             for (k, (fa, fb)) in kept.forces[s].iter().zip(&some.forces[s]).enumerate() {
                 assert!(
@@ -1290,8 +727,7 @@ mod tests {
     fn contacts_of_a_step_that_kept_none_are_refused_with_the_fix() {
         let (elements, _, group, x) = shaken_grid(4);
         let params = plain_params();
-        let mut cfg = ContactConfig::new(0.02, 0.1, 1, vec![params]).unwrap();
-        cfg.parallel = false;
+        let cfg = ContactConfig::new(0.02, 0.1, 1, vec![params]).unwrap();
         let mut sys = ContactSystem::new(cfg);
         sys.update_topology(&elements, &vec![0; elements.len()], &group, &x)
             .unwrap();
@@ -1299,52 +735,159 @@ mod tests {
         let (du, mass, mut force) = (vec![[0.0; 2]; n], vec![1.0; n], vec![[0.0; 2]; n]);
         sys.set_keep_records(false);
         let st = sys
-            .compute(&x, &du, &mass, &group, 1e-4, &mut force)
+            .compute(&x, &du, &mass, &group, 1e-4, &mut force, Par::Seq)
             .unwrap();
         assert!(st.contacts > 0 && sys.try_contacts().is_none());
         let _ = sys.contacts();
     }
 
-    #[test]
-    fn the_avx2_build_of_the_narrow_phase_gives_the_same_forces_bit_for_bit() {
-        #[cfg(target_arch = "x86_64")]
-        if !std::arch::is_x86_feature_detected!("avx2") {
-            eprintln!("this processor has no AVX2: both runs use the baseline build");
-        }
-        let (side, steps) = (12, 800);
-        let dispatched = run(false, side, steps);
-        BASELINE_BUILD.set(true);
-        let baseline = run(false, side, steps);
-        BASELINE_BUILD.set(false);
-        for (s, (a, b)) in dispatched.iter().zip(&baseline).enumerate() {
-            for (k, (fa, fb)) in a.iter().zip(b).enumerate() {
-                assert!(
-                    fa[0].to_bits() == fb[0].to_bits() && fa[1].to_bits() == fb[1].to_bits(),
-                    "step {s}, node {k}: AVX2 build {fa:?}, baseline build {fb:?}"
-                );
+    /// The bits of a record's values, for a comparison that tells -0 from 0.
+    fn record_bits(r: &ContactRecord) -> (u32, u32, [u64; 7], bool) {
+        let v = [
+            r.point[0],
+            r.point[1],
+            r.normal[0],
+            r.normal[1],
+            r.penetration,
+            r.normal_force,
+            r.shear_force,
+        ];
+        (r.node, r.edge, v.map(f64::to_bits), r.sliding)
+    }
+
+    /// Totals over a run of [`kernel_against_reference`].
+    #[derive(Debug, Default)]
+    struct Totals {
+        contacts: usize,
+        sliding: usize,
+        broken: usize,
+        handovers: usize,
+        refreshes: usize,
+        /// Steps whose pair list was coloured.
+        coloured: usize,
+    }
+
+    /// Runs the shaken grid (`side`, `steps`, wobble `amplitude`) through the system
+    /// (`par`) and the reference narrow phase on the same candidate pairs, and compares
+    /// at every step: each contact's record and the counters bit for bit, the history
+    /// bit for bit, and the summed forces bit for bit where the list is uncoloured (the
+    /// kernel then sums in pair order, as the reference does) or else to the round-off
+    /// of a sum of the same terms taken in another order (colour by colour): per entry
+    /// and component `n eps sum |t|` for its `n` terms `t`.
+    fn kernel_against_reference(side: usize, steps: usize, amplitude: f64, par: Par) -> Totals {
+        let (elements, material, group, mut x) = shaken_grid(side);
+        let cfg = ContactConfig::new(0.02, 0.1, 2, shaken_params()).unwrap();
+        let mut sys = ContactSystem::new(cfg);
+        sys.update_topology(&elements, &material, &group, &x)
+            .unwrap();
+        let n = x.len();
+        let mass: Vec<f64> = (0..n).map(|k| 0.2 + 0.01 * (k % 7) as f64).collect();
+        let mut du = vec![[0.0; 2]; n];
+        let mut reference = Reference::default();
+        let mut totals = Totals::default();
+        let mut geom = vec![EdgeGeom::default(); sys.surface.edges().len()];
+        let edges = sys.surface.edges().to_vec();
+        edge_statics(
+            &edges,
+            sys.surface.edge_materials(),
+            &group,
+            &sys.doubled,
+            &mut geom,
+        );
+        for s in 0..steps {
+            shake(&mut x, &mut du, side, s, amplitude);
+            let mut force = vec![[0.0; 2]; n];
+            let st = sys
+                .compute(&x, &du, &mass, &group, 1e-4, &mut force, par)
+                .unwrap();
+            edge_geometry(&edges, &x, &mut geom);
+            let inp = StepInput {
+                x: &x,
+                du: &du,
+                mass: &mass,
+                group: &group,
+                doubled: &sys.doubled,
+                inv_dt: 1e4,
+                surface: &sys.surface,
+                geom: &geom,
+                laws: &sys.laws,
+                n_materials: 2,
+                depth_limit: sys.config.depth_limit(),
+                vertex_tolerance: sys.config.vertex_tolerance(),
+                any_cohesion: sys.any_cohesion,
+            };
+            let pairs: Vec<(u32, u32)> = sys.candidate_pairs().collect();
+            let r = reference.step(&pairs, &inp);
+            let fast: Vec<_> = sys.contacts().iter().map(record_bits).collect();
+            let slow: Vec<_> = r.records.iter().map(record_bits).collect();
+            assert_eq!(fast.len(), slow.len(), "step {s}: contacts");
+            for (a, b) in fast.iter().zip(&slow) {
+                assert_eq!(a, b, "step {s}: kernel, reference");
             }
+            let c = r.counts;
+            assert_eq!(
+                (st.contacts, st.sliding, st.broken, st.handovers),
+                (c.n_contacts, c.sliding, c.broken, c.handovers),
+                "step {s}: counters"
+            );
+            assert_eq!(st.max_penetration.to_bits(), c.max_penetration.to_bits());
+            let history: Vec<_> = sys
+                .history()
+                .iter()
+                .map(|h| (h.node, h.element, h.local, h.normal_force, h.shear_force))
+                .map(|(node, el, l, f_n, f_s)| (node, el, l, f_n.to_bits(), f_s.to_bits()))
+                .collect();
+            let expected: Vec<_> = reference
+                .history()
+                .iter()
+                .map(|&(node, e, f_n, f_s)| {
+                    let e = &edges[e as usize];
+                    (node, e.element, e.local, f_n.to_bits(), f_s.to_bits())
+                })
+                .collect();
+            assert_eq!(history, expected, "step {s}: history");
+            let in_pair_order = sys.chunk_colours() == 0;
+            for a in 0..n {
+                for d in 0..2 {
+                    let (fa, fb) = (force[a][d], r.force[a][d]);
+                    if in_pair_order {
+                        assert_eq!(fa.to_bits(), fb.to_bits(), "step {s}, entry {a}");
+                    } else {
+                        let bound = r.terms[a] as f64 * f64::EPSILON * r.magnitude[a][d];
+                        assert!((fa - fb).abs() <= bound, "step {s}, entry {a}: {fa} {fb}");
+                    }
+                }
+            }
+            totals.contacts += st.contacts;
+            totals.sliding += st.sliding;
+            totals.broken += st.broken;
+            totals.handovers += st.handovers;
+            totals.refreshes += st.refreshed as usize;
+            totals.coloured += !in_pair_order as usize;
         }
-        assert!(dispatched.iter().flatten().any(|f| f[0] != 0.0));
+        totals
     }
 
     #[test]
-    fn the_lazy_inside_element_check_decides_as_checking_every_pair_at_once() {
-        let (side, steps) = (12, 1500);
-        REJECTED.set(0);
-        let lazy = run(false, side, steps);
-        let rejected = REJECTED.get();
-        let eager = run(true, side, steps);
-        for (s, (a, b)) in lazy.iter().zip(&eager).enumerate() {
-            for (k, (fa, fb)) in a.iter().zip(b).enumerate() {
-                assert!(
-                    fa[0].to_bits() == fb[0].to_bits() && fa[1].to_bits() == fb[1].to_bits(),
-                    "step {s}, node {k}: lazy {fa:?}, eager {fb:?}"
-                );
-            }
-        }
-        // The check did decide: pairs the lazy path took up were found outside their
-        // element (without the check, those would carry force and the forces differ).
-        assert!(rejected > 100, "only {rejected} pairs rejected");
-        assert!(lazy.iter().flatten().any(|f| f[0] != 0.0));
+    fn the_kernel_gives_the_reference_narrow_phase_contact_by_contact() {
+        // 12 x 12: too few chunks to colour, summed in pair order (bitwise); shaken hard
+        // enough that contacts break, slide and hand over.
+        let t = kernel_against_reference(12, 400, 2e-4, Par::Seq);
+        assert!(t.contacts > 10_000 && t.sliding > 0, "{t:?}");
+        assert!(t.broken > 0 && t.handovers > 0 && t.refreshes > 1, "{t:?}");
+    }
+
+    #[test]
+    fn the_kernel_gives_the_reference_narrow_phase_on_coloured_chunks_and_threads() {
+        // 64 x 64: coloured, one thread (the sweep) and three (colour by colour).
+        let steps = 40;
+        let t = kernel_against_reference(64, steps, 2e-4, Par::Seq);
+        assert!(t.coloured == steps && t.contacts > 10_000, "{t:?}");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        let t = pool.install(|| kernel_against_reference(64, steps, 2e-4, Par::Rayon));
+        assert!(t.coloured == steps && t.contacts > 10_000, "{t:?}");
     }
 }

@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use flem_contact::{ContactConfig, ContactRecord, ContactStats, ContactSystem, HistoryEntry};
+use flem_contact::{ContactConfig, ContactRecord, ContactStats, ContactSystem, HistoryEntry, Par};
 
 const K_N: f64 = 1.614e6;
 const K_S: f64 = 4.03e5;
@@ -22,8 +22,16 @@ fn step(
 ) -> ContactStats {
     force.clear();
     force.resize(mesh.n(), [0.0; 2]);
-    sys.compute(&mesh.x, du, &mesh.mass, &mesh.group, 1e-4, force)
-        .unwrap()
+    sys.compute(
+        &mesh.x,
+        du,
+        &mesh.mass,
+        &mesh.group,
+        1e-4,
+        force,
+        Par::Rayon,
+    )
+    .unwrap()
 }
 
 /// A unit square (element 0) and a half-width square (element 1) above it, its bottom at
@@ -299,8 +307,16 @@ fn pressed(p: flem_contact::ContactParams, v_dt: f64, dt: f64) -> Pressed {
     let mut force = vec![[0.0; 2]; mesh.n()];
     for _ in 0..3 {
         mesh.translate(1, [0.0, -v_dt], &mut du);
-        sys.compute(&mesh.x, &du, &mesh.mass, &mesh.group, dt, &mut force)
-            .unwrap();
+        sys.compute(
+            &mesh.x,
+            &du,
+            &mesh.mass,
+            &mesh.group,
+            dt,
+            &mut force,
+            Par::Rayon,
+        )
+        .unwrap();
     }
     Pressed {
         mesh,
@@ -337,7 +353,15 @@ fn dashpot_adds_to_the_spring_but_not_to_the_history() {
     // contact kept.
     mesh.translate(1, [0.0, 0.5 * v_dt], &mut du);
     let st = sys
-        .compute(&mesh.x, &du, &mesh.mass, &mesh.group, 1e-7, &mut force)
+        .compute(
+            &mesh.x,
+            &du,
+            &mesh.mass,
+            &mesh.group,
+            1e-7,
+            &mut force,
+            Par::Rayon,
+        )
         .unwrap();
     assert_eq!((st.contacts, st.broken), (2, 0));
     assert!(sys.contacts().iter().all(|r| r.normal_force == 0.0));
@@ -447,6 +471,7 @@ fn exposed_edges_of_a_patch_before_and_after_separation() {
             &m.group,
             1e-4,
             &mut force,
+            Par::Rayon,
         )
         .unwrap();
     assert!(force.iter().all(|f| *f == [0.0; 2]), "{st:?}");
@@ -513,15 +538,10 @@ fn renumbered_at_random(mesh: &Mesh) -> Mesh {
 
 /// The forces and contact records of six steps of `mesh` (every node moving) on
 /// `threads` threads, as bits, and the chunk colours of the system.
-fn six_steps(
-    mesh: &Mesh,
-    threads: usize,
-    parallel: bool,
-) -> (Vec<[u64; 2]>, Vec<ContactRecord>, usize) {
+fn six_steps(mesh: &Mesh, threads: usize, par: Par) -> (Vec<[u64; 2]>, Vec<ContactRecord>, usize) {
     let n = mesh.n();
-    let mut c =
+    let c =
         ContactConfig::uniform(0.01, 0.1, params(K_N, K_S, 20.0, 1e3).with_damping(0.1)).unwrap();
-    c.parallel = parallel;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -543,7 +563,7 @@ fn six_steps(
             }
             force.iter_mut().for_each(|f| *f = [0.0; 2]);
             let st = sys
-                .compute(&m.x, &du, &m.mass, &m.group, 1e-4, &mut force)
+                .compute(&m.x, &du, &m.mass, &m.group, 1e-4, &mut force, par)
                 .unwrap();
             assert!(st.candidate_pairs > 4096 && st.contacts > 1000, "{st:?}");
             all.extend(force.iter().map(|f| [f[0].to_bits(), f[1].to_bits()]));
@@ -560,12 +580,12 @@ fn results_are_bitwise_identical_for_any_thread_count() {
     // 64 x 64: about 100 chunks of pairs, numbered row by row: a few colours of chunks,
     // each colour's chunks adding their forces in parallel.
     let mesh = compressed_grid(64, 64);
-    let seq = six_steps(&mesh, 1, false);
+    let seq = six_steps(&mesh, 1, Par::Seq);
     assert!((2..=8).contains(&seq.2), "colours: {}", seq.2);
     assert!(seq.1.iter().any(|r| r.sliding) && seq.1.iter().any(|r| !r.sliding));
-    for (threads, parallel) in [(1, true), (2, true), (4, true)] {
+    for threads in [1, 2, 4] {
         assert!(
-            six_steps(&mesh, threads, parallel) == seq,
+            six_steps(&mesh, threads, Par::Rayon) == seq,
             "{threads} threads"
         );
     }
@@ -573,11 +593,11 @@ fn results_are_bitwise_identical_for_any_thread_count() {
     // runs in waves, beside the sequential scatter of the wave before (more than one
     // wave on two threads as well).
     let shuffled = renumbered_at_random(&mesh);
-    let seq_shuffled = six_steps(&shuffled, 1, false);
+    let seq_shuffled = six_steps(&shuffled, 1, Par::Seq);
     assert_eq!(seq_shuffled.2, 0, "a randomly numbered mesh colours badly");
-    for (threads, parallel) in [(1, true), (2, true), (4, true)] {
+    for threads in [1, 2, 4] {
         assert!(
-            six_steps(&shuffled, threads, parallel) == seq_shuffled,
+            six_steps(&shuffled, threads, Par::Rayon) == seq_shuffled,
             "{threads} threads, shuffled"
         );
     }

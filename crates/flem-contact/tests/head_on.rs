@@ -16,7 +16,7 @@
 mod common;
 
 use common::*;
-use flem_contact::{ContactConfig, ContactSystem};
+use flem_contact::{ContactConfig, ContactSystem, Par};
 
 const H: f64 = 0.5;
 const GAP: f64 = 1e-4;
@@ -200,7 +200,7 @@ fn run(rigid: bool, dent: f64, k_spring: f64, steps: usize) -> Outcome {
             du[k] = [vp[p][0] * DT, vp[p][1] * DT];
         }
         force.iter_mut().for_each(|f| *f = [0.0; 2]);
-        sys.compute(&m.x, &du, &m.mass, &m.group, DT, &mut force)
+        sys.compute(&m.x, &du, &m.mass, &m.group, DT, &mut force, Par::Rayon)
             .unwrap();
 
         let pm = momentum(&vp);

@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use flem_contact::ContactConfig;
+use flem_contact::{ContactConfig, Par};
 use proptest::prelude::*;
 
 const DEPTH: f64 = 0.3;
@@ -84,7 +84,7 @@ proptest! {
         let mut force = vec![[0.0; 2]; n];
         // du = 0: forces keep their sign, so contact == touching (no pull-offs); history is
         // cleared before each check so the face choice is the geometric one.
-        let st = sys.compute(&mesh.x, &zero, &mesh.mass, &mesh.group, 1e-4, &mut force).unwrap();
+        let st = sys.compute(&mesh.x, &zero, &mesh.mass, &mesh.group, 1e-4, &mut force, Par::Rayon).unwrap();
         prop_assert!(st.refreshed);
         prop_assert_eq!(contact_set(&sys), brute_force_touching(&mesh, DEPTH, TOL));
 
@@ -95,7 +95,7 @@ proptest! {
             mesh.x[k][1] += r * small[k % 24].1;
         }
         sys.clear_history();
-        let st = sys.compute(&mesh.x, &zero, &mesh.mass, &mesh.group, 1e-4, &mut force).unwrap();
+        let st = sys.compute(&mesh.x, &zero, &mesh.mass, &mesh.group, 1e-4, &mut force, Par::Rayon).unwrap();
         prop_assert!(!st.refreshed);
         prop_assert_eq!(contact_set(&sys), brute_force_touching(&mesh, DEPTH, TOL));
 
@@ -106,7 +106,7 @@ proptest! {
         }
         mesh.x[0][0] += MARGIN; // at least one node beyond the skin
         sys.clear_history();
-        let st = sys.compute(&mesh.x, &zero, &mesh.mass, &mesh.group, 1e-4, &mut force).unwrap();
+        let st = sys.compute(&mesh.x, &zero, &mesh.mass, &mesh.group, 1e-4, &mut force, Par::Rayon).unwrap();
         prop_assert!(st.refreshed);
         prop_assert_eq!(contact_set(&sys), brute_force_touching(&mesh, DEPTH, TOL));
     }
@@ -127,7 +127,7 @@ proptest! {
         let n = mesh.n();
         let mut du = vec![[0.0; 2]; n];
         let mut force = vec![[0.0; 2]; n];
-        sys.compute(&mesh.x, &du, &mesh.mass, &mesh.group, 1e-4, &mut force).unwrap();
+        sys.compute(&mesh.x, &du, &mesh.mass, &mesh.group, 1e-4, &mut force, Par::Rayon).unwrap();
         for step in 0..3 {
             for k in 0..n {
                 du[k] = [0.01 * dus[(k + step) % 24].0, 0.01 * dus[(k + 7 * step) % 24].1];
@@ -135,7 +135,7 @@ proptest! {
                 mesh.x[k][1] += du[k][1];
             }
             force.iter_mut().for_each(|f| *f = [0.0; 2]);
-            sys.compute(&mesh.x, &du, &mesh.mass, &mesh.group, 1e-4, &mut force).unwrap();
+            sys.compute(&mesh.x, &du, &mesh.mass, &mesh.group, 1e-4, &mut force, Par::Rayon).unwrap();
             let (sum, mag) = force_balance(&force);
             prop_assert!(sum[0].abs() <= 1e-12 * mag && sum[1].abs() <= 1e-12 * mag,
                 "sum {:?} vs magnitude {}", sum, mag);

@@ -18,7 +18,7 @@ use rayon::prelude::*;
 
 use crate::error::{CoreError, Result};
 use crate::model::{Model, State};
-use crate::par::GROUP_CHUNK;
+use crate::par::{Par, GROUP_CHUNK};
 
 /// The contact pipeline of a model with contact, and its gather buffers.
 pub struct ContactStage {
@@ -30,6 +30,8 @@ pub struct ContactStage {
     /// Displacement increment of every element node over the step.
     du: Vec<[f64; 2]>,
     stats: ContactStats,
+    /// How the gather and the contact system run (the same bits either way).
+    par: Par,
 }
 
 impl std::fmt::Debug for ContactStage {
@@ -58,9 +60,16 @@ impl ContactStage {
             x: vec![[0.0; 2]; n_en],
             du: vec![[0.0; 2]; n_en],
             stats: ContactStats::default(),
+            par: Par::Rayon,
         };
         stage.topology_changed(model, state)?;
         Ok(stage)
+    }
+
+    /// Runs the stage with `par` from now on (default [`Par::Rayon`]): the solver's
+    /// parallelism. The results are the same bits either way.
+    pub fn set_par(&mut self, par: Par) {
+        self.par = par;
     }
 
     /// Rebuilds the contact surface after the grouping changed (separation). The history
@@ -91,6 +100,7 @@ impl ContactStage {
                 &model.nodes.group,
                 dt,
                 &mut state.force,
+                self.par,
             )
             .map_err(contact_error)?;
         Ok(())
@@ -99,18 +109,30 @@ impl ContactStage {
     fn gather(&mut self, model: &Model, state: &State, dt: f64) {
         let group = &model.nodes.group;
         let motion = &state.motion;
-        self.x
-            .par_chunks_mut(4 * GROUP_CHUNK)
-            .zip(self.du.par_chunks_mut(4 * GROUP_CHUNK))
-            .enumerate()
-            .for_each(|(c, (x, du))| {
-                let base = 4 * GROUP_CHUNK * c;
-                for (k, (x, du)) in x.iter_mut().zip(du.iter_mut()).enumerate() {
-                    let m = &motion[group[base + k] as usize];
-                    *x = m.x;
-                    *du = [m.v[0] * dt, m.v[1] * dt];
-                }
-            });
+        // Each slot written once from its own group: any order gives the same bits.
+        let chunk = |(c, (x, du)): (usize, (&mut [[f64; 2]], &mut [[f64; 2]]))| {
+            let base = 4 * GROUP_CHUNK * c;
+            for (k, (x, du)) in x.iter_mut().zip(du.iter_mut()).enumerate() {
+                let m = &motion[group[base + k] as usize];
+                *x = m.x;
+                *du = [m.v[0] * dt, m.v[1] * dt];
+            }
+        };
+        let size = 4 * GROUP_CHUNK;
+        match self.par {
+            Par::Seq => self
+                .x
+                .chunks_mut(size)
+                .zip(self.du.chunks_mut(size))
+                .enumerate()
+                .for_each(chunk),
+            Par::Rayon => self
+                .x
+                .par_chunks_mut(size)
+                .zip(self.du.par_chunks_mut(size))
+                .enumerate()
+                .for_each(chunk),
+        }
     }
 
     /// Counters of the last step.

@@ -47,7 +47,7 @@ pub fn grid(n: usize) -> Grid {
     g
 }
 
-pub fn config(parallel: bool) -> ContactConfig {
+pub fn config() -> ContactConfig {
     let p = ContactParams {
         normal_stiffness: 1.614e6,
         shear_stiffness: 4.03e5,
@@ -55,7 +55,5 @@ pub fn config(parallel: bool) -> ContactConfig {
         cohesion: 9806.65,
         damping_ratio: 0.1,
     };
-    let mut c = ContactConfig::uniform(0.02, 0.1, p).unwrap();
-    c.parallel = parallel;
-    c
+    ContactConfig::uniform(0.02, 0.1, p).unwrap()
 }
