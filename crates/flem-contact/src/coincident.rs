@@ -11,8 +11,7 @@
 //! nodes that both coincided with a node of another junction when the surface was made
 //! (a node sliding over another's vertex to within 1e-9 of an edge length is not taken
 //! for one vertex with it). In a fully separated mesh, where no two junctions coincide,
-//! the conflict choice so compares no positions: 5% fewer instructions in the narrow
-//! phase (cachegrind, the bench's grid of 1e5 edges).
+//! the conflict choice so compares no positions.
 
 use crate::surface::Surface;
 

@@ -80,4 +80,18 @@ pub enum ContactError {
     /// `compute` was called before any `update_topology`.
     #[error("contact system used before `update_topology`")]
     NoTopology,
+    /// A node has more broad-phase candidate pairs than the narrow phase takes.
+    #[error(
+        "element node {node} has {pairs} candidate contact pairs at a refresh of the pair list, more \
+         than the {max} the narrow phase takes: lower the contact `margin` (the broad phase's \
+         skin), or look for crushed elements around that node"
+    )]
+    TooManyCandidates {
+        /// The element node.
+        node: u32,
+        /// Its candidate pairs.
+        pairs: usize,
+        /// The most a node may have.
+        max: usize,
+    },
 }

@@ -8,9 +8,10 @@
 use flem_par::Par;
 use rayon::prelude::*;
 
-use crate::narrow::kernel::{narrow_chunk, scatter, ForceSink, Scratch, Sums};
+use crate::narrow::kernel::{narrow_chunk, scatter, ChunkWork, ForceSink, Scratch, Sums};
+use crate::narrow::law::MAX_TOUCHING;
 use crate::narrow::{runs, ChunkOut, NodeOfRun, NodeRun, Pair, StepInput};
-use crate::{ContactStats, Edge, Surface};
+use crate::{ContactError, ContactStats, Edge, Surface};
 
 /// Consecutive chunks coloured together and run in order, on one thread (see
 /// [`Colouring::colour`]): at least this many, and more in a long list, so that it has
@@ -72,14 +73,13 @@ impl Chunk {
 
     /// The kernel on this chunk.
     fn run(&mut self, inp: &StepInput, force: ForceSink, sums: Sums) {
-        let Chunk {
-            pairs,
-            nodes,
-            scratch,
-            out,
-            ..
-        } = self;
-        narrow_chunk(pairs, nodes, scratch, out, inp, force, sums);
+        let work = ChunkWork {
+            pairs: &mut self.pairs,
+            nodes: &self.nodes,
+            scratch: &mut self.scratch,
+            out: &mut self.out,
+        };
+        narrow_chunk(work, inp, force, sums);
     }
 }
 
@@ -95,8 +95,13 @@ pub(crate) fn all_pairs(chunks: &[Chunk]) -> impl Iterator<Item = (u32, &Pair)> 
 
 /// Cuts the sorted, deduplicated pair keys `keys` (`candidate << 32 | edge`) into chunks
 /// of whole nodes of about [`CHUNK_PAIRS`] pairs, reusing the memory of `chunks`; returns
-/// the number of chunks in use.
-pub(crate) fn fill_chunks(keys: &[u64], surface: &Surface, chunks: &mut Vec<Chunk>) -> usize {
+/// the number of chunks in use, or the first node with more than `MAX_TOUCHING` pairs
+/// (the conflict choice's limit, established here for the kernel).
+pub(crate) fn fill_chunks(
+    keys: &[u64],
+    surface: &Surface,
+    chunks: &mut Vec<Chunk>,
+) -> Result<usize, ContactError> {
     let mut nc = 0;
     let mut prev = u32::MAX;
     for &key in keys {
@@ -128,10 +133,17 @@ pub(crate) fn fill_chunks(keys: &[u64], surface: &Surface, chunks: &mut Vec<Chun
         prev = node;
     }
     for ch in &mut chunks[..nc] {
+        if let Some((node, run)) = runs(&ch.nodes).find(|(_, run)| run.len() > MAX_TOUCHING) {
+            return Err(ContactError::TooManyCandidates {
+                node: node.node,
+                pairs: run.len(),
+                max: MAX_TOUCHING,
+            });
+        }
         let longest = runs(&ch.nodes).map(|(_, run)| run.len()).max();
         ch.scratch.resize(longest.unwrap_or(0));
     }
-    nc
+    Ok(nc)
 }
 
 /// The colouring of the chunks in use, and its scratch.

@@ -275,10 +275,31 @@ impl ContactSystem {
 
         let refreshed = self.skin_exceeded(x, par) || self.pairs_stale;
         if refreshed {
-            self.refresh_pairs(group, par);
+            self.refresh_pairs(group, par)?;
         }
         self.make_edge_table(x, par);
-        self.narrow_phase(x, du, mass, group, dt, force, par);
+
+        // The narrow phase over the pair list, adding the contact forces into `force`.
+        let inp = StepInput {
+            x,
+            du,
+            mass,
+            group,
+            doubled: &self.doubled,
+            inv_dt: if dt > 0.0 { 1.0 / dt } else { 0.0 },
+            surface: &self.surface,
+            geom: &self.geom,
+            laws: &self.laws,
+            n_materials: self.config.n_materials(),
+            depth_limit: self.config.depth_limit(),
+            vertex_tolerance: self.config.vertex_tolerance(),
+            any_cohesion: self.any_cohesion,
+        };
+        let sink = ForceSink::new(force, n);
+        let chunks = &mut self.chunks[..self.n_chunks];
+        let keep = self.keep_records;
+        run_narrow_phase(chunks, &self.colouring, self.n_pairs, &inp, sink, keep, par);
+
         let mut stats = ContactStats {
             candidate_pairs: self.n_pairs,
             refreshed,
@@ -315,45 +336,6 @@ impl ContactSystem {
         }
     }
 
-    /// The narrow phase over the pair list, adding the contact forces into `force`.
-    #[allow(clippy::too_many_arguments)]
-    fn narrow_phase(
-        &mut self,
-        x: &[[f64; 2]],
-        du: &[[f64; 2]],
-        mass: &[f64],
-        group: &[u32],
-        dt: f64,
-        force: &mut [[f64; 2]],
-        par: Par,
-    ) {
-        let inp = StepInput {
-            x,
-            du,
-            mass,
-            group,
-            doubled: &self.doubled,
-            inv_dt: if dt > 0.0 { 1.0 / dt } else { 0.0 },
-            surface: &self.surface,
-            geom: &self.geom,
-            laws: &self.laws,
-            n_materials: self.config.n_materials(),
-            depth_limit: self.config.depth_limit(),
-            vertex_tolerance: self.config.vertex_tolerance(),
-            any_cohesion: self.any_cohesion,
-        };
-        let sink = ForceSink::new(force, self.surface.n_element_nodes());
-        run_narrow_phase(
-            &mut self.chunks[..self.n_chunks],
-            &self.colouring,
-            self.n_pairs,
-            &inp,
-            sink,
-            self.keep_records,
-            par,
-        );
-    }
-
     /// All candidate pairs with their nodes, in (node, edge) order.
     fn pairs(&self) -> impl Iterator<Item = (u32, &Pair)> + '_ {
         all_pairs(&self.chunks[..self.n_chunks])
@@ -372,7 +354,7 @@ impl ContactSystem {
 
     /// The refresh: a new candidate pair list from the trees, with the history carried
     /// over, cut into chunks and coloured.
-    fn refresh_pairs(&mut self, group: &[u32], par: Par) {
+    fn refresh_pairs(&mut self, group: &[u32], par: Par) -> Result<(), ContactError> {
         if !self.pending_set {
             self.pending.clear();
             history::extract(
@@ -402,7 +384,9 @@ impl ContactSystem {
             self.raw.sort_unstable();
         }
         self.raw.dedup();
-        let nc = fill_chunks(&self.raw, s, &mut self.chunks);
+        // No pair list in use until the new one is whole.
+        (self.n_chunks, self.n_pairs) = (0, 0);
+        let nc = fill_chunks(&self.raw, s, &mut self.chunks)?;
         self.n_chunks = nc;
         self.n_pairs = self.raw.len();
         history::merge(
@@ -415,6 +399,7 @@ impl ContactSystem {
         self.pairs_stale = false;
         let n = s.n_element_nodes();
         self.colouring.colour(&mut self.chunks[..nc], edges, n);
+        Ok(())
     }
 
     /// Whether the next [`compute`](Self::compute) calls keep their contacts, so that
@@ -739,6 +724,39 @@ mod tests {
             .unwrap();
         assert!(st.contacts > 0 && sys.try_contacts().is_none());
         let _ = sys.contacts();
+    }
+
+    #[test]
+    fn a_node_with_more_candidate_pairs_than_the_narrow_phase_takes_is_refused_by_name() {
+        // Twenty separate quads, smaller than the depth limit, stacked on one place: each
+        // node meets the 76 edges of the other nineteen.
+        let quad = [[0.0, 0.0], [0.01, 0.0], [0.01, 0.01], [0.0, 0.01]];
+        let elements: Vec<[u32; 4]> = (0..20u32)
+            .map(|e| [4 * e, 4 * e + 1, 4 * e + 2, 4 * e + 3])
+            .collect();
+        let x: Vec<[f64; 2]> = (0..20).flat_map(|_| quad).collect();
+        let group: Vec<u32> = (0..x.len() as u32).collect();
+        let mut sys =
+            ContactSystem::new(ContactConfig::new(0.02, 0.1, 1, vec![plain_params()]).unwrap());
+        sys.update_topology(&elements, &[0; 20], &group, &x)
+            .unwrap();
+        let n = x.len();
+        let (du, mass, mut force) = (vec![[0.0; 2]; n], vec![1.0; n], vec![[0.0; 2]; n]);
+        let err = sys
+            .compute(&x, &du, &mass, &group, 1e-4, &mut force, Par::Seq)
+            .unwrap_err();
+        assert_eq!(
+            err,
+            ContactError::TooManyCandidates {
+                node: 0,
+                pairs: 76,
+                max: 64
+            }
+        );
+        assert!(
+            err.to_string().contains("lower the contact `margin`"),
+            "{err}"
+        );
     }
 
     /// The bits of a record's values, for a comparison that tells -0 from 0.

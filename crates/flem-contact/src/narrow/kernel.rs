@@ -2,8 +2,8 @@
 //! pair list, behind one entry point, [`narrow_chunk`] (and [`scatter`], the force sums of
 //! the waves). It adds to the law only the ways to run it fast: the step's edge table,
 //! the touching pairs gathered as the touch test finds them, the inside-element check and
-//! the tributary length made only where they decide, prefetches of the edge records
-//! ahead of the node, and a build for processors with AVX2.
+//! the tributary length made only where they decide, and prefetches of the edge records
+//! ahead of the node.
 //!
 //! # Invariants (every `unsafe` site of the crate is in this file and rests on these)
 //! 1. The force sink holds one entry per element node of the surface that made the pair
@@ -14,8 +14,6 @@
 //!    the blocks of one colour, which share no node or edge end (`schedule::colour_chunks`
 //!    establishes it at each refresh; a unit test checks it on the pair list), or, in the
 //!    waves, the scatter's alone (the narrow phase there adds no force).
-//! 3. The AVX2 build runs only where the processor has the features it is compiled for
-//!    (detected at run time by [`has_avx2`]).
 //!
 //! Nothing here checks them again in the loop.
 
@@ -23,9 +21,9 @@ use std::marker::PhantomData;
 
 use super::edge_table::EdgeGeom;
 use super::law::{
-    coulomb_limit, dashpot, edge_force, edge_frame, find_donor, in_reflex_gap, inside_element,
-    keep_one_face, pulled_apart, relative_increment, spring_forces, touch, tributary_length,
-    weight_j, Candidate, Touch, SWITCH_DEPTH,
+    coulomb_limit, dashpot, edge_force, edge_frame, find_donor, inside_element, keep_one_face,
+    pulled_apart, relative_increment, spring_forces, touch, touches_in_reflex_gap,
+    tributary_length, weight_j, Candidate, Touch, SWITCH_DEPTH,
 };
 use super::{
     runs, ChunkOut, Contact, ContactNote, Counts, NodeOfRun, NodeRun, Pair, StepInput, ACTIVE,
@@ -149,73 +147,24 @@ fn prefetch<T>(p: *const T) {
     let _ = p;
 }
 
-/// The narrow phase of one chunk of the pair list (`pairs`, its nodes' runs `nodes`),
-/// node by node, into `out` (and, with `sums.apply`, `force`): the one entry point of the
-/// kernel. The build for processors with AVX2 where this one has it, else the target's
-/// baseline build; the two give the same bits (AVX2 without FMA changes the encoding of
-/// the instructions, never a rounding: Rust does not contract `a * b + c`).
-pub(crate) fn narrow_chunk(
-    pairs: &mut [Pair],
-    nodes: &[NodeRun],
-    scratch: &mut Scratch,
-    out: &mut ChunkOut,
-    inp: &StepInput,
-    force: ForceSink,
-    sums: Sums,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2() {
-        // SAFETY: the processor has the features the build needs (invariant 3).
-        #[allow(unsafe_code)]
-        unsafe {
-            narrow_chunk_avx2(pairs, nodes, scratch, out, inp, force, sums)
-        };
-        return;
-    }
-    narrow_chunk_body(pairs, nodes, scratch, out, inp, force, sums);
+/// One chunk of the pair list as the kernel works on it: its pairs, its nodes' runs, its
+/// scratch and its output.
+pub(crate) struct ChunkWork<'c> {
+    pub pairs: &'c mut [Pair],
+    pub nodes: &'c [NodeRun],
+    pub scratch: &'c mut Scratch,
+    pub out: &'c mut ChunkOut,
 }
 
-/// Whether this processor has AVX2 and the bit instructions (BMI1, BMI2, LZCNT, POPCNT)
-/// that every processor with AVX2 has had since (the detection is made once and cached
-/// by the standard library).
-#[cfg(target_arch = "x86_64")]
-#[inline]
-fn has_avx2() -> bool {
-    std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("bmi1")
-        && std::arch::is_x86_feature_detected!("bmi2")
-        && std::arch::is_x86_feature_detected!("lzcnt")
-        && std::arch::is_x86_feature_detected!("popcnt")
-}
-
-/// [`narrow_chunk_body`] compiled for processors with AVX2: the kernel is scalar
-/// double-precision arithmetic, and in the baseline's two-operand SSE2 code a good share
-/// of its instructions are register copies, which the three-operand AVX encoding drops.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
-fn narrow_chunk_avx2(
-    pairs: &mut [Pair],
-    nodes: &[NodeRun],
-    scratch: &mut Scratch,
-    out: &mut ChunkOut,
-    inp: &StepInput,
-    force: ForceSink,
-    sums: Sums,
-) {
-    narrow_chunk_body(pairs, nodes, scratch, out, inp, force, sums);
-}
-
-/// The narrow phase of one chunk (inlined into each build of it).
-#[inline(always)]
-fn narrow_chunk_body(
-    pairs: &mut [Pair],
-    nodes: &[NodeRun],
-    scratch: &mut Scratch,
-    out: &mut ChunkOut,
-    inp: &StepInput,
-    force: ForceSink,
-    sums: Sums,
-) {
+/// The narrow phase of one chunk, node by node, into its output (and, with
+/// `sums.apply`, `force`): the one entry point of the kernel.
+pub(crate) fn narrow_chunk(chunk: ChunkWork, inp: &StepInput, force: ForceSink, sums: Sums) {
+    let ChunkWork {
+        pairs,
+        nodes,
+        scratch,
+        out,
+    } = chunk;
     out.clear();
     let mut counts = Counts::default();
     let (geom, edges) = (inp.geom, inp.surface.edges());
@@ -315,14 +264,10 @@ fn node_step(
         // The gap of a reflex vertex: such a pair touches if `p` is inside its element (or
         // it is in contact already), the law clamping the contact point to the vertex.
         for k in 0..run.len() {
-            let active = run[k].flags & ACTIVE != 0;
-            if run[k].flags & OUT != 0
-                && in_reflex_gap(run, k, inp)
-                && (active || inside_element(inp, run[k].edge, xp, tol))
-            {
+            if touches_in_reflex_gap(run, k, xp, inp) {
                 run[k].flags |= TOUCH;
                 touching += 1;
-                lost -= active as usize;
+                lost -= (run[k].flags & ACTIVE != 0) as usize;
                 stale = true;
             }
         }
@@ -363,13 +308,10 @@ fn node_step(
         keep_one_face(cands, inp.geom, tol, |c| {
             settle(&mut run[c.pair as usize], inp, xp)
         });
-        for c in cands.iter().filter(|c| !c.kept) {
-            run[c.pair as usize].flags &= !(TOUCH | UNSURE);
-        }
     } else if let Some(c) = cands.first_mut() {
         c.kept = true;
     }
-    // 5-8. Force law, for the pairs kept, in run order.
+    // 5-8. Force law, for the pairs kept, in run order; the others lose their touch.
     let mut law = NodeLaw {
         node,
         xp,
@@ -379,13 +321,20 @@ fn node_step(
         cand,
         trib: f64::NAN,
     };
-    for c in cands.iter().filter(|c| c.kept) {
+    // Whether a pair with history lost its conflict (its history is then cleared).
+    let mut lost_conflict = false;
+    for c in cands.iter() {
         let k = c.pair as usize;
-        law.apply(&mut run[k], ab[k], inp, out, counts, force, sums);
+        if c.kept {
+            law.apply(&mut run[k], ab[k], inp, out, counts, force, sums);
+        } else {
+            run[k].flags &= !(TOUCH | UNSURE);
+            lost_conflict |= c.history;
+        }
     }
     // Pairs not in contact now keep no history: only pairs that had one need clearing
     // (the others hold none), those that lost their touch (`lost`) or their conflict.
-    if lost > 0 || cands.iter().any(|c| c.history && !c.kept) {
+    if lost > 0 || lost_conflict {
         clear_history_of_the_untouched(run);
     }
 }

@@ -197,8 +197,6 @@ pub(crate) struct Candidate {
     pub key: f64,
     /// It has history (its own or handed over).
     pub history: bool,
-    /// Still to be decided (neither kept nor ruled out).
-    pub open: bool,
     /// Kept: it carries force this step.
     pub kept: bool,
 }
@@ -212,7 +210,6 @@ impl Candidate {
             edge,
             key: rank_key(pen, history, switch),
             history,
-            open: true,
             kept: false,
         }
     }
@@ -225,13 +222,19 @@ impl Candidate {
     }
 }
 
+/// At most this many touching pairs a node (the conflict choice holds its open pairs in
+/// one 64-bit set): `schedule::fill_chunks` refuses a pair list with a node of more
+/// candidate pairs, which is more than any node has in a mesh whose contact margin is a
+/// fraction of its element size.
+pub(crate) const MAX_TOUCHING: usize = 64;
+
 /// Steps 2 and 4, the one conflict choice: greedily, in priority order (history first,
 /// within [`SWITCH_DEPTH`], then least penetration, then run order), a touching pair is
 /// kept unless its edge conflicts ([`edges_conflict`]) with that of a pair kept already.
 /// `confirm(c)` is asked of each pair before it is kept (the narrow phase checks there
 /// that a new contact lies inside its edge's element); a pair it refuses is dropped
 /// without ruling anything out. Leaves `kept` set on the pairs kept (the others are
-/// ruled out or refused), in `cands` (run order).
+/// ruled out or refused). At most [`MAX_TOUCHING`] pairs.
 #[inline(always)]
 pub(crate) fn keep_one_face(
     cands: &mut [Candidate],
@@ -239,23 +242,35 @@ pub(crate) fn keep_one_face(
     tol: f64,
     mut confirm: impl FnMut(&Candidate) -> bool,
 ) {
-    loop {
-        let mut best: Option<usize> = None;
-        for (t, c) in cands.iter().enumerate() {
-            if c.open && best.is_none_or(|b| c.outranks(&cands[b])) {
-                best = Some(t);
+    debug_assert!(cands.len() <= MAX_TOUCHING);
+    if cands.is_empty() {
+        return;
+    }
+    // The pairs still to be decided, bit `t` for `cands[t]`.
+    let mut open = u64::MAX >> (MAX_TOUCHING - cands.len());
+    while open != 0 {
+        // The best open pair (of equals, the first in run order).
+        let mut b = open.trailing_zeros() as usize;
+        let mut rest = open & (open - 1);
+        while rest != 0 {
+            let t = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            if cands[t].outranks(&cands[b]) {
+                b = t;
             }
         }
-        let Some(b) = best else { break };
-        cands[b].open = false;
+        open &= !(1 << b);
         if !confirm(&cands[b]) {
             continue;
         }
         cands[b].kept = true;
         let gb = &geom[cands[b].edge as usize];
-        for c in cands.iter_mut() {
-            if c.open && edges_conflict(gb, &geom[c.edge as usize], tol) {
-                c.open = false;
+        let mut rest = open;
+        while rest != 0 {
+            let t = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            if edges_conflict(gb, &geom[cands[t].edge as usize], tol) {
+                open &= !(1 << t);
             }
         }
     }
@@ -281,6 +296,17 @@ pub(crate) fn in_reflex_gap(run: &[Pair], k: usize, inp: &StepInput) -> bool {
                 inp.vertex_tolerance,
             )
     })
+}
+
+/// Step 1 for pair `k`, beyond an end of its edge (`OUT`): it touches in the gap of a
+/// reflex vertex ([`in_reflex_gap`]) where `p` lies inside its element or it is in contact
+/// already (the law then clamps its contact point to the vertex).
+#[inline(always)]
+pub(crate) fn touches_in_reflex_gap(run: &[Pair], k: usize, xp: [f64; 2], inp: &StepInput) -> bool {
+    run[k].flags & OUT != 0
+        && in_reflex_gap(run, k, inp)
+        && (run[k].flags & ACTIVE != 0
+            || inside_element(inp, run[k].edge, xp, inp.vertex_tolerance))
 }
 
 /// Step 3, history handover: the pair of this node that was in contact, has just slid off

@@ -6,9 +6,9 @@
 use std::collections::BTreeMap;
 
 use super::law::{
-    coulomb_limit, dashpot, edge_force, edge_frame, find_donor, in_reflex_gap, inside_element,
-    keep_one_face, pulled_apart, relative_increment, spring_forces, touch, tributary_length,
-    weight_j, Candidate, Touch, SWITCH_DEPTH,
+    coulomb_limit, dashpot, edge_force, edge_frame, find_donor, inside_element, keep_one_face,
+    pulled_apart, relative_increment, spring_forces, touch, touches_in_reflex_gap,
+    tributary_length, weight_j, Candidate, Touch, SWITCH_DEPTH,
 };
 use super::{Counts, Pair, StepInput, ACTIVE, BROKEN, DONATED, HANDED, OUT, OUT_J, SLIDING, TOUCH};
 use crate::ContactRecord;
@@ -103,11 +103,7 @@ fn node_step(node: u32, run: &mut [Pair], inp: &StepInput, step: &mut ReferenceS
         }
     }
     for k in 0..run.len() {
-        let active = run[k].flags & ACTIVE != 0;
-        if run[k].flags & OUT != 0
-            && in_reflex_gap(run, k, inp)
-            && (active || inside_element(inp, run[k].edge, xp, tol))
-        {
+        if touches_in_reflex_gap(run, k, xp, inp) {
             run[k].flags |= TOUCH;
         }
     }
