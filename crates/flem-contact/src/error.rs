@@ -82,9 +82,9 @@ pub enum ContactError {
     NoTopology,
     /// A node has more broad-phase candidate pairs than the narrow phase takes.
     #[error(
-        "element node {node} has {pairs} candidate contact pairs at a refresh of the pair list, more \
-         than the {max} the narrow phase takes: lower the contact `margin` (the broad phase's \
-         skin), or look for crushed elements around that node"
+        "element node {node} has {pairs} candidate contact pairs at a refresh of the pair \
+         list, more than the {max} the narrow phase takes: lower the contact `margin` (the \
+         broad phase's skin), or look for crushed elements around that node"
     )]
     TooManyCandidates {
         /// The element node.

@@ -457,7 +457,7 @@ impl ContactSystem {
 
     /// Colours of the current pair list's chunks: each colour's chunks run in parallel,
     /// the colours one after another (0: the list colours badly and runs in waves with a
-    /// sequential scatter; see `colour_chunks` in the source).
+    /// sequential scatter; see `schedule::Colouring::colour` in the source).
     pub fn chunk_colours(&self) -> usize {
         self.colouring.n_colours
     }

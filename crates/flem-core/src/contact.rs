@@ -110,8 +110,7 @@ impl ContactStage {
         let group = &model.nodes.group;
         let motion = &state.motion;
         // Each slot written once from its own group: any order gives the same bits.
-        let chunk = |(c, (x, du)): (usize, (&mut [[f64; 2]], &mut [[f64; 2]]))| {
-            let base = 4 * GROUP_CHUNK * c;
+        let fill = |base: usize, x: &mut [[f64; 2]], du: &mut [[f64; 2]]| {
             for (k, (x, du)) in x.iter_mut().zip(du.iter_mut()).enumerate() {
                 let m = &motion[group[base + k] as usize];
                 *x = m.x;
@@ -125,13 +124,13 @@ impl ContactStage {
                 .chunks_mut(size)
                 .zip(self.du.chunks_mut(size))
                 .enumerate()
-                .for_each(chunk),
+                .for_each(|(c, (x, du))| fill(size * c, x, du)),
             Par::Rayon => self
                 .x
                 .par_chunks_mut(size)
                 .zip(self.du.par_chunks_mut(size))
                 .enumerate()
-                .for_each(chunk),
+                .for_each(|(c, (x, du))| fill(size * c, x, du)),
         }
     }
 

@@ -11,7 +11,7 @@
 //!    the ends `i`, `j` of its edge) is an element node of that surface
 //!    (`Surface::build` checks every element's nodes against the node count).
 //! 2. Sinks used at one time on several threads write disjoint entries: they are those of
-//!    the blocks of one colour, which share no node or edge end (`schedule::colour_chunks`
+//!    the blocks of one colour, which share no node or edge end (`schedule::Colouring::colour`
 //!    establishes it at each refresh; a unit test checks it on the pair list), or, in the
 //!    waves, the scatter's alone (the narrow phase there adds no force).
 //!
