@@ -640,6 +640,18 @@ mod tests {
         vec![p(9806.65, 0.1), p(0.0, 0.0), p(0.0, 0.0), p(100.0, 0.3)]
     }
 
+    /// The contact system of the shaken grid of `side` (two materials, [`shaken_params`]),
+    /// with its junctions, positions and masses.
+    fn shaken_system(side: usize) -> (ContactSystem, Vec<u32>, Vec<[f64; 2]>, Vec<f64>) {
+        let (elements, material, group, x) = shaken_grid(side);
+        let cfg = ContactConfig::new(0.02, 0.1, 2, shaken_params()).unwrap();
+        let mut sys = ContactSystem::new(cfg);
+        sys.update_topology(&elements, &material, &group, &x)
+            .unwrap();
+        let mass: Vec<f64> = (0..x.len()).map(|k| 0.2 + 0.01 * (k % 7) as f64).collect();
+        (sys, group, x, mass)
+    }
+
     /// What [`run_keeping`] saw: per step the forces, the counters and the number of
     /// contact records (`None` where none were kept); the history at the end.
     struct Seen {
@@ -652,13 +664,8 @@ mod tests {
     /// Runs the grid sheared and shaken for `steps` steps on one thread, keeping the
     /// contact records at the steps `keep` says.
     fn run_keeping(side: usize, steps: usize, keep: impl Fn(usize) -> bool) -> Seen {
-        let (elements, material, group, mut x) = shaken_grid(side);
-        let cfg = ContactConfig::new(0.02, 0.1, 2, shaken_params()).unwrap();
-        let mut sys = ContactSystem::new(cfg);
-        sys.update_topology(&elements, &material, &group, &x)
-            .unwrap();
+        let (mut sys, group, mut x, mass) = shaken_system(side);
         let n = x.len();
-        let mass: Vec<f64> = (0..n).map(|k| 0.2 + 0.01 * (k % 7) as f64).collect();
         let mut du = vec![[0.0; 2]; n];
         let mut seen = Seen {
             forces: Vec::with_capacity(steps),
@@ -793,13 +800,8 @@ mod tests {
     /// of a sum of the same terms taken in another order (colour by colour): per entry
     /// and component `n eps sum |t|` for its `n` terms `t`.
     fn kernel_against_reference(side: usize, steps: usize, amplitude: f64, par: Par) -> Totals {
-        let (elements, material, group, mut x) = shaken_grid(side);
-        let cfg = ContactConfig::new(0.02, 0.1, 2, shaken_params()).unwrap();
-        let mut sys = ContactSystem::new(cfg);
-        sys.update_topology(&elements, &material, &group, &x)
-            .unwrap();
+        let (mut sys, group, mut x, mass) = shaken_system(side);
         let n = x.len();
-        let mass: Vec<f64> = (0..n).map(|k| 0.2 + 0.01 * (k % 7) as f64).collect();
         let mut du = vec![[0.0; 2]; n];
         let mut reference = Reference::default();
         let mut totals = Totals::default();
