@@ -2,8 +2,8 @@
 //! pair list, behind one entry point, [`narrow_chunk`] (and [`scatter`], the force sums of
 //! the waves). It adds to the law only the ways to run it fast: the step's edge table,
 //! the touching pairs gathered as the touch test finds them, the inside-element check and
-//! the tributary length made only where they decide, and prefetches of the edge records
-//! ahead of the node.
+//! the tributary length made only where they decide, prefetches of the edge records
+//! ahead of the node, and a build for processors with AVX2.
 //!
 //! # Invariants (every `unsafe` site of the crate is in this file and rests on these)
 //! 1. The force sink holds one entry per element node of the surface that made the pair
@@ -14,6 +14,8 @@
 //!    the blocks of one colour, which share no node or edge end (`schedule::Colouring::colour`
 //!    establishes it at each refresh; a unit test checks it on the pair list), or, in the
 //!    waves, the scatter's alone (the narrow phase there adds no force).
+//! 3. The AVX2 build runs only where the processor has the features it is compiled for
+//!    (detected at run time by [`has_avx2`]).
 //!
 //! Nothing here checks them again in the loop.
 
@@ -157,8 +159,48 @@ pub(crate) struct ChunkWork<'c> {
 }
 
 /// The narrow phase of one chunk, node by node, into its output (and, with
-/// `sums.apply`, `force`): the one entry point of the kernel.
+/// `sums.apply`, `force`): the one entry point of the kernel. The build for processors
+/// with AVX2 where this one has it, else the target's baseline build; the two give the
+/// same bits (AVX2 without FMA changes the encoding of the instructions, never a
+/// rounding: Rust does not contract `a * b + c`).
 pub(crate) fn narrow_chunk(chunk: ChunkWork, inp: &StepInput, force: ForceSink, sums: Sums) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2() {
+        // SAFETY: the processor has the features the build needs (invariant 3).
+        #[allow(unsafe_code)]
+        unsafe {
+            narrow_chunk_avx2(chunk, inp, force, sums)
+        };
+        return;
+    }
+    narrow_chunk_body(chunk, inp, force, sums);
+}
+
+/// Whether this processor has AVX2 and the bit instructions (BMI1, BMI2, LZCNT, POPCNT)
+/// that every processor with AVX2 has had since (the detection is made once and cached
+/// by the standard library).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn has_avx2() -> bool {
+    std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("bmi1")
+        && std::arch::is_x86_feature_detected!("bmi2")
+        && std::arch::is_x86_feature_detected!("lzcnt")
+        && std::arch::is_x86_feature_detected!("popcnt")
+}
+
+/// [`narrow_chunk_body`] compiled for processors with AVX2: the kernel is scalar
+/// double-precision arithmetic, and in the baseline's two-operand SSE2 code a good share
+/// of its instructions are register copies, which the three-operand AVX encoding drops.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
+fn narrow_chunk_avx2(chunk: ChunkWork, inp: &StepInput, force: ForceSink, sums: Sums) {
+    narrow_chunk_body(chunk, inp, force, sums);
+}
+
+/// The narrow phase of one chunk (inlined into each build of it).
+#[inline(always)]
+fn narrow_chunk_body(chunk: ChunkWork, inp: &StepInput, force: ForceSink, sums: Sums) {
     let ChunkWork {
         pairs,
         nodes,
