@@ -156,7 +156,9 @@ impl Solver {
             return Ok(());
         };
         if self.contact.is_none() {
-            self.contact = Some(ContactStage::new(model, state, config)?);
+            let mut stage = ContactStage::new(model, state, config)?;
+            stage.set_par(self.par);
+            self.contact = Some(stage);
         }
         match &mut self.contact {
             Some(c) => c.apply(model, state, dt),
