@@ -1,9 +1,9 @@
 //! # flem
 //!
-//! FLEM-DEM analysis in 2D: plane-strain continuum elements that deform by large amounts
-//! (and, in later versions, separate where Mohr-Coulomb failure is reached and then
-//! interact through edge-to-node contact). This crate is the command-line program and a
-//! thin library over the workspace crates:
+//! FLEM-DEM analysis in 2D: plane-strain continuum elements that deform by large amounts,
+//! separate where Mohr-Coulomb failure is reached and then interact through edge-to-node
+//! contact. This crate is the command-line program and a thin library over the workspace
+//! crates:
 //!
 //! - [`core`] (`flem-core`): element-node storage, elements, materials, the explicit step;
 //! - [`contact`] (`flem-contact`): edge-to-node contact;
@@ -23,6 +23,7 @@ pub mod progress;
 pub mod run;
 mod run_checkpoint;
 mod run_observer;
+mod stage_summary;
 pub mod timings;
 
 pub use error::FlemError;

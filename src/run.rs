@@ -58,20 +58,7 @@ pub struct Interrupted {
     pub time: f64,
 }
 
-/// What a stage did.
-#[derive(Debug, Clone)]
-pub struct StageSummary {
-    /// Name.
-    pub name: String,
-    /// Outcome.
-    pub outcome: StageOutcome,
-    /// Wall time [s].
-    pub seconds: f64,
-    /// Simulated time at its end [s].
-    pub end_time: f64,
-    /// Whether it was an equilibrium stage (its ratio is meaningful).
-    pub equilibrium: bool,
-}
+pub use crate::stage_summary::StageSummary;
 
 /// What a run did.
 #[derive(Debug, Clone)]

@@ -16,8 +16,8 @@ use flem_io::scenario::Scenario;
 use crate::checkpoint::{Checkpoint, StageRecord};
 use crate::error::FlemError;
 use crate::monitor::Monitors;
-use crate::run::StageSummary;
 use crate::run_observer::{RunObserver, StagePosition};
+use crate::stage_summary::StageSummary;
 
 pub(crate) fn restart_error(path: &Path, reason: impl std::fmt::Display) -> FlemError {
     FlemError::Usage(format!("cannot restart from {}: {reason}", path.display()))

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use hdf5_pure::{AttrValue, FileAccessProperties, FileBuilder, FileLocking, MaxExtent, SyncPolicy};
 
+use super::options::WriterOptions;
 use super::values::field_dataset;
-use super::writer::WriterOptions;
 use crate::output::names::tmp_path;
 use crate::output::{FileHeader, MeshData, FORMAT_NAME, FORMAT_VERSION};
 

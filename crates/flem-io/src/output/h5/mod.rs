@@ -13,7 +13,8 @@
 //! written](crate::output#reading-a-file-that-is-being-written)).
 //!
 //! The files: `writer.rs` (the session, frames and series), `create.rs` (the
-//! initial file and the checks of the path), `check.rs` (the caller's arrays),
+//! initial file and the checks of the path), `options.rs` (the writer's options),
+//! `check.rs` (the caller's arrays),
 //! `values.rs` (conversions to `hdf5-pure`'s types), `reader.rs`.
 //!
 //! Each [`H5Writer::write_frame`] stages the frame group with its attributes
@@ -31,11 +32,13 @@
 
 mod check;
 mod create;
+mod options;
 mod reader;
 #[cfg(test)]
 mod tests;
 mod values;
 mod writer;
 
+pub use options::{WriterOptions, XdmfUpdate, MAX_CHUNK_ELEMENTS};
 pub use reader::H5Reader;
-pub use writer::{H5Writer, WriterOptions, XdmfUpdate, MAX_CHUNK_ELEMENTS};
+pub use writer::H5Writer;

@@ -11,6 +11,7 @@ use super::create::{
     access_properties, build_initial_file, check_not_being_written, check_parent_dir,
     hold_run_lock, write_file_atomically,
 };
+use super::options::{WriterOptions, XdmfUpdate, MAX_CHUNK_ELEMENTS};
 use super::values::{attr_value, extend, field_dataset, put_values};
 use crate::output::guard::FileGuard;
 use crate::output::names::{frame_group_path, valid_name};
@@ -20,56 +21,11 @@ use crate::output::{
     STANDARD_FIELDS,
 };
 
-/// Largest chunk dimension (in elements) the writer ever creates.
-pub const MAX_CHUNK_ELEMENTS: u64 = 65_535;
-
-/// Default chunk length of series datasets.
-const DEFAULT_SERIES_CHUNK: u64 = 1024;
-
 /// Attribute names of a frame group that [`FrameData::attrs`] may not reuse.
 const RESERVED_FRAME_ATTRS: [&str; 4] = ["time", "step", "stage", "stage_name"];
 
 /// Root-level names a series path may not start with.
 const RESERVED_ROOT_NAMES: [&str; 4] = ["mesh", "frames", "time", "step"];
-
-/// When the writer rewrites the `.xdmf` index beside the `.h5` file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum XdmfUpdate {
-    /// Never; call [`write_xdmf`](crate::output::write_xdmf) yourself if needed.
-    Never,
-    /// After every committed frame (atomically, via `<name>.xdmf.tmp` and a
-    /// rename), so the index always lists exactly the committed frames.
-    EveryFrame,
-    /// Once, in [`H5Writer::close`].
-    OnClose,
-}
-
-/// Options of an [`H5Writer`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct WriterOptions {
-    /// `fsync` at every commit (default `true`): a committed frame survives a
-    /// power loss. With `false` nothing is `fsync`ed before
-    /// [`H5Writer::close`]: a committed frame survives a crash or kill of the
-    /// process (its bytes are in the OS page cache), but a power loss during
-    /// the run can leave the whole file unreadable.
-    pub sync_each_frame: bool,
-    /// When to maintain the `.xdmf` index (default [`XdmfUpdate::EveryFrame`]).
-    pub xdmf: XdmfUpdate,
-    /// Chunk length in elements of datasets created by
-    /// [`H5Writer::append_series`] (default 1024, clamped to
-    /// 1..=[`MAX_CHUNK_ELEMENTS`]).
-    pub series_chunk: u64,
-}
-
-impl Default for WriterOptions {
-    fn default() -> Self {
-        WriterOptions {
-            sync_each_frame: true,
-            xdmf: XdmfUpdate::EveryFrame,
-            series_chunk: DEFAULT_SERIES_CHUNK,
-        }
-    }
-}
 
 /// A committed series dataset: its type and length.
 #[derive(Clone, Copy, Debug)]
