@@ -201,13 +201,18 @@ pub struct State {
 }
 
 impl Model {
-    /// Whether the elements of material `m` can separate (they have a criterion and are
-    /// Mohr-Coulomb), and whether they are checked where they never yielded (the
-    /// criterion gives bond values of its own, which may be weaker than the element).
+    /// Whether the elements of material `m` can separate, and whether they are checked
+    /// where they never yielded. A Mohr-Coulomb material with a criterion separates, and
+    /// is checked everywhere when the criterion gives bond values of its own (which may
+    /// be weaker than the element). An elastic material separates only on given bond
+    /// values (it has no strength of its own) and never yields, so it is always checked.
     #[inline]
     pub fn separation_role(&self, m: usize) -> (bool, bool) {
         match (self.separation.get(m).copied().flatten(), &self.kernels[m]) {
             (Some(p), MaterialKernel::MohrCoulomb(_)) => (true, p.is_explicit()),
+            (Some(p), MaterialKernel::Elastic(_)) if p.cohesion.is_some() || p.tension.is_some() => {
+                (true, true)
+            }
             _ => (false, false),
         }
     }

@@ -74,6 +74,26 @@ impl SeparationParams {
         Ok(())
     }
 
+    /// Checks that the values give an elastic material a strength to separate at: a
+    /// `cohesion` (with an optional `friction` and `tension`), or a `tension` alone (a
+    /// tension cut-off with no shear failure). An elastic element has no strength of its
+    /// own to fall back on, and a friction angle without a cohesion would make every
+    /// tensile point fail (a cohesionless bond), which is rarely what was meant; write
+    /// `cohesion = 0` for that.
+    pub fn validate_elastic(&self) -> std::result::Result<(), String> {
+        self.validate()?;
+        match (self.cohesion, self.friction, self.tension) {
+            (None, None, None) => Err("an elastic material's separation needs a strength: \
+                 give `tension` (a tension cut-off), or `cohesion` (with an optional \
+                 `friction` and `tension`)"
+                .to_string()),
+            (None, Some(_), _) => Err("an elastic material's separation friction needs a \
+                 `cohesion` (write `cohesion = 0` for a cohesionless bond)"
+                .to_string()),
+            _ => Ok(()),
+        }
+    }
+
     /// Whether any strength value is given (then the criterion may be weaker than the
     /// element's and is evaluated even where the elements never yielded).
     pub fn is_explicit(&self) -> bool {

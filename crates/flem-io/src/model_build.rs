@@ -102,7 +102,11 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
         .collect();
     for (i, p) in model.separation.iter().enumerate() {
         if let Some(p) = p {
-            p.validate().map_err(|e| {
+            let checked = match scenario.materials[i].model {
+                MaterialModel::Elastic { .. } => p.validate_elastic(),
+                MaterialModel::MohrCoulomb { .. } => p.validate(),
+            };
+            checked.map_err(|e| {
                 CoreError::InvalidModel(format!("material `{}`: {e}", scenario.materials[i].name))
             })?;
         }

@@ -17,15 +17,19 @@
 //! # Criterion
 //!
 //! Per material a [`SeparationParams`]: cohesion `c`, friction angle `phi` and tension
-//! cut-off `sigma_t`, each by default the element's own Mohr-Coulomb value at the mean
-//! plastic shear strain of the three sub-triangles at the corner (so a softened element
-//! separates at its softened strength); given values override them (a weaker bond). With
-//! `c` or `phi` given but no `tension`, the cut-off is the element's, capped at
-//! `c / tan(phi)` of the given values. For a group the criterion values are the plain
-//! mean over its element nodes (like the stress); the tolerance and the mode are those of
-//! the material of the group's first element node. A group separates only when every one
-//! of its element nodes belongs to a Mohr-Coulomb element with separation enabled
-//! (elastic elements never separate) and it has at least two element nodes.
+//! cut-off `sigma_t`. For a Mohr-Coulomb material each is by default the element's own
+//! value at the mean plastic shear strain of the three sub-triangles at the corner (so a
+//! softened element separates at its softened strength); given values override them (a
+//! weaker bond). With `c` or `phi` given but no `tension`, the cut-off is the element's,
+//! capped at `c / tan(phi)` of the given values. An elastic material has no strength of
+//! its own and separates only where its [`SeparationParams`] give one
+//! ([`physics::elastic_bond`]): `c` (required unless a `tension` is given; none, i.e. no
+//! shear failure, for a pure tension cut-off), `phi` (default 0) and `sigma_t` (the given
+//! value, else `c / tan(phi)`, else none). For a group the criterion values are the
+//! plain mean over its element nodes (like the stress); the tolerance and the mode are
+//! those of the material of the group's first element node. A group separates only when
+//! every one of its element nodes belongs to an element whose material separates
+//! ([`crate::Model::separation_role`]) and it has at least two element nodes.
 //!
 //! With the ordered principal stresses `s1 <= s2 <= s3` (`szz` included, tension
 //! positive) of the group stress, `tau = (s3 - s1)/2`, `s_m = (s1 + s3)/2` and the shear
@@ -60,8 +64,8 @@
 //! # Cost and order
 //!
 //! Only groups with an element node in an element that has a sub-triangle that yielded
-//! (plastic state not elastic), or in a material with given separation values, are
-//! candidates. Groups are evaluated and split in id order; the part holding a group's
+//! (plastic state not elastic), or in a material with given separation values (every
+//! separating elastic material), are candidates. Groups are evaluated and split in id order; the part holding a group's
 //! first element node keeps the group id, the other parts get new ids after the existing
 //! ones, in event order, so ids stay dense and deterministic.
 //!

@@ -195,11 +195,17 @@ pub(crate) struct Bond {
     pub(crate) tension: f64,
 }
 
-/// The bond of a material's element at plastic shear strain `kappa`: a Mohr-Coulomb
-/// element's own (softened) strength; `None` for a material without a strength of its
-/// own (elastic), whose points separate only on given values.
+/// The bond of a material's element at plastic shear strain `kappa`, given the
+/// material's separation values `params`: a Mohr-Coulomb element's own (softened)
+/// strength ([`criterion_at`] then lets `params` override it); an elastic element has no
+/// strength of its own, so its bond is built from `params` alone ([`elastic_bond`]).
+/// `None`: the points never separate.
 #[inline]
-pub(crate) fn material_bond(kernel: &MaterialKernel, kappa: f64) -> Option<Bond> {
+pub(crate) fn material_bond(
+    kernel: &MaterialKernel,
+    params: &SeparationParams,
+    kappa: f64,
+) -> Option<Bond> {
     match kernel {
         MaterialKernel::MohrCoulomb(mc) => {
             let st = mc.strength(kappa);
@@ -210,8 +216,33 @@ pub(crate) fn material_bond(kernel: &MaterialKernel, kappa: f64) -> Option<Bond>
                 tension: st.tension_cutoff,
             })
         }
-        MaterialKernel::Elastic(_) => None,
+        MaterialKernel::Elastic(_) => elastic_bond(params),
     }
+}
+
+/// The bond of an elastic material from its separation values: the given cohesion, else
+/// none (infinite: no shear failure, for a pure tension cut-off `tension = T`); the given
+/// friction, else 0; the given tension cut-off, else the apex `c / tan(phi)` of the
+/// criterion, else none (friction 0). `None` when neither a cohesion nor a tension is
+/// given (no strength at all: [`SeparationParams::validate_elastic`] refuses it).
+#[inline]
+pub(crate) fn elastic_bond(params: &SeparationParams) -> Option<Bond> {
+    if params.cohesion.is_none() && params.tension.is_none() {
+        return None;
+    }
+    let cohesion = params.cohesion.unwrap_or(f64::INFINITY);
+    let (sin_phi, cos_phi) = params.friction.unwrap_or(0.0).sin_cos();
+    let tension = params.tension.unwrap_or(if sin_phi > 0.0 {
+        cohesion * cos_phi / sin_phi
+    } else {
+        f64::INFINITY
+    });
+    Some(Bond {
+        cohesion,
+        sin_phi,
+        cos_phi,
+        tension,
+    })
 }
 
 /// Whether [`material_bond`] is the same at every plastic strain.
@@ -303,7 +334,7 @@ pub(crate) fn node_criterion(model: &Model, state: &State, en: usize) -> Option<
     let (e, k) = (en / 4, en % 4);
     let m = model.element_material[e] as usize;
     let params = model.separation.get(m).copied().flatten()?;
-    let own = material_bond(&model.kernels[m], corner_plastic_strain(state, e, k))?;
+    let own = material_bond(&model.kernels[m], &params, corner_plastic_strain(state, e, k))?;
     Some(criterion_at(&params, &own))
 }
 
@@ -316,7 +347,7 @@ pub(crate) fn constant_criterion(model: &Model, m: usize) -> Option<Criterion> {
     if !bond_is_constant(kernel) {
         return None;
     }
-    Some(criterion_at(&params, &material_bond(kernel, 0.0)?))
+    Some(criterion_at(&params, &material_bond(kernel, &params, 0.0)?))
 }
 
 /// The mean of `n` criteria (`None` if any is): the strength values summed in order, then
@@ -788,5 +819,49 @@ mod tests {
         let cr = criterion_at(&given, &own);
         assert_eq!((cr.sin_phi, cr.tension), (40f64.to_radians().sin(), 1e3));
         assert_eq!(cr.cohesion, 1e4);
+    }
+
+    #[test]
+    fn an_elastic_bond_is_built_from_the_given_values_alone() {
+        let none = SeparationParams::default();
+        assert_eq!(elastic_bond(&none), None);
+        assert!(none.validate_elastic().is_err());
+        // A pure tension cut-off: no shear failure, however large the shear.
+        let bar = SeparationParams {
+            tension: Some(2e4),
+            ..none
+        };
+        bar.validate_elastic().unwrap();
+        let cr = criterion_at(&bar, &elastic_bond(&bar).unwrap());
+        assert_eq!((cr.cohesion, cr.sin_phi, cr.tension), (f64::INFINITY, 0.0, 2e4));
+        assert_eq!(trigger(&cr, &[-1e12, 1e12, 1e12, 0.0]), Some(Cause::Tension));
+        assert_eq!(trigger(&cr, &[-1e12, -1e12, 1e12, -1e12]), None);
+        assert_eq!(trigger(&cr, &[0.999 * 2e4, 0.0, 0.0, 0.0]), Some(Cause::Tension));
+        assert_eq!(trigger(&cr, &[0.998 * 2e4, 0.0, 0.0, 0.0]), None);
+        // Its reach is finite: the tension margin over L.
+        let r = super::super::reach::reach(&cr, &[1e4, 0.0, 0.0, 0.0], 1e4);
+        let expected = ((1.0 - 1e-3) * 2e4 - 1e4) / (1.0 + 2f64.sqrt());
+        assert!((r / expected - 1.0).abs() < 1e-5, "{r} {expected}");
+        // A cohesion alone: friction 0 and no cut-off; with a friction, the apex.
+        let c = SeparationParams {
+            cohesion: Some(1e4),
+            ..none
+        };
+        let b = elastic_bond(&c).unwrap();
+        assert_eq!((b.cohesion, b.sin_phi, b.tension), (1e4, 0.0, f64::INFINITY));
+        let (sin30, cos30) = 30f64.to_radians().sin_cos();
+        let cf = SeparationParams {
+            friction: Some(30f64.to_radians()),
+            ..c
+        };
+        let b = elastic_bond(&cf).unwrap();
+        assert_eq!((b.sin_phi, b.tension), (sin30, 1e4 * cos30 / sin30));
+        // A friction without a cohesion is refused (a cohesionless bond is `c = 0`).
+        let f = SeparationParams {
+            friction: Some(30f64.to_radians()),
+            tension: Some(1e3),
+            ..none
+        };
+        assert!(f.validate_elastic().unwrap_err().contains("cohesion"));
     }
 }

@@ -53,7 +53,14 @@ pub(crate) fn reach(cr: &Criterion, s: &Stress, scale: f64) -> f64 {
     let s3 = (m + r).max(z);
     let s1 = (m - r).min(z);
     let tol = cr.tolerance;
-    let slack = SLACK * (scale + cr.cohesion.abs());
+    // A bond without shear failure (an elastic tension cut-off) has an infinite
+    // cohesion: its strength scale is then its cut-off.
+    let strength = if cr.cohesion.is_finite() {
+        cr.cohesion.abs()
+    } else {
+        cr.tension
+    };
+    let slack = SLACK * (scale + strength);
     let tension = if cr.tension.is_finite() {
         ((1.0 - tol) * cr.tension).max(0.0) - s3
     } else {

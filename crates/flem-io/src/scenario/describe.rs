@@ -33,8 +33,12 @@ pub fn separation_summary(m: &MaterialSpec) -> String {
 
 /// The strength values of the criterion: the separation table's where given, else the
 /// material's own (marked so). A cohesion or friction given without a tension caps the
-/// cut-off at the criterion's apex `c / tan(phi)`, as the check does.
+/// cut-off at the criterion's apex `c / tan(phi)`, as the check does. An elastic
+/// material has no values of its own ([`elastic_strength`]).
 fn strength(model: &MaterialModel, s: &SeparationSpec) -> String {
+    if let MaterialModel::Elastic { .. } = model {
+        return elastic_strength(s);
+    }
     let (own_c, own_phi, own_t, softens) = match *model {
         MaterialModel::MohrCoulomb {
             cohesion,
@@ -85,6 +89,35 @@ fn strength(model: &MaterialModel, s: &SeparationSpec) -> String {
         Some(t) => parts.push(format!(
             "tension cut-off {t:.6e} Pa{}",
             mark(s.tension.is_some() || s.cohesion.is_some() || s.friction.is_some())
+        )),
+        None => parts.push("no tension cut-off".to_string()),
+    }
+    parts.join(", ")
+}
+
+/// The strength of an elastic material's criterion, built from the table alone as the
+/// check builds it: no cohesion is no shear failure (a pure tension cut-off), the
+/// friction defaults to 0 and the cut-off to `c / tan(phi)` (none for `phi = 0`).
+fn elastic_strength(s: &SeparationSpec) -> String {
+    let Some(c) = s.cohesion else {
+        // Validation requires a tension where no cohesion is given.
+        let t = s.tension.unwrap_or(f64::INFINITY);
+        return format!("tension cut-off {t:.6e} Pa (no shear failure: no cohesion given)");
+    };
+    let phi = s.friction.unwrap_or(0.0);
+    let mut parts = vec![
+        format!("c = {c:.6e} Pa"),
+        format!(
+            "phi = {:.4} deg{}",
+            phi.to_degrees(),
+            if s.friction.is_some() { "" } else { " (default)" }
+        ),
+    ];
+    match s.tension {
+        Some(t) => parts.push(format!("tension cut-off {t:.6e} Pa")),
+        None if phi > 0.0 => parts.push(format!(
+            "tension cut-off {:.6e} Pa (c / tan(phi))",
+            c / phi.tan()
         )),
         None => parts.push("no tension cut-off".to_string()),
     }
@@ -168,5 +201,54 @@ mod tests {
             ..mohr_coulomb(None)
         };
         assert!(separation_summary(&elastic).contains("never separate (elastic"));
+    }
+
+    fn elastic(separation: SeparationSpec) -> MaterialSpec {
+        MaterialSpec {
+            model: MaterialModel::Elastic {
+                young: 1e7,
+                poisson: 0.3,
+            },
+            ..mohr_coulomb(Some(separation))
+        }
+    }
+
+    #[test]
+    fn an_elastic_tension_cut_off_says_it_has_no_shear_failure() {
+        let line = separation_summary(&elastic(SeparationSpec {
+            tension: Some(2e6),
+            ..own()
+        }));
+        assert!(line.starts_with("points separate"), "{line}");
+        assert!(
+            line.contains(
+                "reaches tension cut-off 2.000000e6 Pa (no shear failure: no cohesion given) ("
+            ),
+            "{line}"
+        );
+        assert!(!line.contains("the material's"), "{line}");
+        assert!(line.contains("set in [material.separation]"), "{line}");
+    }
+
+    #[test]
+    fn an_elastic_cohesion_takes_friction_0_or_its_apex_as_the_cut_off() {
+        let line = separation_summary(&elastic(SeparationSpec {
+            cohesion: Some(1e4),
+            ..own()
+        }));
+        assert!(
+            line.contains("c = 1.000000e4 Pa, phi = 0.0000 deg (default), no tension cut-off"),
+            "{line}"
+        );
+        let line = separation_summary(&elastic(SeparationSpec {
+            cohesion: Some(1e4),
+            friction: Some(30f64.to_radians()),
+            ..own()
+        }));
+        // 1e4 / tan(30 deg) = 17320.5 Pa.
+        assert!(
+            line.contains("phi = 30.0000 deg, tension cut-off 1.732051e4 Pa (c / tan(phi))"),
+            "{line}"
+        );
     }
 }

@@ -42,7 +42,9 @@
 //! Every `[[material]]` has `name`, `model` and `density` \[kg/m³\]; the other keys
 //! depend on `model`:
 //!
-//! - `"elastic"` ([`ElasticTable`]): isotropic linear elasticity, `young`, `poisson`.
+//! - `"elastic"` ([`ElasticTable`]): isotropic linear elasticity, `young`, `poisson`;
+//!   its points never separate unless a `[material.separation]` gives them a strength
+//!   (see below).
 //! - `"mohr-coulomb"` ([`MohrCoulombTable`]): elasto-plastic Mohr-Coulomb with a tension
 //!   cut-off and optional linear softening. Angles in degrees. Not allowed with
 //!   `method = "implicit"` (which needs linear elastic materials).
@@ -73,6 +75,28 @@
 //! tolerance = 1.0e-3      # relative trigger tolerance, optional (default 1e-3)
 //! mode = "full"           # "full" (default) or "plane"
 //! ```
+//!
+//! An elastic material has no strength of its own, so its `[material.separation]` must
+//! give one, and its points are checked wherever they are (an elastic element never
+//! yields):
+//!
+//! ```toml
+//! [[material]]
+//! name = "bar"
+//! model = "elastic"
+//! density = 2500.0
+//! young = 3.0e10
+//! poisson = 0.2
+//! [material.separation]
+//! tension = 2.0e6         # Pa: a tension cut-off; alone, no shear failure
+//! cohesion = 5.0e6        # Pa, optional: adds shear failure c + sigma_n tan(friction)
+//! friction = 30.0         # deg, optional with a cohesion (default 0)
+//! ```
+//!
+//! With a `cohesion` but no `tension` the cut-off is `c / tan(friction)` (none for a
+//! friction of 0). `friction` needs a `cohesion` (write `cohesion = 0` for a
+//! cohesionless bond); a table with neither `tension` nor `cohesion` is an error.
+//! `enabled`, `tolerance` and `mode` mean what they mean for Mohr-Coulomb materials.
 //!
 //! A `[material.softening]` or `[material.separation]` header belongs to the
 //! `[[material]]` written just above it.
@@ -562,6 +586,10 @@ pub struct ElasticTable {
     pub young: S<f64>,
     /// Poisson's ratio \[-\], -1 < poisson < 0.5.
     pub poisson: S<f64>,
+    /// `[material.separation]`: optional separation criterion of the points of this
+    /// material, which must give a strength (`tension`, or `cohesion`); without it they
+    /// never separate.
+    pub separation: Option<S<SeparationTable>>,
 }
 
 /// `[[material]]` with `model = "mohr-coulomb"`: linear elasticity, Mohr-Coulomb shear
@@ -597,9 +625,11 @@ pub struct MohrCoulombTable {
     pub separation: Option<S<SeparationTable>>,
 }
 
-/// `[material.separation]`: when and how the mesh points of a Mohr-Coulomb material
-/// separate (METHOD.md section 3). The strength values default to the material's own
-/// (softened) values.
+/// `[material.separation]`: when and how the mesh points of a material separate
+/// (METHOD.md section 3). For a Mohr-Coulomb material the strength values default to the
+/// material's own (softened) values. An elastic material has none: it needs `tension`
+/// (alone: a tension cut-off, no shear failure) or `cohesion` (with `friction`, default
+/// 0, and `tension`, default `c / tan(friction)`, none for a friction of 0).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SeparationTable {

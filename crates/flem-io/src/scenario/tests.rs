@@ -89,7 +89,7 @@ fn unknown_key() {
         e.to_string().lines().next().unwrap(),
         format!(
             "column.toml:{line}:1: unknown key `yung` in [[material]] \"soil\" (expected one \
-             of: name, model, density, young, poisson)"
+             of: name, model, density, young, poisson, separation)"
         )
     );
     assert_eq!(e.line, line);
@@ -1475,4 +1475,60 @@ fn bad_grading_and_arcs_are_located_with_the_fix() {
          radii = [1.0, 2.0]",
     ));
     assert_has(&e, &["`radii` is not allowed", "ring-sector"]);
+}
+
+/// The column scenario (elastic) with a `[material.separation]` table of `body` after
+/// its material's keys.
+fn elastic_with_separation(body: &str) -> String {
+    mutate(
+        "poisson = 0.3",
+        &format!("poisson = 0.3\n\n[material.separation]\n{body}"),
+    )
+}
+
+#[test]
+fn elastic_separation_parses_and_reaches_the_model() {
+    let column = parse(COLUMN).unwrap();
+    assert!(column.materials[0].separation.is_none(), "off by default");
+
+    let s = parse(&elastic_with_separation("tension = 2.0e6")).unwrap();
+    let sep = s.materials[0].separation.unwrap();
+    assert_eq!(
+        (sep.cohesion, sep.friction, sep.tension),
+        (None, None, Some(2.0e6))
+    );
+    let built = crate::model_build::build_model(&s, &s.build_mesh().unwrap()).unwrap();
+    assert_eq!(built.model.separation[0].unwrap().tension, Some(2.0e6));
+    assert_eq!(built.model.separation_role(0), (true, true));
+
+    let text = elastic_with_separation("cohesion = 1.0e5\nfriction = 30.0\nmode = \"plane\"");
+    let sep = parse(&text).unwrap().materials[0].separation.unwrap();
+    assert_eq!(sep.cohesion, Some(1.0e5));
+    assert!((sep.friction.unwrap() - 30f64.to_radians()).abs() < 1e-15);
+    assert_eq!(sep.mode, SeparationModeSpec::Plane);
+
+    let off = parse(&elastic_with_separation("enabled = false")).unwrap();
+    assert!(off.materials[0].separation.is_none());
+}
+
+#[test]
+fn elastic_separation_without_a_strength_is_located() {
+    // No strength at all: at the table, naming it and the keys that fix it.
+    let text = elastic_with_separation("mode = \"plane\"");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "[material.separation]"), "{e}");
+    assert!(e.to_string().starts_with("column.toml:"), "{e}");
+    assert_has(&e, &["separation", "no strength", "tension = ", "cohesion = "]);
+
+    // A friction angle without a cohesion: at the friction.
+    let text = elastic_with_separation("friction = 30.0\ntension = 1.0e4");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "friction = 30.0"), "{e}");
+    assert_has(&e, &["friction", "needs a `cohesion`", "cohesion = 0.0"]);
+
+    // The shared checks hold for elastic materials too.
+    let text = elastic_with_separation("tension = -1.0");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "tension = -1.0"), "{e}");
+    assert_has(&e, &["tension", ">= 0 Pa"]);
 }

@@ -34,11 +34,15 @@ impl Checker<'_> {
                 MaterialTable::Elastic(e) => {
                     let density = self.positive(&e.density, " (kg/m^3)")?;
                     let (young, poisson) = self.elasticity(&e.young, &e.poisson)?;
+                    let separation = match &e.separation {
+                        None => None,
+                        Some(s) => self.elastic_separation(s)?,
+                    };
                     Ok(MaterialSpec {
                         name: e.name.get_ref().clone(),
                         density,
                         model: MaterialModel::Elastic { young, poisson },
-                        separation: None,
+                        separation,
                     })
                 }
                 MaterialTable::MohrCoulomb(t) => self.mohr_coulomb(t),
@@ -154,6 +158,42 @@ impl Checker<'_> {
                 softening,
             },
         })
+    }
+
+    /// `[material.separation]` of an elastic material: it must give a strength (the
+    /// element has none of its own), and a friction angle only with a cohesion (as
+    /// [`flem_core::separation::SeparationParams::validate_elastic`]).
+    fn elastic_separation(&self, t: &S<SeparationTable>) -> Result<Option<SeparationSpec>> {
+        let Some(spec) = self.separation(t.get_ref())? else {
+            return Ok(None);
+        };
+        let table = t.get_ref();
+        match (spec.cohesion, spec.friction, spec.tension) {
+            (None, None, None) => Err(self
+                .src
+                .error(
+                    t.span(),
+                    "[material.separation] of an elastic material gives no strength \
+                     (an elastic element has none of its own to separate at)",
+                )
+                .with_help(
+                    "add `tension = ...` (Pa; a tension cut-off, no shear failure) or \
+                     `cohesion = ...` (Pa; with an optional `friction` and `tension`), or \
+                     remove the table if the points should never separate",
+                )),
+            (None, Some(_), _) => Err(self
+                .src
+                .invalid(
+                    table.friction.as_ref().map_or(t.span(), |f| f.span()),
+                    "`friction` of an elastic material's separation needs a `cohesion`"
+                        .to_string(),
+                )
+                .with_help(
+                    "add `cohesion = ...` (Pa) to [material.separation]; write \
+                     `cohesion = 0.0` for a cohesionless bond",
+                )),
+            _ => Ok(Some(spec)),
+        }
     }
 
     /// `[material.separation]`; `None` when `enabled = false`.
