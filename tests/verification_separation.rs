@@ -81,6 +81,44 @@ tension = {SIGMA_T}
 "#
         )
     };
+    tension_bar_of(
+        duration,
+        &material("strong", ""),
+        &material(
+            "weak",
+            &format!("[material.separation]\ntension = {}", 0.99 * SIGMA_T),
+        ),
+    )
+}
+
+/// The elastic variant of [`tension_bar`]: both materials elastic, separating on a
+/// tension cut-off alone, 1% below `SIGMA_T` in the middle and half as much again
+/// outside (elastic elements do not cap their stress at a cut-off, so the release of
+/// the weak junction sends a transient through the bar that must not reach the others).
+fn elastic_tension_bar(duration: f64) -> String {
+    let material = |name: &str, tension: f64| {
+        format!(
+            r#"
+[[material]]
+name = "{name}"
+model = "elastic"
+density = 2000.0
+young = 1.0e8
+poisson = 0.3
+[material.separation]
+tension = {tension}
+"#
+        )
+    };
+    tension_bar_of(
+        duration,
+        &material("strong", 1.5 * SIGMA_T),
+        &material("weak", 0.99 * SIGMA_T),
+    )
+}
+
+/// The bar of [`tension_bar`] with the material tables `strong` and `weak` (named so).
+fn tension_bar_of(duration: f64, strong: &str, weak_mat: &str) -> String {
     let region = |name: &str, x0: f64, w: f64, n: u32, mat: &str| {
         format!(
             "[[mesh.region]]\nname = \"{name}\"\nkind = \"rectangle\"\norigin = [{x0}, 0.0]\n\
@@ -118,17 +156,43 @@ local_damping = 0.8
         a = region("a", 0.0, 4.0, 4, "strong"),
         weak = region("weak", 4.0, 2.0, 2, "weak"),
         b = region("b", 6.0, 4.0, 4, "strong"),
-        strong = material("strong", ""),
-        weak_mat = material(
-            "weak",
-            &format!("[material.separation]\ntension = {}", 0.99 * SIGMA_T)
-        ),
     )
 }
 
 #[test]
 fn tension_bar_separates_at_the_weak_junction() {
-    let (_, _, mut built) = build(&tension_bar(5.0));
+    assert_bar_separates_at(&tension_bar(5.0), SIGMA_T);
+}
+
+/// The elastic bar separates at the weak junctions' cut-off, `0.99 SIGMA_T`.
+#[test]
+fn elastic_tension_bar_separates_at_its_cut_off() {
+    assert_bar_separates_at(&elastic_tension_bar(5.0), 0.99 * SIGMA_T);
+}
+
+/// Stopped while the axial stress is below the cut-off (about 0.7 of it), the elastic
+/// bar has not separated.
+#[test]
+fn elastic_tension_bar_holds_below_its_cut_off() {
+    let (_, _, mut built) = build(&elastic_tension_bar(1.8));
+    let rec = run_recorded(&mut built, Par::Rayon);
+    let n = built.model.n_elements();
+    let last = rec.mean(rec.history.len() - 1, 0..n, 0);
+    println!(
+        "bar stress at the end {last} Pa ({} of the cut-off)",
+        last / (0.99 * SIGMA_T)
+    );
+    assert!(
+        last > 0.5 * SIGMA_T && last < 0.95 * SIGMA_T,
+        "bar stress {last} Pa: the test does not load it near its cut-off"
+    );
+    assert!(rec.events.is_empty(), "{:?}", rec.events);
+}
+
+/// Runs the bar `text` (of [`tension_bar_of`]) and checks it separates at x = 5 only, in
+/// tension, when the bar stress reaches `sigma` (within 2%), unloaded afterwards.
+fn assert_bar_separates_at(text: &str, sigma: f64) {
+    let (_, _, mut built) = build(text);
     let rec = run_recorded(&mut built, Par::Rayon);
     let model = &built.model;
     let state = &built.state;
@@ -157,8 +221,8 @@ fn tension_bar_separates_at_the_weak_junction() {
     let at = rec.mean(i, 0..n, 0);
     println!("separation at t = {t_sep} s, bar stress {before} Pa before, {at} Pa at the step");
     assert!(
-        rel(before, SIGMA_T) < 0.02,
-        "bar stress {before} Pa at separation vs sigma_t {SIGMA_T} Pa"
+        rel(before, sigma) < 0.02,
+        "bar stress {before} Pa at separation vs sigma_t {sigma} Pa"
     );
 
     // Afterwards each half carries less than 1% of sigma_t (the axial stress: the
@@ -386,7 +450,27 @@ local_damping = 0.8
 
 #[test]
 fn shear_row_separates_at_the_coulomb_strength() {
-    let (_, _, mut built) = build(&shear_block());
+    assert_shear_row_separates(&shear_block());
+}
+
+/// The elastic variant of [`shear_block`]: the same separation values on elastic
+/// materials (which have no strength of their own to stay below).
+#[test]
+fn elastic_shear_row_separates_at_the_coulomb_strength() {
+    let mc = shear_block();
+    let text = mc
+        .replace("model = \"mohr-coulomb\"", "model = \"elastic\"")
+        .replace(
+            "cohesion = 1.0e5\nfriction = 30.0\n[material.separation]",
+            "[material.separation]",
+        );
+    assert_eq!(text.matches("model = \"elastic\"").count(), 2);
+    assert_eq!(text.matches("cohesion = ").count(), 2, "{text}");
+    assert_shear_row_separates(&text);
+}
+
+fn assert_shear_row_separates(text: &str) {
+    let (_, _, mut built) = build(text);
     let rec = run_recorded(&mut built, Par::Rayon);
     let model = &built.model;
     let mut y_of = vec![f64::NAN; model.n_junctions];
@@ -420,4 +504,90 @@ fn shear_row_separates_at_the_coulomb_strength() {
         rel(tau, tau_f) < 0.05,
         "tau {tau} Pa at separation vs {tau_f} Pa"
     );
+}
+
+/// An elastic plate pulled apart (2D): a 4 x 4 m plate of 4 x 4 elements, rows 1 and 2
+/// (y in 1..3) of a material that separates at `T_W`, the outer rows at `3 T_W`, so
+/// the row of points at y = 2, where only weak elements meet, is the weakest (the rows
+/// at y = 1, 3 take the mean, `2 T_W`). Bottom on rollers, the top pulled up at a slowly
+/// ramped velocity: uniform uniaxial tension `syy`. The row at y = 2 (its 5 points)
+/// must separate in tension when `syy` reaches `T_W`, and no other point.
+#[test]
+fn elastic_plate_separates_along_its_weak_row() {
+    const T_W: f64 = 1.0e4;
+    let material = |name: &str, t: f64| {
+        format!(
+            "[[material]]\nname = \"{name}\"\nmodel = \"elastic\"\ndensity = 2000.0\n\
+             young = 1.0e8\npoisson = 0.3\n[material.separation]\ntension = {t}\n\n"
+        )
+    };
+    let mut text = String::new();
+    for (row, mat) in ["strong", "weak", "weak", "strong"].iter().enumerate() {
+        text += &format!(
+            "[[mesh.region]]\nname = \"r{row}\"\nkind = \"rectangle\"\norigin = [0.0, {row}.0]\n\
+             size = [4.0, 1.0]\ndivisions = [4, 1]\nmaterial = \"{mat}\"\n\n"
+        );
+    }
+    text += &material("strong", 3.0 * T_W);
+    text += &material("weak", T_W);
+    // Top speed 0.4 mm/s on H = 4 m: syy grows by E / (1 - nu^2) 1e-4 /s = 1.1e4 Pa/s.
+    text += r#"
+[[curve]]
+name = "ramp"
+points = [[0.0, 0.0], [0.5, 1.0], [100.0, 1.0]]
+
+[[boundary]]
+nodes = "r0.bottom"
+fix = "y"
+
+[[boundary]]
+nodes = "r3.top"
+velocity = [0.0, 4.0e-4]
+velocity_components = "y"
+curve = "ramp"
+
+[[stage]]
+name = "pull"
+kind = "dynamic"
+duration = 2.0
+local_damping = 0.8
+"#;
+    let (_, _, mut built) = build(&text);
+    let rec = run_recorded(&mut built, Par::Rayon);
+    let model = &built.model;
+    let mut y_of = vec![f64::NAN; model.n_junctions];
+    for (en, &j) in model.nodes.junction.iter().enumerate() {
+        y_of[j as usize] = model.nodes.reference[en][1];
+    }
+    assert_eq!(rec.events.len(), 5, "{:?}", rec.events);
+    for ev in &rec.events {
+        let y = y_of[ev.junction as usize];
+        assert!(
+            (y - 2.0).abs() < 1e-9,
+            "separated off the weak row: {ev:?} at y = {y}"
+        );
+        assert_eq!(ev.cause, Cause::Tension, "{ev:?}");
+    }
+    let t_sep = rec.events[0].time;
+    let i = rec.history.iter().position(|h| h.0 >= t_sep).unwrap();
+    let n = model.n_elements();
+    let (syy, sxx) = (rec.mean(i - 1, 0..n, 1), rec.mean(i - 1, 0..n, 0));
+    println!("separation at t = {t_sep} s: syy = {syy} Pa (T_W {T_W} Pa), sxx = {sxx} Pa");
+    assert!(
+        rel(syy, T_W) < 0.02,
+        "syy {syy} Pa at separation vs {T_W} Pa"
+    );
+    assert!(sxx.abs() < 0.02 * T_W, "sxx {sxx} Pa: not uniaxial");
+    // Afterwards the halves carry no load.
+    let mut s = Vec::new();
+    built.state.element_stresses(model, &mut s);
+    let worst = s.iter().map(|v| v[1].abs()).fold(0.0, f64::max);
+    println!("largest |syy| at the end: {worst} Pa");
+    assert!(worst < 0.05 * T_W, "residual syy {worst} Pa");
+    // Only the 5 points at y = 2 split (into 2 + 3 x 4 element nodes), beside the 4
+    // corners of the plate, which have one element node anyway.
+    let single = (0..model.groups.len())
+        .filter(|&g| model.groups.members_of(g).len() == 1)
+        .count();
+    assert_eq!(single, 4 + 2 * 2 + 3 * 4);
 }

@@ -210,7 +210,9 @@ impl Model {
     pub fn separation_role(&self, m: usize) -> (bool, bool) {
         match (self.separation.get(m).copied().flatten(), &self.kernels[m]) {
             (Some(p), MaterialKernel::MohrCoulomb(_)) => (true, p.is_explicit()),
-            (Some(p), MaterialKernel::Elastic(_)) if p.cohesion.is_some() || p.tension.is_some() => {
+            (Some(p), MaterialKernel::Elastic(_))
+                if p.cohesion.is_some() || p.tension.is_some() =>
+            {
                 (true, true)
             }
             _ => (false, false),

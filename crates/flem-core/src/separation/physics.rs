@@ -334,7 +334,11 @@ pub(crate) fn node_criterion(model: &Model, state: &State, en: usize) -> Option<
     let (e, k) = (en / 4, en % 4);
     let m = model.element_material[e] as usize;
     let params = model.separation.get(m).copied().flatten()?;
-    let own = material_bond(&model.kernels[m], &params, corner_plastic_strain(state, e, k))?;
+    let own = material_bond(
+        &model.kernels[m],
+        &params,
+        corner_plastic_strain(state, e, k),
+    )?;
     Some(criterion_at(&params, &own))
 }
 
@@ -833,10 +837,19 @@ mod tests {
         };
         bar.validate_elastic().unwrap();
         let cr = criterion_at(&bar, &elastic_bond(&bar).unwrap());
-        assert_eq!((cr.cohesion, cr.sin_phi, cr.tension), (f64::INFINITY, 0.0, 2e4));
-        assert_eq!(trigger(&cr, &[-1e12, 1e12, 1e12, 0.0]), Some(Cause::Tension));
+        assert_eq!(
+            (cr.cohesion, cr.sin_phi, cr.tension),
+            (f64::INFINITY, 0.0, 2e4)
+        );
+        assert_eq!(
+            trigger(&cr, &[-1e12, 1e12, 1e12, 0.0]),
+            Some(Cause::Tension)
+        );
         assert_eq!(trigger(&cr, &[-1e12, -1e12, 1e12, -1e12]), None);
-        assert_eq!(trigger(&cr, &[0.999 * 2e4, 0.0, 0.0, 0.0]), Some(Cause::Tension));
+        assert_eq!(
+            trigger(&cr, &[0.999 * 2e4, 0.0, 0.0, 0.0]),
+            Some(Cause::Tension)
+        );
         assert_eq!(trigger(&cr, &[0.998 * 2e4, 0.0, 0.0, 0.0]), None);
         // Its reach is finite: the tension margin over L.
         let r = super::super::reach::reach(&cr, &[1e4, 0.0, 0.0, 0.0], 1e4);
@@ -848,7 +861,10 @@ mod tests {
             ..none
         };
         let b = elastic_bond(&c).unwrap();
-        assert_eq!((b.cohesion, b.sin_phi, b.tension), (1e4, 0.0, f64::INFINITY));
+        assert_eq!(
+            (b.cohesion, b.sin_phi, b.tension),
+            (1e4, 0.0, f64::INFINITY)
+        );
         let (sin30, cos30) = 30f64.to_radians().sin_cos();
         let cf = SeparationParams {
             friction: Some(30f64.to_radians()),

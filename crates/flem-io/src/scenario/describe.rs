@@ -110,7 +110,11 @@ fn elastic_strength(s: &SeparationSpec) -> String {
         format!(
             "phi = {:.4} deg{}",
             phi.to_degrees(),
-            if s.friction.is_some() { "" } else { " (default)" }
+            if s.friction.is_some() {
+                ""
+            } else {
+                " (default)"
+            }
         ),
     ];
     match s.tension {

@@ -1518,7 +1518,10 @@ fn elastic_separation_without_a_strength_is_located() {
     let e = err(&text);
     assert_eq!(e.line, line_of(&text, "[material.separation]"), "{e}");
     assert!(e.to_string().starts_with("column.toml:"), "{e}");
-    assert_has(&e, &["separation", "no strength", "tension = ", "cohesion = "]);
+    assert_has(
+        &e,
+        &["separation", "no strength", "tension = ", "cohesion = "],
+    );
 
     // A friction angle without a cohesion: at the friction.
     let text = elastic_with_separation("friction = 30.0\ntension = 1.0e4");

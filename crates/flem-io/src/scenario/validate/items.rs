@@ -185,8 +185,7 @@ impl Checker<'_> {
                 .src
                 .invalid(
                     table.friction.as_ref().map_or(t.span(), |f| f.span()),
-                    "`friction` of an elastic material's separation needs a `cohesion`"
-                        .to_string(),
+                    "`friction` of an elastic material's separation needs a `cohesion`".to_string(),
                 )
                 .with_help(
                     "add `cohesion = ...` (Pa) to [material.separation]; write \
