@@ -59,7 +59,7 @@ fn parse_materials(
         };
         let material = match name {
             "elastic" => ElasticTable::deserialize(ValueDeserializer::from(item.clone()))
-                .map(MaterialTable::Elastic)
+                .map(|t| MaterialTable::Elastic(Box::new(t)))
                 .map_err(|e| plastic_key_hint(toml_error(src, e))),
             "mohr-coulomb" => MohrCoulombTable::deserialize(ValueDeserializer::from(item.clone()))
                 .map(|t| MaterialTable::MohrCoulomb(Box::new(t)))

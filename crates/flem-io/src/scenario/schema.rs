@@ -545,9 +545,9 @@ pub struct ElementSetTable {
 /// The material models, selected by the `model` key of `[[material]]`.
 #[derive(Debug)]
 pub enum MaterialTable {
-    /// `model = "elastic"`.
-    Elastic(ElasticTable),
-    /// `model = "mohr-coulomb"` (boxed: much larger than the elastic table).
+    /// `model = "elastic"` (boxed, as the other: its separation table makes it large).
+    Elastic(Box<ElasticTable>),
+    /// `model = "mohr-coulomb"` (boxed: large).
     MohrCoulomb(Box<MohrCoulombTable>),
 }
 
