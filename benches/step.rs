@@ -97,6 +97,8 @@ fn bench_step(c: &mut Criterion) {
 /// `separation_check_all_yielding` is the worst case: every element flagged as yielding,
 /// so every group is evaluated (none separates: the stresses are far from failure).
 fn bench_mohr_coulomb(c: &mut Criterion) {
+    // The separation check on the rayon pool, as under a solver with `Par::Rayon`.
+    let par = Par::Rayon;
     for n in [316u32, 1000] {
         let (model, fresh, dt) = mohr_coulomb_model(n);
         let ne = model.n_elements() as u64;
@@ -114,7 +116,7 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
         let mut scratch = CheckScratch::default();
         let mut events = Vec::new();
         group.bench_function("separation_check_elastic", |b| {
-            b.iter(|| check_separation_with(&model, &state, &mut scratch, None, &mut events))
+            b.iter(|| check_separation_with(&model, &state, &mut scratch, None, &mut events, par))
         });
         // Part of the model yielding: a band of whole rows (yielding zones are
         // contiguous), a quarter and a half of the elements.
@@ -125,7 +127,7 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
             }
             group.bench_function(format!("separation_check_{percent}pct_yielding"), |b| {
                 b.iter(|| {
-                    check_separation_with(&model, &state, &mut scratch, None, &mut events);
+                    check_separation_with(&model, &state, &mut scratch, None, &mut events, par);
                     assert!(events.is_empty());
                 })
             });
@@ -135,7 +137,7 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
         }
         group.bench_function("separation_check_all_yielding", |b| {
             b.iter(|| {
-                check_separation_with(&model, &state, &mut scratch, None, &mut events);
+                check_separation_with(&model, &state, &mut scratch, None, &mut events, par);
                 assert!(events.is_empty());
             })
         });
@@ -184,7 +186,7 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
             // Every group evaluated (no clock: every budget spent), the worst case.
             group.bench_function("separation_check", |b| {
                 b.iter(|| {
-                    check_separation_with(&model, &state, &mut scratch, None, &mut events);
+                    check_separation_with(&model, &state, &mut scratch, None, &mut events, par);
                     assert!(events.is_empty());
                 })
             });
@@ -199,7 +201,14 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
                         solver.step(&model, &mut state, &params).unwrap();
                         let clock = solver.stress_clock();
                         let start = std::time::Instant::now();
-                        check_separation_with(&model, &state, &mut scratch, clock, &mut events);
+                        check_separation_with(
+                            &model,
+                            &state,
+                            &mut scratch,
+                            clock,
+                            &mut events,
+                            par,
+                        );
                         spent += start.elapsed();
                         assert!(events.is_empty());
                     }
@@ -300,7 +309,14 @@ fn step_and_check(
     solver.step(model, state, params).unwrap();
     let t_step = t.elapsed();
     let t = std::time::Instant::now();
-    check_separation_with(model, state, scratch, solver.stress_clock(), events);
+    check_separation_with(
+        model,
+        state,
+        scratch,
+        solver.stress_clock(),
+        events,
+        solver.par,
+    );
     let t_check = t.elapsed();
     if !events.is_empty() {
         apply_separation(model, state, events).unwrap();

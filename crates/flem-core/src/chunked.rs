@@ -46,6 +46,36 @@ where
     }
 }
 
+/// `body(i, chunk, item)` for the `i`-th `size`-long chunk of `data` and the `i`-th item
+/// of `items` (as many as there are chunks), `min_len` items at least per task.
+pub fn for_each_chunk_zip_mut<T, U, F>(
+    par: Par,
+    data: &mut [T],
+    size: usize,
+    items: &mut [U],
+    min_len: usize,
+    body: F,
+) where
+    T: Send,
+    U: Send,
+    F: Fn(usize, &mut [T], &mut U) + Sync + Send,
+{
+    debug_assert_eq!(data.len().div_ceil(size), items.len());
+    match par {
+        Par::Seq => data
+            .chunks_mut(size)
+            .zip(items.iter_mut())
+            .enumerate()
+            .for_each(|(i, (chunk, item))| body(i, chunk, item)),
+        Par::Rayon => data
+            .par_chunks_mut(size)
+            .zip(items.par_iter_mut())
+            .enumerate()
+            .with_min_len(min_len)
+            .for_each(|(i, (chunk, item))| body(i, chunk, item)),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -591,7 +591,14 @@ fn separate(
     scratch: &mut SeparationScratch,
 ) -> std::result::Result<(), RunError> {
     let clock = solver.stress_clock();
-    check_separation_with(model, state, &mut scratch.check, clock, &mut scratch.events);
+    check_separation_with(
+        model,
+        state,
+        &mut scratch.check,
+        clock,
+        &mut scratch.events,
+        solver.par,
+    );
     if scratch.events.is_empty() {
         return Ok(());
     }

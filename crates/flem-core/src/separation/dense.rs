@@ -10,8 +10,10 @@ use super::evaluate::{
     constant_mean, group_criterion_with, outcome, FLAGGED, NO_CONSTANT, UNFLAGGED,
 };
 use super::physics::{corner_stresses, mean_of, stored, Criterion};
+use crate::chunked::for_each_chunk_zip_mut;
 use crate::element::triangle_geometry;
 use crate::model::{Model, State};
+use crate::par::Par;
 
 /// Groups per band of the dense check. Each band costs two parallel passes, each ending
 /// in a join that waits for the slowest thread, and a band without a flagged element is
@@ -39,6 +41,7 @@ pub(super) fn dense_check(
     constant: &[Option<Criterion>],
     is_flagged: &(impl Fn(usize) -> bool + Sync),
     now: Option<f64>,
+    par: Par,
 ) {
     let ng = model.groups.len();
     causes.clear();
@@ -50,21 +53,26 @@ pub(super) fn dense_check(
     for (b, (band, band_budget)) in bands.enumerate() {
         let g0 = b * DENSE_BAND;
         let ms = &gs.members[gs.start[g0] as usize..gs.start[g0 + band.len()] as usize];
-        let (lo, hi) = ms
-            .par_iter()
-            .with_min_len(1 << 16)
-            .fold(
-                || (u32::MAX, 0),
-                |(lo, hi), &en| (lo.min(en / 4), hi.max(en / 4)),
-            )
-            .reduce(|| (u32::MAX, 0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        let span = |(lo, hi): (u32, u32), &en: &u32| (lo.min(en / 4), hi.max(en / 4));
+        let (lo, hi) = match par {
+            Par::Seq => ms.iter().fold((u32::MAX, 0), span),
+            Par::Rayon => ms
+                .par_iter()
+                .with_min_len(1 << 16)
+                .fold(|| (u32::MAX, 0), span)
+                .reduce(|| (u32::MAX, 0), |a, b| (a.0.min(b.0), a.1.max(b.1))),
+        };
         if lo > hi {
             continue; // no members (the causes stay 0)
         }
         let (lo, n) = (lo as usize, (hi - lo) as usize + 1);
         // A band whose elements have none flagged has no candidate (its causes stay 0):
         // a yielding zone that fills some bands costs only those.
-        if !(lo..lo + n).into_par_iter().any(is_flagged) {
+        let any_flagged = match par {
+            Par::Seq => (lo..lo + n).any(is_flagged),
+            Par::Rayon => (lo..lo + n).into_par_iter().any(is_flagged),
+        };
+        if !any_flagged {
             band_budget.fill(UNFLAGGED);
             continue;
         }
@@ -79,70 +87,64 @@ pub(super) fn dense_check(
             Some(Some(_)) if m < NO_CONSTANT as usize => m as u8,
             _ => NO_CONSTANT,
         };
-        corner[..4 * n]
-            .par_chunks_mut(4)
-            .zip(info[..n].par_iter_mut())
-            .enumerate()
-            .with_min_len(256)
-            .for_each(|(i, (c, f))| {
-                let e = lo + i;
-                *f = material_code(model.element_material[e] as usize)
-                    | if is_flagged(e) { FLAGGED } else { 0 };
-                let area2 = triangle_geometry(&state.corners(model, e)).area2;
-                let cs = corner_stresses(&area2, &state.stress[e]);
-                for (dst, src) in c.iter_mut().zip(cs) {
-                    *dst = stored(src);
-                }
-            });
+        let element = |i: usize, c: &mut [[f32; 4]], f: &mut u8| {
+            let e = lo + i;
+            *f = material_code(model.element_material[e] as usize)
+                | if is_flagged(e) { FLAGGED } else { 0 };
+            let area2 = triangle_geometry(&state.corners(model, e)).area2;
+            let cs = corner_stresses(&area2, &state.stress[e]);
+            for (dst, src) in c.iter_mut().zip(cs) {
+                *dst = stored(src);
+            }
+        };
+        for_each_chunk_zip_mut(par, &mut corner[..4 * n], 4, &mut info[..n], 256, element);
         let (corner, info) = (&corner[..4 * n], &info[..n]);
-        band.par_iter_mut()
-            .zip(band_budget.par_iter_mut())
-            .enumerate()
-            .with_min_len(256)
-            .for_each(|(i, (cause, budget))| {
-                let g = g0 + i;
-                let members = gs.members_of(g);
-                *cause = 0;
-                if members.len() < 2 {
-                    *budget = f64::INFINITY; // a lone element node cannot separate
-                    return;
+        let group = |i: usize, cause: &mut [u8], budget: &mut f64| {
+            let cause = &mut cause[0];
+            let g = g0 + i;
+            let members = gs.members_of(g);
+            *cause = 0;
+            if members.len() < 2 {
+                *budget = f64::INFINITY; // a lone element node cannot separate
+                return;
+            }
+            // One pass over the members: whether one is flagged, whether all share
+            // one constant criterion, the sum of `trigger_stress` in its order
+            // (the same result) and the largest component (for the budget).
+            let code_of = |en: u32| info[en as usize / 4 - lo] & !FLAGGED;
+            let code0 = code_of(members[0]);
+            let (mut any, mut same) = (0u8, true);
+            let mut s = [0.0; 4];
+            let mut scale = [0.0f32; 4];
+            for &en in members {
+                let code = info[en as usize / 4 - lo];
+                any |= code;
+                same &= code & !FLAGGED == code0;
+                let c = corner[en as usize - 4 * lo];
+                for k in 0..4 {
+                    s[k] += f64::from(c[k]);
+                    scale[k] = scale[k].max(c[k].abs());
                 }
-                // One pass over the members: whether one is flagged, whether all share
-                // one constant criterion, the sum of `trigger_stress` in its order
-                // (the same result) and the largest component (for the budget).
-                let code_of = |en: u32| info[en as usize / 4 - lo] & !FLAGGED;
-                let code0 = code_of(members[0]);
-                let (mut any, mut same) = (0u8, true);
-                let mut s = [0.0; 4];
-                let mut scale = [0.0f32; 4];
-                for &en in members {
-                    let code = info[en as usize / 4 - lo];
-                    any |= code;
-                    same &= code & !FLAGGED == code0;
-                    let c = corner[en as usize - 4 * lo];
-                    for k in 0..4 {
-                        s[k] += f64::from(c[k]);
-                        scale[k] = scale[k].max(c[k].abs());
-                    }
-                }
-                if any & FLAGGED == 0 {
-                    *budget = UNFLAGGED;
-                    return;
-                }
-                // [`group_criterion_with`], without its reads when every member shares
-                // one constant criterion.
-                let cr = if same && code0 != NO_CONSTANT {
-                    constant[code0 as usize].map(|cr| (cr, true))
-                } else {
-                    // A point between materials: the mean of their constant criteria,
-                    // else the criterion per element node.
-                    constant_mean(members, code_of, constant)
-                        .map(|cr| (cr, true))
-                        .or_else(|| group_criterion_with(model, state, g, constant))
-                };
-                let scale = scale[0].max(scale[1]).max(scale[2].max(scale[3]));
-                let mean = mean_of(s, members.len());
-                (*cause, *budget) = outcome(cr, &mean, f64::from(scale), now);
-            });
+            }
+            if any & FLAGGED == 0 {
+                *budget = UNFLAGGED;
+                return;
+            }
+            // [`group_criterion_with`], without its reads when every member shares
+            // one constant criterion.
+            let cr = if same && code0 != NO_CONSTANT {
+                constant[code0 as usize].map(|cr| (cr, true))
+            } else {
+                // A point between materials: the mean of their constant criteria,
+                // else the criterion per element node.
+                constant_mean(members, code_of, constant)
+                    .map(|cr| (cr, true))
+                    .or_else(|| group_criterion_with(model, state, g, constant))
+            };
+            let scale = scale[0].max(scale[1]).max(scale[2].max(scale[3]));
+            let mean = mean_of(s, members.len());
+            (*cause, *budget) = outcome(cr, &mean, f64::from(scale), now);
+        };
+        for_each_chunk_zip_mut(par, band, 1, band_budget, 256, group);
     }
 }

@@ -13,11 +13,13 @@
 //! model: it is rebuilt when the number of groups changes (every split adds groups) and
 //! after [`FlaggedGroups::invalidate`].
 
-use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering::Relaxed};
 
 use rayon::prelude::*;
 
+use crate::chunked::{for_each_chunk_mut, for_each_chunk_zip_mut};
 use crate::model::Model;
+use crate::par::Par;
 
 /// Elements per block of the scan: the unit in which newly flagged elements are
 /// counted (and later looked for), fixed so that no count depends on the thread count.
@@ -89,6 +91,7 @@ impl FlaggedGroups {
         is_flagged: &(impl Fn(usize) -> bool + Sync),
         yielded: Option<&[[u8; 4]]>,
         stop_above: usize,
+        par: Par,
     ) -> usize {
         if self.seen.len() != ne {
             self.seen.clear();
@@ -97,7 +100,7 @@ impl FlaggedGroups {
             self.new_in_block.resize(ne.div_ceil(SCAN_BLOCK), 0);
             self.built_for = None;
         }
-        self.scan_from(0, 0, is_flagged, yielded, stop_above)
+        self.scan_from(0, 0, is_flagged, yielded, stop_above, par)
     }
 
     /// The count of every flagged element, after a [`FlaggedGroups::scan`] that found
@@ -107,8 +110,16 @@ impl FlaggedGroups {
         flagged: usize,
         is_flagged: &(impl Fn(usize) -> bool + Sync),
         yielded: Option<&[[u8; 4]]>,
+        par: Par,
     ) -> usize {
-        self.scan_from(self.scanned_to, flagged, is_flagged, yielded, usize::MAX)
+        self.scan_from(
+            self.scanned_to,
+            flagged,
+            is_flagged,
+            yielded,
+            usize::MAX,
+            par,
+        )
     }
 
     fn scan_from(
@@ -118,28 +129,28 @@ impl FlaggedGroups {
         is_flagged: &(impl Fn(usize) -> bool + Sync),
         yielded: Option<&[[u8; 4]]>,
         stop_above: usize,
+        par: Par,
     ) -> usize {
         let ne = self.seen.len();
         let mut start = from;
         while start < ne && flagged <= stop_above {
             let end = (start + SCAN_SUPERBLOCK).min(ne);
             let blocks = start / SCAN_BLOCK..end.div_ceil(SCAN_BLOCK);
-            flagged += self.seen[start..end]
-                .par_chunks_mut(SCAN_BLOCK)
-                .zip(self.new_in_block[blocks].par_iter_mut())
-                .enumerate()
-                .map(|(b, (seen, new))| {
-                    let e0 = start + b * SCAN_BLOCK;
-                    let (count, fresh) = match yielded {
-                        Some(plastic) => {
-                            note_flagged(seen, &plastic[e0..e0 + seen.len()], |p| *p != [0; 4])
-                        }
-                        None => note_flagged(seen, e0..e0 + seen.len(), is_flagged),
-                    };
-                    *new = fresh;
-                    count
-                })
-                .sum::<usize>();
+            // An integer sum: the same whatever the order the blocks add to it.
+            let count = AtomicUsize::new(0);
+            let (seen, new) = (&mut self.seen[start..end], &mut self.new_in_block[blocks]);
+            for_each_chunk_zip_mut(par, seen, SCAN_BLOCK, new, 1, |b, seen, new| {
+                let e0 = start + b * SCAN_BLOCK;
+                let (n, fresh) = match yielded {
+                    Some(plastic) => {
+                        note_flagged(seen, &plastic[e0..e0 + seen.len()], |p| *p != [0; 4])
+                    }
+                    None => note_flagged(seen, e0..e0 + seen.len(), is_flagged),
+                };
+                *new = fresh;
+                count.fetch_add(n, Relaxed);
+            });
+            flagged += count.into_inner();
             start = end;
         }
         self.scanned_to = start;
@@ -153,6 +164,7 @@ impl FlaggedGroups {
         &mut self,
         model: &Model,
         is_flagged: &(impl Fn(usize) -> bool + Sync),
+        par: Par,
     ) -> &[u32] {
         debug_assert_eq!(
             self.scanned_to,
@@ -163,51 +175,55 @@ impl FlaggedGroups {
         if self.built_for == Some(ng) && self.listed.0.len() == ng {
             self.add_new(model);
         } else {
-            self.rebuild(model, is_flagged);
+            self.rebuild(model, is_flagged, par);
         }
         &self.list
     }
 
     /// Lists every flagged element's groups from scratch.
-    fn rebuild(&mut self, model: &Model, is_flagged: &(impl Fn(usize) -> bool + Sync)) {
+    fn rebuild(&mut self, model: &Model, is_flagged: &(impl Fn(usize) -> bool + Sync), par: Par) {
         let ng = model.groups.len();
         if self.listed.0.len() == ng {
-            self.listed
-                .0
-                .par_iter()
-                .for_each(|f| f.store(false, Relaxed));
+            let clear = |f: &AtomicBool| f.store(false, Relaxed);
+            match par {
+                Par::Seq => self.listed.0.iter().for_each(clear),
+                Par::Rayon => self.listed.0.par_iter().for_each(clear),
+            }
         } else {
             self.listed.0.clear();
             self.listed.0.resize_with(ng, || AtomicBool::new(false));
         }
         let listed = self.listed.0.as_slice();
         let group = &model.nodes.group;
-        self.seen
-            .par_chunks_mut(SCAN_BLOCK)
-            .enumerate()
-            .for_each(|(b, seen)| {
-                for (k, s) in seen.iter_mut().enumerate() {
-                    let e = b * SCAN_BLOCK + k;
-                    *s = if is_flagged(e) {
-                        for &g in &group[4 * e..4 * e + 4] {
-                            listed[g as usize].store(true, Relaxed);
-                        }
-                        LISTED
-                    } else {
-                        UNSEEN
-                    };
-                }
-            });
+        for_each_chunk_mut(par, &mut self.seen, SCAN_BLOCK, |b, seen| {
+            for (k, s) in seen.iter_mut().enumerate() {
+                let e = b * SCAN_BLOCK + k;
+                *s = if is_flagged(e) {
+                    for &g in &group[4 * e..4 * e + 4] {
+                        listed[g as usize].store(true, Relaxed);
+                    }
+                    LISTED
+                } else {
+                    UNSEEN
+                };
+            }
+        });
         self.new_in_block.fill(0);
         self.list.clear();
         // The collection keeps the order.
-        self.list.par_extend(
-            listed
-                .par_iter()
-                .enumerate()
-                .with_min_len(4096)
-                .filter_map(|(g, f)| f.load(Relaxed).then_some(g as u32)),
-        );
+        let is_listed = |(g, f): (usize, &AtomicBool)| f.load(Relaxed).then_some(g as u32);
+        match par {
+            Par::Seq => self
+                .list
+                .extend(listed.iter().enumerate().filter_map(is_listed)),
+            Par::Rayon => self.list.par_extend(
+                listed
+                    .par_iter()
+                    .enumerate()
+                    .with_min_len(4096)
+                    .filter_map(is_listed),
+            ),
+        }
         self.built_for = Some(ng);
     }
 
@@ -337,14 +353,14 @@ mod tests {
             // Every other call reads the plastic states directly (the same flags).
             let yielded = (call % 2 == 1).then_some(plastic.as_slice());
             let stop_above = if call % 5 == 0 { 10 } else { usize::MAX };
-            let mut count = kept.scan(ne, &is_flagged, yielded, stop_above);
+            let mut count = kept.scan(ne, &is_flagged, yielded, stop_above, Par::Seq);
             if call % 10 == 5 {
                 continue; // an early stop not finished: the next scan counts again
             }
-            count = kept.finish_scan(count, &is_flagged, yielded);
+            count = kept.finish_scan(count, &is_flagged, yielded, Par::Seq);
             assert_eq!(count, flagged.iter().filter(|f| **f).count(), "call {call}");
             let before = kept.list.len();
-            let list = kept.groups(&model, &is_flagged).to_vec();
+            let list = kept.groups(&model, &is_flagged, Par::Seq).to_vec();
             added += list.len() - before;
             assert_eq!(list, expected(&model, &flagged), "call {call}");
         }
@@ -372,16 +388,19 @@ mod tests {
         }
         let is_flagged = |e: usize| e == 5;
         let mut kept = FlaggedGroups::default();
-        let count = kept.scan(ne, &is_flagged, None, usize::MAX);
+        let count = kept.scan(ne, &is_flagged, None, usize::MAX, Par::Rayon);
         assert_eq!(count, 1);
         let flagged: Vec<bool> = (0..ne).map(is_flagged).collect();
-        assert_eq!(kept.groups(&model, &is_flagged), expected(&model, &flagged));
+        assert_eq!(
+            kept.groups(&model, &is_flagged, Par::Rayon),
+            expected(&model, &flagged)
+        );
         let mut events = Vec::new();
         check_separation(&model, &state, &mut events);
         assert!(!events.is_empty());
         apply_separation(&mut model, &mut state, &events).unwrap();
-        kept.scan(ne, &is_flagged, None, usize::MAX);
-        let list = kept.groups(&model, &is_flagged).to_vec();
+        kept.scan(ne, &is_flagged, None, usize::MAX, Par::Rayon);
+        let list = kept.groups(&model, &is_flagged, Par::Rayon).to_vec();
         assert_eq!(list, expected(&model, &flagged));
         assert_eq!(list.len(), 4, "element 5 alone at each of its corners");
     }

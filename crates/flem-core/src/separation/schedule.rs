@@ -17,7 +17,9 @@ use super::dense::dense_check;
 use super::evaluate::{due, evaluate_group, UNFLAGGED};
 use super::flagged_groups::FlaggedGroups;
 use super::physics::{constant_criterion, event, Cause, Criterion, SeparationEvent};
+use crate::chunked::for_each_chunk_zip_mut;
 use crate::model::{Model, State};
+use crate::par::Par;
 use crate::stress_clock::StressClock;
 
 /// Reusable buffers of [`check_separation_with`] (kept for a stage, so the check does not
@@ -129,13 +131,15 @@ const MARKED_UNFLAGGED: f64 = 0.5;
 /// every candidate is evaluated in parallel (each writes only its own slot); the events
 /// are then collected in candidate order, so the result does not depend on the thread
 /// count. The budgets never change a decision: a group is skipped only while it cannot
-/// fire ([`super::reach`]).
+/// fire ([`super::reach`]). `par` runs the passes (`Par::Seq`: on the calling thread;
+/// the same result either way).
 pub fn check_separation_with(
     model: &Model,
     state: &State,
     scratch: &mut CheckScratch,
     clock: Option<StressClock>,
     out: &mut Vec<SeparationEvent>,
+    par: Par,
 ) {
     let CheckScratch {
         causes,
@@ -207,18 +211,17 @@ pub fn check_separation_with(
     // whatever the budgets), so counted before the flagged elements only where the last
     // call was above it (there nothing may be due, and the count of the flagged
     // elements is spared): an order of work, never a decision.
-    let count_due = |budget: &[f64]| {
-        budget
+    let count = |(all, flagged): (usize, usize), &b: &f64| {
+        let d = due(b, now);
+        (all + d as usize, flagged + (d && !b.is_nan()) as usize)
+    };
+    let count_due = |budget: &[f64]| match par {
+        Par::Seq => budget.iter().fold((0, 0), count),
+        Par::Rayon => budget
             .par_iter()
             .with_min_len(1 << 14)
-            .fold(
-                || (0usize, 0usize),
-                |(all, flagged), &b| {
-                    let d = due(b, now);
-                    (all + d as usize, flagged + (d && !b.is_nan()) as usize)
-                },
-            )
-            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+            .fold(|| (0usize, 0usize), count)
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1)),
     };
     let mut due_counts = None;
     if *flagged_above {
@@ -228,7 +231,7 @@ pub fn check_separation_with(
         }
         due_counts = Some(counts);
     }
-    let flagged = flagged_groups.scan(ne, &is_flagged, yielded, threshold);
+    let flagged = flagged_groups.scan(ne, &is_flagged, yielded, threshold, par);
     *flagged_above = flagged > threshold;
     if flagged == 0 {
         return;
@@ -275,6 +278,7 @@ pub fn check_separation_with(
             constant,
             &is_flagged,
             now,
+            par,
         );
     } else if per_group {
         // Most groups hold a flagged element but few are due: only those are evaluated,
@@ -282,32 +286,33 @@ pub fn check_separation_with(
         (*evaluated, *branch) = (n_due_flagged, Branch::Due);
         causes.clear();
         causes.resize(ng, 0);
-        causes
-            .par_iter_mut()
-            .zip(budget.par_iter_mut())
-            .enumerate()
-            .with_min_len(1024)
-            .for_each(|(g, (cause, b))| {
-                if due(*b, now) {
-                    (*cause, *b) = evaluate_group(model, state, g, constant, &is_flagged, now)
-                        .unwrap_or((0, UNFLAGGED));
-                }
-            });
+        for_each_chunk_zip_mut(par, causes, 1, budget, 1024, |g, cause, b| {
+            if due(*b, now) {
+                (cause[0], *b) = evaluate_group(model, state, g, constant, &is_flagged, now)
+                    .unwrap_or((0, UNFLAGGED));
+            }
+        });
     } else {
         // The due groups among those with a flagged element node (kept from call to
         // call, see `super::flagged_groups`), in id order.
-        flagged_groups.finish_scan(flagged, &is_flagged, yielded);
-        let listed = flagged_groups.groups(model, &is_flagged);
+        flagged_groups.finish_scan(flagged, &is_flagged, yielded, par);
+        let listed = flagged_groups.groups(model, &is_flagged, par);
         // Found and evaluated in one parallel pass (the collection keeps the order).
         let budget_ro = &*budget;
         results.clear();
-        results.par_extend(listed.par_iter().with_min_len(1024).filter_map(|&g| {
+        let found = |&g: &u32| {
             due(budget_ro[g as usize], now).then(|| {
                 let (c, b) = evaluate_group(model, state, g as usize, constant, &is_flagged, now)
                     .unwrap_or((0, UNFLAGGED));
                 (g, c, b)
             })
-        }));
+        };
+        match par {
+            Par::Seq => results.extend(listed.iter().filter_map(found)),
+            Par::Rayon => {
+                results.par_extend(listed.par_iter().with_min_len(1024).filter_map(found))
+            }
+        }
         (*evaluated, *branch) = (results.len(), Branch::Marked);
         causes.clear();
         for &(g, c, b) in results.iter() {

@@ -274,10 +274,24 @@ fn groups_without_a_flagged_member_do_not_send_the_check_to_the_dense_branch() {
     let source = StressClock::new_source();
     let clock = |total: f64| Some(StressClock { source, total });
     let (mut scratch, mut events) = (CheckScratch::default(), Vec::new());
-    check_separation_with(&model, &state, &mut scratch, clock(0.0), &mut events);
+    check_separation_with(
+        &model,
+        &state,
+        &mut scratch,
+        clock(0.0),
+        &mut events,
+        Par::Rayon,
+    );
     assert!(events.is_empty());
     assert_eq!(scratch.branch(), Branch::Dense);
-    check_separation_with(&model, &state, &mut scratch, clock(1.0), &mut events);
+    check_separation_with(
+        &model,
+        &state,
+        &mut scratch,
+        clock(1.0),
+        &mut events,
+        Par::Rayon,
+    );
     assert!(events.is_empty());
     assert_eq!(scratch.branch(), Branch::Marked);
     assert_eq!(scratch.evaluated(), 0);
@@ -286,7 +300,14 @@ fn groups_without_a_flagged_member_do_not_send_the_check_to_the_dense_branch() {
     let e = ne - 1;
     state.plastic[e] = [1; 4];
     state.stress[e] = [[3e4, 0.0, 0.0, 1e3]; 4];
-    check_separation_with(&model, &state, &mut scratch, clock(2.0), &mut events);
+    check_separation_with(
+        &model,
+        &state,
+        &mut scratch,
+        clock(2.0),
+        &mut events,
+        Par::Rayon,
+    );
     let mut full = Vec::new();
     check_separation(&model, &state, &mut full);
     assert!(!full.is_empty());
@@ -393,9 +414,9 @@ fn the_check_with_budgets_finds_the_events_of_the_full_check_at_every_step() {
             None => assert!(flagged * 64 <= ne, "step {step}: {flagged}"),
             Some(_) => assert!(clock.is_some()),
         }
-        check_separation_with(&model, &state, &mut scratch, clock, &mut events);
+        check_separation_with(&model, &state, &mut scratch, clock, &mut events, Par::Rayon);
         let mut full = CheckScratch::default();
-        check_separation_with(&model, &state, &mut full, None, &mut expected);
+        check_separation_with(&model, &state, &mut full, None, &mut expected, Par::Seq);
         assert_eq!(events, expected, "step {step}");
         check_separation(&model, &state, &mut expected);
         assert_eq!(events, expected, "step {step}");
@@ -427,7 +448,7 @@ fn the_check_with_budgets_finds_the_events_of_the_full_check_at_every_step() {
     let clock = solver.stress_clock();
     check_separation(&model, &state, &mut expected);
     let mut stale = scratch.clone();
-    check_separation_with(&model, &state, &mut stale, clock, &mut events);
+    check_separation_with(&model, &state, &mut stale, clock, &mut events, Par::Rayon);
     assert!(
         events.len() < expected.len(),
         "{} {}",
@@ -435,7 +456,7 @@ fn the_check_with_budgets_finds_the_events_of_the_full_check_at_every_step() {
         expected.len()
     );
     scratch.stresses_changed();
-    check_separation_with(&model, &state, &mut scratch, clock, &mut events);
+    check_separation_with(&model, &state, &mut scratch, clock, &mut events, Par::Rayon);
     assert!(expected.len() > 100, "{}", expected.len());
     assert_eq!(events, expected);
 }
@@ -451,20 +472,26 @@ fn step_against_reference(
 ) -> Vec<SeparationEvent> {
     let mut solver = Solver::new(model, Par::Rayon);
     solver.prepare(model, state).unwrap();
-    let mut scratch = CheckScratch::default();
+    // The same schedule on the calling thread alongside.
+    let (mut scratch, mut seq_scratch) = (CheckScratch::default(), CheckScratch::default());
     let (mut events, mut expected, mut all) = (Vec::new(), Vec::new(), Vec::new());
+    let mut seq_events = Vec::new();
     for step in 0..steps {
         load(model, step);
         solver.step(model, state, params).unwrap();
+        let clock = solver.stress_clock();
+        check_separation_with(model, state, &mut scratch, clock, &mut events, Par::Rayon);
         check_separation_with(
             model,
             state,
-            &mut scratch,
-            solver.stress_clock(),
-            &mut events,
+            &mut seq_scratch,
+            clock,
+            &mut seq_events,
+            Par::Seq,
         );
         check_separation(model, state, &mut expected);
         assert_eq!(events, expected, "step {step}");
+        assert_eq!(seq_events, expected, "step {step}, Par::Seq");
         all.extend_from_slice(&events);
         apply_separation(model, state, &events).unwrap();
         solver.resize(model);
