@@ -48,8 +48,9 @@ fn contact_error(e: flem_contact::ContactError) -> CoreError {
 }
 
 impl ContactStage {
-    /// The contact stage of `model` (its surface built from the current grouping).
-    pub fn new(model: &Model, state: &State, config: &ContactConfig) -> Result<Self> {
+    /// The contact stage of `model` (its surface built from the current grouping), its
+    /// passes run as `par` says (the solver's parallelism; the same bits either way).
+    pub fn new(model: &Model, state: &State, config: &ContactConfig, par: Par) -> Result<Self> {
         let n_en = model.nodes.len();
         let elements = (0..model.n_elements() as u32)
             .map(|e| [4 * e, 4 * e + 1, 4 * e + 2, 4 * e + 3])
@@ -60,16 +61,10 @@ impl ContactStage {
             x: vec![[0.0; 2]; n_en],
             du: vec![[0.0; 2]; n_en],
             stats: ContactStats::default(),
-            par: Par::Rayon,
+            par,
         };
         stage.topology_changed(model, state)?;
         Ok(stage)
-    }
-
-    /// Runs the stage with `par` from now on (default [`Par::Rayon`]): the solver's
-    /// parallelism. The results are the same bits either way.
-    pub fn set_par(&mut self, par: Par) {
-        self.par = par;
     }
 
     /// Rebuilds the contact surface after the grouping changed (separation). The history

@@ -156,9 +156,7 @@ impl Solver {
             return Ok(());
         };
         if self.contact.is_none() {
-            let mut stage = ContactStage::new(model, state, config)?;
-            stage.set_par(self.par);
-            self.contact = Some(stage);
+            self.contact = Some(ContactStage::new(model, state, config, self.par)?);
         }
         match &mut self.contact {
             Some(c) => c.apply(model, state, dt),
