@@ -11,7 +11,10 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use flem::core::model::{DofKind, NodeCondition};
-use flem::core::separation::{apply_separation, check_separation_with, CheckScratch};
+use flem::core::mohr_coulomb::Softening;
+use flem::core::separation::{
+    apply_separation, check_separation_with, CheckScratch, SeparationTrigger,
+};
 use flem::core::{
     critical_time_step, ElasticParams, Material, Model, Par, Solver, State, StepParams,
 };
@@ -252,7 +255,9 @@ fn scattered_model(n: u32) -> (Model, State, f64) {
 /// in x at 0.1 m/s, local damping 0.8: the weak elements yield from about step 100, more
 /// than an eighth of the model is flagged (the check's dense branch) from about step
 /// 1100, and points separate throughout.
-fn failing_block(nx: u32) -> (Model, State, StepParams) {
+/// With `softening`, both materials soften (the cohesion to 0 at a plastic shear strain
+/// of 0.01) and separate by the softening trigger instead of eq. 4.
+fn failing_block(nx: u32, softening: bool) -> (Model, State, StepParams) {
     let ny = nx / 2;
     let weak = |e: usize| (e * 2_654_435_761) % 97 < 30;
     let mesh =
@@ -260,8 +265,27 @@ fn failing_block(nx: u32) -> (Model, State, StepParams) {
     let ids = (0..mesh.elements.len())
         .map(|e| if weak(e) { 0 } else { 1 })
         .collect();
-    let materials = vec![mohr_coulomb(1e4), mohr_coulomb(1.5e4)];
+    let mut materials = vec![mohr_coulomb(1e4), mohr_coulomb(1.5e4)];
+    if softening {
+        for m in &mut materials {
+            if let Material::MohrCoulomb(p) = m {
+                p.softening = Some(Softening {
+                    cohesion_residual: 0.0,
+                    friction_angle_residual: p.friction_angle,
+                    tension_cutoff_residual: None,
+                    plastic_strain_residual: 0.01,
+                });
+            }
+        }
+    }
     let mut model = Model::new(&mesh.points, &mesh.elements, ids, materials).unwrap();
+    if softening {
+        for p in model.separation.iter_mut().flatten() {
+            p.trigger = SeparationTrigger::Softening {
+                critical_strain: 0.01,
+            };
+        }
+    }
     model.gravity = [0.0, 0.0];
     let top = ny as f64;
     let conditions = (0..model.nodes.len())
@@ -368,9 +392,17 @@ fn run_segment(
 /// what a failing model pays): early (about 8% of the elements flagged)
 /// and late (about 15%, most groups near their trigger).
 fn bench_failing(c: &mut Criterion) {
-    let (model0, state0, params) = failing_block(400);
+    bench_failing_with(c, false);
+    bench_failing_with(c, true);
+}
+
+/// [`bench_failing`] with eq. 4 (`mohr_coulomb_failing_N`) or, with `softening`, the
+/// softening trigger (`mohr_coulomb_failing_softening_N`).
+fn bench_failing_with(c: &mut Criterion, softening: bool) {
+    let (model0, state0, params) = failing_block(400, softening);
     let ne = model0.n_elements() as u64;
-    let mut group = step_group(c, &format!("mohr_coulomb_failing_{ne}"), ne);
+    let kind = if softening { "_softening" } else { "" };
+    let mut group = step_group(c, &format!("mohr_coulomb_failing{kind}_{ne}"), ne);
     let mut model = model0;
     let mut state = state0;
     let mut solver = Solver::new(&model, Par::Rayon);

@@ -1,13 +1,14 @@
 #!/usr/bin/env sh
-# The paper's example (data/paper_example/README.md): runs the coarse (8 x 4) and the
-# refined (32 x 16) model and draws their pictures. Needs only the Rust toolchain.
+# The paper's example (data/paper_example/README.md): runs the coarse (8 x 4), the
+# refined (32 x 16) and the softening-trigger (8 x 4) model and draws their pictures.
+# Needs only the Rust toolchain.
 #   sh scripts/paper_example.sh          (from the repository root)
 set -eu
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
 flem=./target/release/flem
 dir=data/paper_example
-for name in paper_example paper_example_fine; do
+for name in paper_example paper_example_fine paper_example_band; do
     "$flem" run "$dir/$name.toml"
     "$flem" plot "$dir/$name.h5" --frame last -o "$dir/${name}_mesh.png"
     "$flem" plot "$dir/$name.h5" --frame last --field shear -o "$dir/${name}_shear.png"

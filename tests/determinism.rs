@@ -109,3 +109,30 @@ fn same_bits_for_any_thread_count(method: &str) {
         "1 and 2 threads differ first at value {first:?}"
     );
 }
+
+/// The direct shear of `data/direct_shear/` (8 x 4, softening trigger, contact along
+/// the joint): the same bits, groups included, sequentially and on 1 and 2 threads.
+#[test]
+fn direct_shear_with_the_softening_trigger_gives_identical_bits() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/direct_shear/direct_shear.toml"
+    ))
+    .unwrap();
+    let run = |par: Par, threads: usize| {
+        let (_, _, mut built) = build(&text);
+        on_pool(threads, || run_all(&mut built, par, |_, _, _| {}));
+        let separated = built.model.groups.len() - built.model.n_junctions;
+        (state_bits(&built.model, &built.state), separated)
+    };
+    let (seq, separated) = run(Par::Seq, 1);
+    assert!(
+        separated >= 7,
+        "{separated} new groups: the joint did not open"
+    );
+    assert!(
+        seq == run(Par::Rayon, 1).0,
+        "sequential and 1-thread runs differ"
+    );
+    assert!(seq == run(Par::Rayon, 2).0, "1 and 2 threads differ");
+}

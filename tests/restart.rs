@@ -382,3 +382,26 @@ every_steps = 10
         "not solved"
     );
 }
+
+/// Direct shear with the softening trigger (`data/direct_shear/`, 8 x 4): stopped while
+/// its joint opens, restarted from the checkpoint, the same output bit for bit.
+#[test]
+fn direct_shear_with_the_softening_trigger_restarts_bit_for_bit() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/direct_shear/direct_shear.toml"
+    ))
+    .unwrap();
+    // `[output]` is the last table of the scenario.
+    let text = format!("{text}checkpoint_every = 9000\n");
+    let (reference, _) = check_restarts("restart_direct_shear", &text, 17_000, &[]);
+    let r = H5Reader::open(&reference).unwrap();
+    let times = r.series_f64("separation/time").unwrap();
+    println!(
+        "{} separations, from {:?} to {:?} s",
+        times.len(),
+        times.first(),
+        times.last()
+    );
+    assert!(times.len() >= 7, "{} separations", times.len());
+}

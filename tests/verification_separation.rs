@@ -164,6 +164,27 @@ fn tension_bar_separates_at_the_weak_junction() {
     assert_bar_separates_at(&tension_bar(5.0), SIGMA_T);
 }
 
+/// The same bar with softening materials whose points separate by the softening trigger
+/// (issue: a yielding band becomes a joint, test 2): the tension cut-off is eq. 4's with
+/// either trigger, so the bar separates where and when it did.
+#[test]
+fn tension_bar_separates_the_same_with_the_softening_trigger() {
+    let softening =
+        "[material.softening]\ncohesion = 0.0\nfriction = 30.0\nplastic_strain = 0.01\n";
+    let text = tension_bar(5.0)
+        .replace(
+            &format!("tension = {SIGMA_T}\n"),
+            &format!("tension = {SIGMA_T}\n{softening}"),
+        )
+        .replace(
+            "[material.separation]\n",
+            "[material.separation]\ntrigger = \"softening\"\n",
+        );
+    assert_eq!(text.matches("trigger = \"softening\"").count(), 1, "{text}");
+    assert_eq!(text.matches("[material.softening]").count(), 2, "{text}");
+    assert_bar_separates_at(&text, SIGMA_T);
+}
+
 /// The elastic bar separates at the weak junctions' cut-off, `0.99 SIGMA_T`.
 #[test]
 fn elastic_tension_bar_separates_at_its_cut_off() {

@@ -237,3 +237,12 @@ pub fn run_shipped(scenario: &str, name: &str, extra: &[&str]) -> (std::path::Pa
     );
     (out, log)
 }
+
+/// Runs `f` on a rayon pool of `threads` threads.
+pub fn on_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}

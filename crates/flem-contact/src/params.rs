@@ -119,13 +119,22 @@ impl ContactParams {
     /// Two masses `m` on a spring `k` vibrate at `omega^2 = k / m_red` with the reduced
     /// mass `m_red = m / 2` in the worst (equal-mass) case, so
     /// `dt_crit = 2 / omega = sqrt(2 m / k)`; with damping ratio `zeta` the bound shrinks
-    /// by `sqrt(1 + zeta^2) - zeta`. `k` is the larger of `k_n` and `k_s`. The solver
-    /// should take the minimum of this and its element bound, times its usual safety
-    /// factor: a node touching two edges at once (a concave corner) and its own element
-    /// stiffness add up, which the factor has to cover.
+    /// by `sqrt(1 + zeta^2) - zeta`. `k` is [`Self::joint_stiffness`]: along a closed
+    /// joint every node is both a contact node and the end of the facing side's edges, so
+    /// its own springs and those of the node facing it load the same mass. The solver
+    /// combines this with its element bound and applies its safety factor.
     pub fn critical_dt(&self, mass_min: f64) -> f64 {
         let z = self.damping_ratio;
-        (2.0 * mass_min / self.max_stiffness()).sqrt() * ((1.0 + z * z).sqrt() - z)
+        (2.0 * mass_min / self.joint_stiffness()).sqrt() * ((1.0 + z * z).sqrt() - z)
+    }
+
+    /// The stiffness [Pa] a node of a closed joint feels: `2 (k_n + k_s)`, the normal and
+    /// the shear spring of its own contact and of the facing node's, whose edge it ends.
+    /// (With `max(k_n, k_s)` alone, a direct-shear joint of Mohr-Coulomb elements that
+    /// had just separated gained energy at the default safety of 0.8 and blew up;
+    /// `data/direct_shear/README.md`.)
+    pub fn joint_stiffness(&self) -> f64 {
+        2.0 * (self.normal_stiffness + self.shear_stiffness)
     }
 }
 
@@ -320,7 +329,10 @@ mod tests {
         let p = paper();
         let m = 2.65; // 1 dm^2 of rock per m thickness shared by four nodes, roughly
         let dt = p.critical_dt(m);
-        assert!((dt - (2.0 * m / 1.614e6).sqrt()).abs() < 1e-15);
+        // The joint stiffness: both springs of the node's own contact and of the facing
+        // node's, 2 (k_n + k_s).
+        let k = 2.0 * (p.normal_stiffness + p.shear_stiffness);
+        assert!((dt - (2.0 * m / k).sqrt()).abs() < 1e-15);
         // Damping can only shorten it.
         assert!(p.with_damping(0.5).critical_dt(m) < dt);
     }

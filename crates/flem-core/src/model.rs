@@ -164,6 +164,12 @@ pub struct Model {
     pub groups: GroupSet,
     /// Number of mesh points.
     pub n_junctions: usize,
+    /// Per mesh point, the number of element nodes created there (a point whose group
+    /// holds fewer has separated).
+    pub junction_size: Vec<u32>,
+    /// Per mesh point, whether it lies on the boundary of the mesh (on an element edge
+    /// that no other element shares).
+    pub on_boundary: Vec<bool>,
     /// Gravity [m/s^2].
     pub gravity: [f64; 2],
     /// Time curves.
@@ -285,6 +291,11 @@ impl Model {
                 Material::Elastic(_) => None,
             })
             .collect();
+        let mut junction_size = vec![0u32; points.len()];
+        for &j in &nodes.junction {
+            junction_size[j as usize] += 1;
+        }
+        let on_boundary = boundary_points(elements, points.len());
         let mut model = Model {
             element_material,
             materials,
@@ -294,6 +305,8 @@ impl Model {
             nodes,
             groups: GroupSet::default(),
             n_junctions: points.len(),
+            junction_size,
+            on_boundary,
             gravity: [0.0, 0.0],
             curves: Vec::new(),
             conditions: Vec::new(),
@@ -504,4 +517,27 @@ impl State {
             m.v = [0.0, 0.0];
         }
     }
+}
+
+/// Per mesh point, whether it lies on an element edge that no other element shares.
+fn boundary_points(elements: &[[u32; 4]], n_points: usize) -> Vec<bool> {
+    let mut edges: Vec<(u32, u32)> = elements
+        .iter()
+        .flat_map(|c| (0..4).map(move |k| (c[k].min(c[(k + 1) % 4]), c[k].max(c[(k + 1) % 4]))))
+        .collect();
+    edges.sort_unstable();
+    let mut on = vec![false; n_points];
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && edges[j] == edges[i] {
+            j += 1;
+        }
+        if j - i == 1 {
+            on[edges[i].0 as usize] = true;
+            on[edges[i].1 as usize] = true;
+        }
+        i = j;
+    }
+    on
 }

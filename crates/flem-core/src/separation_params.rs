@@ -16,6 +16,22 @@ pub enum SeparationMode {
     Plane,
 }
 
+/// What makes a point fail in shear (the tension cut-off is always eq. 4's, on the
+/// averaged nodal stress).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum SeparationTrigger {
+    /// Eq. 4: the averaged nodal stress reaches the Mohr-Coulomb criterion (the paper).
+    #[default]
+    Stress,
+    /// Completed softening: an element corner at the point has reached this plastic
+    /// shear strain [-] (by default the softening's residual strain, where only friction
+    /// is left), see [`crate::separation`], "Softening trigger".
+    Softening {
+        /// Plastic shear strain of a corner at which its point separates, > 0.
+        critical_strain: f64,
+    },
+}
+
 /// The separation criterion of a material (see [`crate::separation`], "Criterion").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SeparationParams {
@@ -30,6 +46,8 @@ pub struct SeparationParams {
     pub tolerance: f64,
     /// Full or plane split.
     pub mode: SeparationMode,
+    /// What decides a shear failure.
+    pub trigger: SeparationTrigger,
 }
 
 impl Default for SeparationParams {
@@ -40,6 +58,7 @@ impl Default for SeparationParams {
             tension: None,
             tolerance: DEFAULT_TOLERANCE,
             mode: SeparationMode::Full,
+            trigger: SeparationTrigger::Stress,
         }
     }
 }
@@ -71,6 +90,13 @@ impl SeparationParams {
                 self.tolerance
             ));
         }
+        if let SeparationTrigger::Softening { critical_strain } = self.trigger {
+            if !(critical_strain > 0.0 && critical_strain.is_finite()) {
+                return Err(format!(
+                    "separation critical_strain must be > 0 (got {critical_strain})"
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -82,6 +108,11 @@ impl SeparationParams {
     /// `cohesion = 0` for that.
     pub fn validate_elastic(&self) -> std::result::Result<(), String> {
         self.validate()?;
+        if matches!(self.trigger, SeparationTrigger::Softening { .. }) {
+            return Err("the softening trigger needs a Mohr-Coulomb material with \
+                 [material.softening] (an elastic element never yields)"
+                .to_string());
+        }
         match (self.cohesion, self.friction, self.tension) {
             (None, None, None) => Err("an elastic material's separation needs a strength: \
                  give `tension` (a tension cut-off), or `cohesion` (with an optional \

@@ -3,7 +3,7 @@
 
 use flem_core::model::{DofKind, EdgePressure, NodalForce, NodeCondition};
 use flem_core::mohr_coulomb::{MohrCoulombParams, Softening};
-use flem_core::separation::{SeparationMode, SeparationParams};
+use flem_core::separation::{SeparationMode, SeparationParams, SeparationTrigger};
 use flem_core::stage::{EquilibriumMethod as CoreMethod, StageKind as CoreStageKind, StagePlan};
 use flem_core::{
     choose_time_step, critical_time_step, CoreError, ElasticParams, Material, Model, Par, State,
@@ -12,7 +12,8 @@ use flem_core::{
 
 use crate::mesh::Mesh;
 use crate::scenario::{
-    EquilibriumMethod, MaterialModel, Scenario, SeparationModeSpec, StageKind, TimeStep,
+    EquilibriumMethod, MaterialModel, Scenario, SeparationModeSpec, SeparationTriggerSpec,
+    StageKind, TimeStep,
 };
 
 /// What a run needs, built from a scenario.
@@ -88,6 +89,12 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
         .materials
         .iter()
         .map(|m| {
+            let residual_strain = match m.model {
+                MaterialModel::MohrCoulomb {
+                    softening: Some(s), ..
+                } => Some(s.plastic_strain),
+                _ => None,
+            };
             m.separation.map(|s| SeparationParams {
                 cohesion: s.cohesion,
                 friction: s.friction,
@@ -96,6 +103,18 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
                 mode: match s.mode {
                     SeparationModeSpec::Full => SeparationMode::Full,
                     SeparationModeSpec::Plane => SeparationMode::Plane,
+                },
+                trigger: match s.trigger {
+                    SeparationTriggerSpec::Stress => SeparationTrigger::Stress,
+                    // Without a softening (refused by the scenario check) the critical
+                    // strain is NaN, which `validate` refuses.
+                    SeparationTriggerSpec::Softening { critical_strain } => {
+                        SeparationTrigger::Softening {
+                            critical_strain: critical_strain
+                                .or(residual_strain)
+                                .unwrap_or(f64::NAN),
+                        }
+                    }
                 },
             })
         })

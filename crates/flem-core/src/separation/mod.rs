@@ -93,6 +93,7 @@
 mod dense;
 mod evaluate;
 mod flagged_groups;
+mod joint_claims;
 pub mod physics;
 pub(crate) mod reach;
 pub mod reference;
@@ -101,7 +102,9 @@ mod split;
 #[cfg(test)]
 mod tests;
 
-pub use crate::separation_params::{SeparationMode, SeparationParams, DEFAULT_TOLERANCE};
+pub use crate::separation_params::{
+    SeparationMode, SeparationParams, SeparationTrigger, DEFAULT_TOLERANCE,
+};
 pub use crate::stress_clock::StressClock;
 pub use physics::{
     corner_stress, group_stress, group_trigger, Cause, SeparationEvent, CORNER_TRIANGLES,

@@ -11,8 +11,8 @@
 pub use crate::element::CORNER_TRIANGLES;
 use crate::element::{triangle_geometry, Stress};
 use crate::material::MaterialKernel;
-use crate::model::{Model, State};
-use crate::separation_params::{SeparationMode, SeparationParams};
+use crate::model::{DofKind, Model, State};
+use crate::separation_params::{SeparationMode, SeparationParams, SeparationTrigger};
 
 /// The sub-triangle that does not contain each corner (the complement of
 /// [`CORNER_TRIANGLES`]).
@@ -264,6 +264,20 @@ pub(crate) struct Criterion {
     pub(crate) tension: f64,
     pub(crate) tolerance: f64,
     pub(crate) mode: SeparationMode,
+    /// The shear trigger: `None` eq. 4 on the stress; `Some` the softening trigger, with
+    /// what the corner (for a group: any of its element nodes) is.
+    pub(crate) softened: Option<Softened>,
+}
+
+/// What corners are under the softening trigger: a group fires when one of its corners
+/// opens a joint and another is still intact (the point lies on the edge of a softened
+/// band).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) struct Softened {
+    /// Reached the critical strain and may open (or carry on) a joint ([`JointRole`]).
+    pub(crate) opens: bool,
+    /// Below the critical strain.
+    pub(crate) intact: bool,
 }
 
 impl Criterion {
@@ -314,6 +328,7 @@ pub(crate) fn criterion_at(params: &SeparationParams, own: &Bond) -> Criterion {
         tension,
         tolerance: params.tolerance,
         mode: params.mode,
+        softened: None,
     }
 }
 
@@ -334,12 +349,80 @@ pub(crate) fn node_criterion(model: &Model, state: &State, en: usize) -> Option<
     let (e, k) = (en / 4, en % 4);
     let m = model.element_material[e] as usize;
     let params = model.separation.get(m).copied().flatten()?;
-    let own = material_bond(
-        &model.kernels[m],
-        &params,
-        corner_plastic_strain(state, e, k),
-    )?;
-    Some(criterion_at(&params, &own))
+    let kappa = corner_plastic_strain(state, e, k);
+    let own = material_bond(&model.kernels[m], &params, kappa)?;
+    let mut cr = criterion_at(&params, &own);
+    if let SeparationTrigger::Softening { critical_strain } = params.trigger {
+        let reached = kappa >= critical_strain;
+        cr.softened = Some(Softened {
+            opens: reached && joint_role(model, e, k) != JointRole::Closed,
+            intact: !reached,
+        });
+    }
+    Some(cr)
+}
+
+/// What a softened corner may do at its point under the softening trigger.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum JointRole {
+    /// Nothing: its element is already part of a joint along another edge.
+    Closed,
+    /// Start a joint: its element has not come apart at any corner yet.
+    Opens,
+    /// Carry a joint on: the point is the far end of an edge along which its element has
+    /// already come apart from its neighbour.
+    Continues,
+}
+
+/// The [`JointRole`] of corner `k` of element `e`. A band one element thick has its
+/// corners on both of its edges; if both opened, the band would come loose as a strip
+/// between the two sides (which jammed and shook the push in direct shear,
+/// `data/direct_shear/README.md`). So an element takes part in one joint: the first edge
+/// to open keeps it, and the joint runs on along that edge.
+pub(crate) fn joint_role(model: &Model, e: usize, k: usize) -> JointRole {
+    let nodes = &model.nodes;
+    let group_of = |en: usize| nodes.group[en] as usize;
+    let split = |en: usize| {
+        model.groups.members_of(group_of(en)).len()
+            < model.junction_size[nodes.junction[en] as usize] as usize
+    };
+    let mut claimed = false;
+    for j in [(k + 1) % 4, (k + 3) % 4] {
+        let at_j = 4 * e + j;
+        if !split(at_j) {
+            continue;
+        }
+        claimed = true;
+        // The neighbour across edge (j, k): another element at this point with a
+        // corner at j's mesh point. The edge is open where that corner is in another
+        // group than e's.
+        let jj = nodes.junction[at_j];
+        for &other in model.groups.members_of(group_of(4 * e + k)) {
+            let f = other as usize / 4;
+            if f == e {
+                continue;
+            }
+            if let Some(c) = (0..4).find(|&c| nodes.junction[4 * f + c] == jj) {
+                if group_of(4 * f + c) != group_of(at_j) {
+                    return JointRole::Continues;
+                }
+            }
+        }
+    }
+    // A joint starts only where the band meets a free surface: a point of the mesh
+    // boundary that no condition holds. Inside the body (or at a point a frame holds) a
+    // softened band stays a continuum until a joint reaches it.
+    let at = 4 * e + k;
+    let free_surface = model.on_boundary[nodes.junction[at] as usize]
+        && model.groups.dof[group_of(at)]
+            .kind
+            .iter()
+            .all(|&d| d == DofKind::Free);
+    if claimed || split(4 * e + (k + 2) % 4) || split(at) || !free_surface {
+        JointRole::Closed
+    } else {
+        JointRole::Opens
+    }
 }
 
 /// The criterion of every element node of material `m` when it does not depend on the
@@ -348,14 +431,17 @@ pub(crate) fn node_criterion(model: &Model, state: &State, en: usize) -> Option<
 pub(crate) fn constant_criterion(model: &Model, m: usize) -> Option<Criterion> {
     let params = model.separation.get(m).copied().flatten()?;
     let kernel = &model.kernels[m];
-    if !bond_is_constant(kernel) {
+    if !bond_is_constant(kernel) || params.trigger != SeparationTrigger::Stress {
         return None;
     }
     Some(criterion_at(&params, &material_bond(kernel, &params, 0.0)?))
 }
 
 /// The mean of `n` criteria (`None` if any is): the strength values summed in order, then
-/// [`mean_of`]; the tolerance and the mode are the first one's.
+/// [`mean_of`]; the tolerance, the mode and the kind of shear trigger are the first
+/// one's; a softening trigger has fired if any member's corner reached its critical
+/// strain (the point is as strong as its weakest corner: see [`crate::separation`],
+/// "Softening trigger").
 #[inline]
 pub(crate) fn mean_criterion(
     each: impl Iterator<Item = Option<Criterion>>,
@@ -363,14 +449,23 @@ pub(crate) fn mean_criterion(
 ) -> Option<Criterion> {
     let mut first: Option<Criterion> = None;
     let mut sum = [0.0; 4];
+    let mut softened = Softened::default();
     for c in each {
         let c = c?;
         first.get_or_insert(c);
+        if let Some(s) = c.softened {
+            softened.opens |= s.opens;
+            softened.intact |= s.intact;
+        }
         for (acc, v) in sum.iter_mut().zip(c.strength()) {
             *acc += v;
         }
     }
-    Some(first?.with_strength(mean_of(sum, n)))
+    let mut cr = first?.with_strength(mean_of(sum, n));
+    if cr.softened.is_some() {
+        cr.softened = Some(softened);
+    }
+    Some(cr)
 }
 
 /// The criterion of group `g`: the plain mean over its element nodes (like the stress),
@@ -431,6 +526,9 @@ pub(crate) fn trigger(cr: &Criterion, s: &Stress) -> Option<Cause> {
         if fires {
             return Some(Cause::Tension);
         }
+    }
+    if let Some(s) = cr.softened {
+        return (s.opens && s.intact).then_some(Cause::Shear);
     }
     // tau > 0 unless the stress is isotropic (r = 0 and z = m).
     if r2 == 0.0 && zm == 0.0 {
@@ -560,6 +658,12 @@ pub(crate) fn event(
                 a |= side;
                 b |= !side;
             }
+            // A point split by the softening trigger keeps its parts: a part of softened
+            // corners is softened still, and freeing it fully would take the band apart
+            // element by element (see [`crate::separation`], "Softening trigger").
+            if !(a && b) && cr.softened.is_some() {
+                return None;
+            }
             (a && b).then_some(n)
         }
     };
@@ -633,6 +737,7 @@ mod tests {
                 tension,
                 tolerance: 1e-3 * uniform(&mut rng),
                 mode: SeparationMode::Full,
+                softened: None,
             };
             let mut s = [0.0; 4].map(|_| 4.0 * c * (uniform(&mut rng) - 0.6));
             if i % 2 == 1 {
@@ -708,6 +813,7 @@ mod tests {
             tension,
             tolerance: 1e-3,
             mode: SeparationMode::Full,
+            softened: None,
         }
     }
 

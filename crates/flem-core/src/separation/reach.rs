@@ -116,6 +116,7 @@ mod tests {
                 tension,
                 tolerance: 1e-3,
                 mode: SeparationMode::Full,
+                softened: None,
             };
             // Mostly compressive normal stresses (where a point sits inside its criterion).
             let scale = 3.0 * c;
@@ -174,6 +175,7 @@ mod tests {
             tension: 1e4,
             tolerance: 1e-3,
             mode: SeparationMode::Full,
+            softened: None,
         };
         assert_eq!(reach(&cr, &[2e4, 0.0, 0.0, 0.0], 2e4), 0.0); // tension
         assert_eq!(reach(&cr, &[-1e5, 0.0, 0.0, -5e4], 1e5), 0.0); // shear

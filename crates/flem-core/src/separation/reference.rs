@@ -3,6 +3,7 @@
 //! is the definition the scheduled check ([`super::check_separation_with`], which a run
 //! takes) must reproduce event for event and bit for bit, and the tests' oracle.
 
+use super::joint_claims::{keep_one_joint_per_element, ClaimScratch};
 use super::physics::SeparationEvent;
 use super::physics::{element_flagged, event, group_criterion, trigger, trigger_stress};
 use crate::model::{Model, State};
@@ -33,4 +34,5 @@ pub fn check_separation(model: &Model, state: &State, out: &mut Vec<SeparationEv
             out.extend(event(model, state, g, cause));
         }
     }
+    keep_one_joint_per_element(model, state, out, &mut ClaimScratch::default());
 }

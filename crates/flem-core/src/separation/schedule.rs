@@ -16,6 +16,7 @@ use rayon::prelude::*;
 use super::dense::dense_check;
 use super::evaluate::{due, evaluate_group, UNFLAGGED};
 use super::flagged_groups::FlaggedGroups;
+use super::joint_claims::{keep_one_joint_per_element, ClaimScratch};
 use super::physics::{constant_criterion, event, Cause, Criterion, SeparationEvent};
 use crate::chunked::for_each_chunk_zip_mut;
 use crate::model::{Model, State};
@@ -61,6 +62,8 @@ pub struct CheckScratch {
     budgetless: u8,
     /// Whether the last call counted more flagged elements than the dense threshold.
     flagged_above: bool,
+    /// The lists of [`keep_one_joint_per_element`].
+    claims: ClaimScratch,
 }
 
 /// Dense calls without budgets after budgets set by a dense call did not spare the next
@@ -155,6 +158,7 @@ pub fn check_separation_with(
         dense_budgets,
         budgetless,
         flagged_above,
+        claims,
     } = scratch;
     out.clear();
     (*evaluated, *branch) = (0, Branch::None);
@@ -327,5 +331,8 @@ pub fn check_separation_with(
         }
         let g = if per_group { i } else { results[i].0 as usize };
         out.extend(event(model, state, g, Cause::from_code(code)));
+    }
+    if !out.is_empty() {
+        keep_one_joint_per_element(model, state, out, claims);
     }
 }

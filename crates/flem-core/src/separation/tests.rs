@@ -5,7 +5,7 @@ use super::dense::DENSE_BAND;
 use super::physics::{group_trigger, Cause};
 use super::schedule::Branch;
 use super::{apply_separation, check_separation, check_separation_with, CheckScratch};
-use super::{SeparationEvent, SeparationMode, StressClock};
+use super::{SeparationEvent, SeparationMode, SeparationTrigger, StressClock};
 use crate::element::Stress;
 use crate::material::{ElasticParams, Material};
 use crate::model::{DofKind, Model, NodeCondition, State};
@@ -124,6 +124,23 @@ fn plane_mode_tension_splits_normal_to_the_largest_stress() {
     assert_eq!(ev.len(), 5);
 }
 
+/// The centre point 4 separated in shear along y = 1: elements 0, 1 below, 2, 3 above.
+fn assert_centre_split_between_the_rows(model: &Model, ev: &[SeparationEvent]) {
+    let centre = ev
+        .iter()
+        .find(|e| e.junction == 4)
+        .expect("the centre splits");
+    assert_eq!(centre.cause, Cause::Shear);
+    let n = centre.normal.unwrap();
+    assert!(
+        n[0].abs() < 1e-12 && (n[1].abs() - 1.0).abs() < 1e-12,
+        "{n:?}"
+    );
+    let mut groups = centre_groups(model);
+    groups.sort();
+    assert_eq!(groups, vec![vec![0, 1], vec![2, 3]]);
+}
+
 #[test]
 fn plane_mode_shear_takes_the_plane_along_the_mesh() {
     // phi = 30: the planes lie at 30 deg from the most compressive direction. With
@@ -142,16 +159,7 @@ fn plane_mode_shear_takes_the_plane_along_the_mesh() {
     ];
     let (mut model, mut state) = block(SeparationMode::Plane, 30.0);
     let ev = separate(&mut model, &mut state, stress);
-    let centre = ev.iter().find(|e| e.junction == 4).unwrap();
-    assert_eq!(centre.cause, Cause::Shear);
-    let n = centre.normal.unwrap();
-    assert!(
-        n[0].abs() < 1e-12 && (n[1].abs() - 1.0).abs() < 1e-12,
-        "{n:?}"
-    );
-    let mut groups = centre_groups(&model);
-    groups.sort();
-    assert_eq!(groups, vec![vec![0, 1], vec![2, 3]]);
+    assert_centre_split_between_the_rows(&model, &ev);
     // Just below the criterion: nothing.
     let (mut model, mut state) = block(SeparationMode::Plane, 30.0);
     let mut below = stress;
@@ -605,4 +613,178 @@ fn the_group_stress_is_the_plain_mean_over_the_elements_at_the_point() {
             );
         }
     }
+}
+
+/// The block of [`block`] with a softening material (`c` to 0 at a plastic strain of
+/// 0.02) whose points separate by the softening trigger, in mode plane.
+fn softening_block() -> (Model, State) {
+    let (model, state) = block(SeparationMode::Plane, 30.0);
+    let soft = Softening {
+        cohesion_residual: 0.0,
+        friction_angle_residual: 30f64.to_radians(),
+        tension_cutoff_residual: Some(0.0),
+        plastic_strain_residual: 0.02,
+    };
+    let Material::MohrCoulomb(mut p) = model.materials[0] else {
+        unreachable!()
+    };
+    p.softening = Some(soft);
+    let mut model = Model::new(
+        &(0..9)
+            .map(|i| [(i % 3) as f64, (i / 3) as f64])
+            .collect::<Vec<_>>(),
+        &[[0, 1, 4, 3], [1, 2, 5, 4], [3, 4, 7, 6], [4, 5, 8, 7]],
+        vec![0; 4],
+        vec![Material::MohrCoulomb(p)],
+    )
+    .unwrap();
+    let sep = model.separation[0].as_mut().unwrap();
+    sep.mode = SeparationMode::Plane;
+    sep.trigger = SeparationTrigger::Softening {
+        critical_strain: 0.02,
+    };
+    let mut state2 = State::at_rest(&model);
+    state2.plastic.clone_from(&state.plastic);
+    (model, state2)
+}
+
+/// Sets the plastic shear strain of every sub-triangle of the elements `soft` to
+/// `kappa` and of the others to a tenth of it.
+fn soften(state: &mut State, soft: &[usize], kappa: f64) {
+    for (e, pts) in state.points.iter_mut().enumerate() {
+        for p in pts.iter_mut() {
+            p.plastic_shear_strain = if soft.contains(&e) {
+                kappa
+            } else {
+                0.1 * kappa
+            };
+        }
+    }
+}
+
+#[test]
+fn the_softening_trigger_splits_softened_corners_from_intact_ones() {
+    // A shear stress on the Mohr-Coulomb plane along the mesh (as in
+    // `plane_mode_shear_takes_the_plane_along_the_mesh`) but far inside the residual
+    // criterion by eq. 4: the softening trigger alone decides.
+    let (s_m, a) = (-1e4, 30f64.to_radians() + std::f64::consts::FRAC_PI_2);
+    let tau = 0.2 * (-s_m) * 0.5;
+    let stress = [
+        s_m + tau * (2.0 * a).cos(),
+        s_m - tau * (2.0 * a).cos(),
+        tau * (2.0 * a).sin(),
+        s_m,
+    ];
+    // The upper row (elements 2, 3) at the residual strain, the lower below it. A joint
+    // starts where the band meets the free surface: the side midpoints 3 and 5 split
+    // first; the centre (inside the body) follows at the next check, carrying their
+    // joints on along y = 1.
+    let (mut model, mut state) = softening_block();
+    soften(&mut state, &[2, 3], 0.02);
+    let ev = separate(&mut model, &mut state, stress);
+    assert!(ev.iter().all(|e| e.cause == Cause::Shear), "{ev:?}");
+    let mut junctions: Vec<u32> = ev.iter().map(|e| e.junction).collect();
+    junctions.sort_unstable();
+    assert_eq!(junctions, vec![3, 5]);
+    let ev = separate(&mut model, &mut state, stress);
+    assert_eq!(ev.len(), 1, "{ev:?}");
+    assert_centre_split_between_the_rows(&model, &ev);
+    // The top midpoint 7 (two softened corners, no intact one) stays whole, and the
+    // parts are not split again.
+    let mut again = Vec::new();
+    check_separation(&model, &state, &mut again);
+    assert!(again.is_empty(), "{again:?}");
+
+    // Inside the body nothing starts: the same band with the sides held (a frame at the
+    // side midpoints) does not separate.
+    let (mut model, mut state) = softening_block();
+    soften(&mut state, &[2, 3], 0.02);
+    let held: Vec<NodeCondition> = (0..model.nodes.len())
+        .filter(|&en| model.nodes.reference[en][0] != 1.0)
+        .map(|en| NodeCondition {
+            node: en as u32,
+            kind: [DofKind::Fixed, DofKind::Free],
+            velocity: [0.0; 2],
+            curve: None,
+        })
+        .collect();
+    model.set_stage_loads(held, vec![], vec![]).unwrap();
+    assert!(separate(&mut model, &mut state, stress).is_empty());
+
+    // Just below the critical strain: nothing. Every corner softened: nothing (a point
+    // inside a band stays whole; the band's edges split).
+    for (soft, kappa) in [(vec![2, 3], 0.0199), (vec![0, 1, 2, 3], 0.02)] {
+        let (mut model, mut state) = softening_block();
+        soften(&mut state, &soft, kappa);
+        let ev = separate(&mut model, &mut state, stress);
+        assert!(ev.is_empty(), "{soft:?} at {kappa}: {ev:?}");
+    }
+    // The tension cut-off still fires by eq. 4 (the residual cut-off is 0 here, the
+    // elements' strain below the residual: the cut-off in force is interpolated).
+    let (mut model, mut state) = softening_block();
+    soften(&mut state, &[], 0.0);
+    let ev = separate(&mut model, &mut state, [6e3, 0.0, 0.0, 1.8e3]);
+    assert!(
+        !ev.is_empty() && ev.iter().all(|e| e.cause == Cause::Tension),
+        "{ev:?}"
+    );
+}
+
+/// A softening block sheared at its top with the softening trigger: the scheduled check
+/// finds the reference's events at every step, and the points separate in shear along
+/// the band (measured: see the assertion).
+#[test]
+fn the_scheduled_check_finds_the_softening_trigger_events_of_the_reference() {
+    let (nx, ny) = (16u32, 8u32);
+    let (points, elements) = crate::test_support::grid(nx, ny, |i, j| {
+        let shift = 0.1 * (((i * 7 + j * 13) % 5) as f64 / 5.0 - 0.4);
+        [shift, -shift]
+    });
+    let soft = Softening {
+        cohesion_residual: 0.0,
+        friction_angle_residual: 30f64.to_radians(),
+        tension_cutoff_residual: None,
+        plastic_strain_residual: 0.01,
+    };
+    let materials = vec![crate::test_support::mohr_coulomb(1e4, None, Some(soft))];
+    let ne = elements.len();
+    let mut model = Model::new(&points, &elements, vec![0; ne], materials).unwrap();
+    model.gravity = [0.0, 0.0];
+    let sep = model.separation[0].as_mut().unwrap();
+    sep.mode = SeparationMode::Plane;
+    sep.trigger = SeparationTrigger::Softening {
+        critical_strain: 0.01,
+    };
+    let top = f64::from(ny);
+    let driven: Vec<NodeCondition> = (0..model.nodes.len())
+        .filter_map(|en| {
+            let y = model.nodes.reference[en][1];
+            let velocity = if y == 0.0 {
+                [0.0, 0.0]
+            } else if y == top {
+                [0.05, 0.0]
+            } else {
+                return None;
+            };
+            Some(NodeCondition {
+                node: en as u32,
+                kind: [DofKind::Velocity, DofKind::Fixed],
+                velocity,
+                curve: None,
+            })
+        })
+        .collect();
+    model.set_stage_loads(driven, vec![], vec![]).unwrap();
+    let mut state = State::at_rest(&model);
+    let dt = 0.5 * crate::critical_time_step(&model, &state, Par::Rayon).0;
+    let params = StepParams {
+        dt,
+        local_damping: 0.8,
+        viscous_alpha: 0.0,
+        track_unbalanced: false,
+    };
+    let events = step_against_reference(&mut model, &mut state, &params, 2000, |_, _| {});
+    let shear = events.iter().filter(|e| e.cause == Cause::Shear).count();
+    println!("{} events, {shear} in shear", events.len());
+    assert!(shear > 10, "{shear} of {}", events.len());
 }

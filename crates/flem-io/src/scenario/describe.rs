@@ -3,7 +3,9 @@
 //! Mohr-Coulomb materials (the method's default), which surprises a user who wanted
 //! plasticity only; this line says so and how to turn it off.
 
-use super::spec::{MaterialModel, MaterialSpec, SeparationModeSpec, SeparationSpec};
+use super::spec::{
+    MaterialModel, MaterialSpec, SeparationModeSpec, SeparationSpec, SeparationTriggerSpec,
+};
 
 /// What separates where, for one material: "points separate ... (mode full)", or why
 /// they never do, with the key that changes it.
@@ -15,6 +17,31 @@ pub fn separation_summary(m: &MaterialSpec) -> String {
         (MaterialModel::MohrCoulomb { .. }, None) => {
             "points never separate ([material.separation] enabled = false)".to_string()
         }
+        (
+            MaterialModel::MohrCoulomb {
+                softening: Some(soft),
+                ..
+            },
+            Some(
+                s @ SeparationSpec {
+                    trigger: SeparationTriggerSpec::Softening { critical_strain },
+                    ..
+                },
+            ),
+        ) => format!(
+            "points separate in shear where an element corner has reached the plastic shear \
+             strain {:.4e}{} (softening trigger), in tension where the averaged nodal stress \
+             reaches the tension cut-off ({}, tolerance {:e}); for plasticity only write \
+             [material.separation] enabled = false",
+            critical_strain.unwrap_or(soft.plastic_strain),
+            if critical_strain.is_none() {
+                " (the residual strain of the softening)"
+            } else {
+                ""
+            },
+            mode_name(s.mode),
+            s.tolerance,
+        ),
         (model, Some(s)) => format!(
             "points separate where the averaged nodal stress reaches {} ({}, tolerance {:e}); \
              {}",
@@ -163,6 +190,7 @@ mod tests {
             tension: None,
             tolerance: 1e-3,
             mode: SeparationModeSpec::Full,
+            trigger: SeparationTriggerSpec::Stress,
         }
     }
 
@@ -180,6 +208,44 @@ mod tests {
         );
         assert!(line.contains("tension cut-off 1.732051e4 Pa"), "{line}");
         assert!(line.contains("enabled = false"), "{line}");
+    }
+
+    #[test]
+    fn the_softening_trigger_says_its_critical_strain() {
+        let mut m = mohr_coulomb(Some(SeparationSpec {
+            trigger: SeparationTriggerSpec::Softening {
+                critical_strain: None,
+            },
+            mode: SeparationModeSpec::Plane,
+            ..own()
+        }));
+        if let MaterialModel::MohrCoulomb { softening, .. } = &mut m.model {
+            *softening = Some(super::super::spec::SofteningSpec {
+                cohesion: 0.0,
+                friction: 30f64.to_radians(),
+                tension: None,
+                plastic_strain: 0.04,
+            });
+        }
+        let line = separation_summary(&m);
+        assert!(
+            line.contains("plastic shear strain 4.0000e-2 (the residual strain"),
+            "{line}"
+        );
+        assert!(
+            line.contains("softening trigger") && line.contains("mode plane"),
+            "{line}"
+        );
+        if let Some(s) = &mut m.separation {
+            s.trigger = SeparationTriggerSpec::Softening {
+                critical_strain: Some(0.01),
+            };
+        }
+        let line = separation_summary(&m);
+        assert!(
+            line.contains("strain 1.0000e-2 (softening trigger)"),
+            "{line}"
+        );
     }
 
     #[test]

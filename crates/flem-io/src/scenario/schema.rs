@@ -74,6 +74,22 @@
 //! tension = 2.0e3         # Pa, optional (default: the material's own cut-off)
 //! tolerance = 1.0e-3      # relative trigger tolerance, optional (default 1e-3)
 //! mode = "full"           # "full" (default) or "plane"
+//! trigger = "stress"      # "stress" (default, eq. 4) or "softening" (see below)
+//! ```
+//!
+//! `trigger = "softening"` (with `[material.softening]` only) separates a point in shear
+//! when one of the element corners meeting there has reached the plastic shear strain
+//! `critical_strain` (default: the softening's `plastic_strain`, where the cohesion is
+//! gone and only the residual friction is left, which the contact law then carries on).
+//! It fires inside yielding shear bands, where eq. 4's mean of differently oriented
+//! stresses on the yield surface stays inside it (`data/direct_shear/README.md`). The
+//! tension cut-off is eq. 4's with either trigger.
+//!
+//! ```toml
+//! [material.separation]
+//! trigger = "softening"
+//! critical_strain = 0.02  # optional, > 0 (default: [material.softening] plastic_strain)
+//! mode = "plane"
 //! ```
 //!
 //! An elastic material has no strength of its own, so its `[material.separation]` must
@@ -646,6 +662,13 @@ pub struct SeparationTable {
     /// `"full"` (default: every element node becomes independent) or `"plane"` (two
     /// groups, split along the failure plane).
     pub mode: Option<S<String>>,
+    /// What decides a shear failure: `"stress"` (default: eq. 4, the averaged nodal
+    /// stress reaches the criterion) or `"softening"` (an element corner at the point
+    /// has reached `critical_strain`; Mohr-Coulomb with `[material.softening]` only).
+    pub trigger: Option<S<String>>,
+    /// Plastic shear strain \[-\] of a corner at which the softening trigger fires, > 0
+    /// (default: the softening's `plastic_strain`, where only friction is left).
+    pub critical_strain: Option<S<f64>>,
 }
 
 /// `[material.softening]`: the strength goes linearly from the material's values at zero

@@ -200,6 +200,22 @@ pub struct SeparationSpec {
     pub tolerance: f64,
     /// Mode.
     pub mode: SeparationModeSpec,
+    /// What decides a shear failure.
+    pub trigger: SeparationTriggerSpec,
+}
+
+/// `trigger` of `[material.separation]`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum SeparationTriggerSpec {
+    /// Eq. 4 on the averaged nodal stress.
+    #[default]
+    Stress,
+    /// A corner reached the plastic shear strain `critical_strain` (`None`: the
+    /// softening's residual strain).
+    Softening {
+        /// `critical_strain` as given.
+        critical_strain: Option<f64>,
+    },
 }
 
 /// Constitutive models (the `model` key of `[[material]]`).

@@ -1098,6 +1098,78 @@ fn bad_separation_values_are_located() {
     assert_has(&e, &["strenght"]);
 }
 
+/// `mohr_coulomb` with a `[material.softening]` and a `[material.separation]` of `body`.
+fn softening_with_separation(body: &str) -> String {
+    mohr_coulomb(
+        &format!(
+            "{SAND}\n\n[material.softening]\ncohesion = 0.0\nfriction = 25.0\n\
+             plastic_strain = 0.02\n\n[material.separation]\n{body}"
+        ),
+        None,
+    )
+}
+
+#[test]
+fn the_softening_trigger_parses_with_its_default_strain() {
+    let sep = parse(&softening_with_separation("trigger = \"softening\""))
+        .unwrap()
+        .materials[0]
+        .separation
+        .unwrap();
+    assert_eq!(
+        sep.trigger,
+        SeparationTriggerSpec::Softening {
+            critical_strain: None
+        }
+    );
+    let text = softening_with_separation("trigger = \"softening\"\ncritical_strain = 0.01");
+    let sep = parse(&text).unwrap().materials[0].separation.unwrap();
+    assert_eq!(
+        sep.trigger,
+        SeparationTriggerSpec::Softening {
+            critical_strain: Some(0.01)
+        }
+    );
+    let sep = parse(&with_separation("trigger = \"stress\""))
+        .unwrap()
+        .materials[0]
+        .separation
+        .unwrap();
+    assert_eq!(sep.trigger, SeparationTriggerSpec::Stress);
+}
+
+#[test]
+fn bad_softening_trigger_keys_are_located() {
+    // A softening trigger without [material.softening].
+    let text = with_separation("trigger = \"softening\"");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "trigger"), "{e}");
+    assert_has(&e, &["[material.softening]"]);
+    // A negative or zero critical strain.
+    for bad in ["-0.01", "0.0"] {
+        let text =
+            softening_with_separation(&format!("trigger = \"softening\"\ncritical_strain = {bad}"));
+        let e = err(&text);
+        assert_eq!(e.line, line_of(&text, "critical_strain"), "{e}");
+        assert_has(&e, &["> 0"]);
+    }
+    // An unknown trigger name.
+    let text = softening_with_separation("trigger = \"plastic\"");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "plastic\""), "{e}");
+    assert_has(&e, &["unknown separation trigger", "softening"]);
+    // A critical strain without the softening trigger.
+    let text = softening_with_separation("critical_strain = 0.01");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "critical_strain"), "{e}");
+    assert_has(&e, &["trigger = \"softening\""]);
+    // An elastic material cannot soften.
+    let text = elastic_with_separation("tension = 1.0e3\ntrigger = \"softening\"");
+    let e = err(&text);
+    assert_eq!(e.line, line_of(&text, "trigger"), "{e}");
+    assert_has(&e, &["Mohr-Coulomb"]);
+}
+
 /// The column scenario with `monitors` (`[[monitor]]` tables) appended.
 fn with_monitors(monitors: &str) -> String {
     format!("{COLUMN}\n{monitors}")

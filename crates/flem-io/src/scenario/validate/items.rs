@@ -6,7 +6,7 @@ use crate::scenario::schema::{
 };
 use crate::scenario::spec::{
     BoundarySpec, CurveSpec, MaterialModel, MaterialSpec, SeparationModeSpec, SeparationSpec,
-    SofteningSpec, VelocitySpec,
+    SeparationTriggerSpec, SofteningSpec, VelocitySpec,
 };
 
 /// The largest tension cut-off, `c / tan(phi)` \[Pa\] (`phi` in degrees; infinite for
@@ -141,8 +141,29 @@ impl Checker<'_> {
                 tension: None,
                 tolerance: 1e-3,
                 mode: SeparationModeSpec::Full,
+                trigger: SeparationTriggerSpec::Stress,
             }),
-            Some(s) => self.separation(s.get_ref())?,
+            Some(s) => {
+                let spec = self.separation(s.get_ref())?;
+                if let (Some(sp), None) = (&spec, &softening) {
+                    if sp.trigger != SeparationTriggerSpec::Stress {
+                        let at = s.get_ref().trigger.as_ref().map_or(s.span(), |t| t.span());
+                        return Err(self
+                            .src
+                            .invalid(
+                                at,
+                                "the softening trigger needs [material.softening] (it fires \
+                                 where a corner has softened to its residual strength)"
+                                    .to_string(),
+                            )
+                            .with_help(
+                                "add a [material.softening] table to this material, or write \
+                                 `trigger = \"stress\"` (eq. 4, the default)",
+                            ));
+                    }
+                }
+                spec
+            }
         };
         Ok(MaterialSpec {
             name: t.name.get_ref().clone(),
@@ -168,6 +189,20 @@ impl Checker<'_> {
             return Ok(None);
         };
         let table = t.get_ref();
+        if spec.trigger != SeparationTriggerSpec::Stress {
+            let at = table.trigger.as_ref().map_or(t.span(), |t| t.span());
+            return Err(self
+                .src
+                .invalid(
+                    at,
+                    "the softening trigger needs a Mohr-Coulomb material with \
+                     [material.softening] (an elastic element never yields)"
+                        .to_string(),
+                )
+                .with_help(
+                    "remove `trigger`: an elastic material separates by its stress (eq. 4)",
+                ));
+        }
         match (spec.cohesion, spec.friction, spec.tension) {
             (None, None, None) => Err(self
                 .src
@@ -275,12 +310,60 @@ impl Checker<'_> {
                 }
             },
         };
+        let critical_strain = match &t.critical_strain {
+            None => None,
+            Some(v) => {
+                let x = self.finite(v)?;
+                if !(x > 0.0) {
+                    return Err(self
+                        .src
+                        .invalid(v.span(), format!("must be > 0, got {x}"))
+                        .with_help(
+                            "the plastic shear strain of a corner at which its point \
+                             separates; leave it out for the softening's `plastic_strain`",
+                        ));
+                }
+                Some(x)
+            }
+        };
+        let trigger = match t.trigger.as_ref().map(|m| (m, m.get_ref().as_str())) {
+            None | Some((_, "stress")) => {
+                if let Some(v) = &t.critical_strain {
+                    return Err(self
+                        .src
+                        .invalid(
+                            v.span(),
+                            "`critical_strain` belongs to `trigger = \"softening\"`".to_string(),
+                        )
+                        .with_help("add `trigger = \"softening\"`, or remove `critical_strain`"));
+                }
+                SeparationTriggerSpec::Stress
+            }
+            Some((_, "softening")) => SeparationTriggerSpec::Softening { critical_strain },
+            Some((m, _)) => {
+                return Err(self
+                    .src
+                    .invalid(
+                        m.span(),
+                        format!(
+                            "unknown separation trigger `{}` (expected \"stress\" or \"softening\")",
+                            m.get_ref()
+                        ),
+                    )
+                    .with_help(
+                        "\"stress\" (the default) is eq. 4 on the averaged nodal stress; \
+                         \"softening\" fires where an element corner has softened to its \
+                         residual strength",
+                    ));
+            }
+        };
         Ok(Some(SeparationSpec {
             cohesion,
             friction,
             tension,
             tolerance,
             mode,
+            trigger,
         }))
     }
 
