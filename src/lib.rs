@@ -17,6 +17,7 @@ pub use flem_io as io;
 
 pub mod checkpoint;
 pub mod error;
+pub mod fos_report;
 pub mod frames;
 pub mod monitor;
 pub mod progress;

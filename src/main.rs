@@ -49,6 +49,22 @@ enum Command {
         #[arg(long)]
         timings: bool,
     },
+    /// Factor of safety by strength reduction: run the scenario's stages up to its first
+    /// `fos` stage (or up to its last equilibrium stage, then a `fos` stage with the
+    /// defaults); report every trial, F, and a JSON summary (also `<output stem>.fos.json`).
+    Fos {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Output file (default: the scenario's `[output] file`).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Do not draw the progress bar or print the trials.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Check a scenario: mesh size, masses, stable time step, stages.
     Check {
         /// Scenario file (TOML).
@@ -133,6 +149,7 @@ fn main() -> ExitCode {
                 interrupt: Some(interrupt),
                 stop_after_step: None,
                 timings,
+                fos: false,
             };
             // The whole run on a worker of the pool, so that each parallel pass starts by
             // a split among the workers, not a hand-over from this thread and a wait.
@@ -163,6 +180,25 @@ fn main() -> ExitCode {
             }
             Err(e) => Err(e),
         },
+        Command::Fos {
+            scenario,
+            output,
+            threads,
+            quiet,
+        } => thread_pool(threads).and_then(|pool| {
+            let interrupt = install_interrupt_handler()?;
+            let options = RunOptions {
+                scenario,
+                output,
+                progress: !quiet,
+                par: flem::core::Par::Rayon,
+                interrupt: Some(interrupt),
+                fos: true,
+                ..RunOptions::default()
+            };
+            pool.install(|| run_scenario(&options))
+                .map(|s| println!("{s}"))
+        }),
         Command::Check { scenario } => check_scenario(&scenario).map(|s| println!("{s}")),
         Command::Plot {
             file,

@@ -69,6 +69,29 @@ impl Progress {
         }
     }
 
+    /// A trial of a `fos` stage is at this step (redraws at most ten times a second).
+    pub fn fos(&mut self, p: &flem_core::fos::FosProgress) {
+        let Some(bar) = &self.bar else { return };
+        let now = Instant::now();
+        if now.duration_since(self.last_draw) < Duration::from_millis(100) {
+            return;
+        }
+        self.last_draw = now;
+        bar.set_position(p.step);
+        bar.set_message(format!(
+            "trial {}: F = {:.4}  step {}/{}  ratio = {:.2e}",
+            p.trial, p.factor, p.step, p.budget, p.measure
+        ));
+    }
+
+    /// Prints a line above the bar (or on stdout when there is none).
+    pub fn println(&self, line: &str) {
+        match &self.bar {
+            Some(bar) if !bar.is_hidden() => bar.println(line),
+            _ => println!("{line}"),
+        }
+    }
+
     /// Seconds since the stage started.
     pub fn stage_seconds(&self) -> f64 {
         self.started.elapsed().as_secs_f64()

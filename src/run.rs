@@ -20,7 +20,9 @@ use crate::frames::FrameWriter;
 use crate::monitor::Monitors;
 use crate::progress::Progress;
 use crate::run_checkpoint::{read_checkpoint, restore_run, write_checkpoint};
-use crate::run_observer::{planned_steps, Pause, PauseRules, RunObserver, StagePosition};
+use crate::run_observer::{
+    planned_steps, FosOutput, Pause, PauseRules, RunObserver, StagePosition,
+};
 use crate::timings::{RunTimings, Timed};
 
 /// How to run.
@@ -45,6 +47,9 @@ pub struct RunOptions {
     pub stop_after_step: Option<u64>,
     /// Time the stages of the step and the output, for [`RunSummary::timings`].
     pub timings: bool,
+    /// `flem fos`: run the stages up to the first `fos` stage and end with it; without
+    /// one, up to the last equilibrium stage and then a `fos` stage with the defaults.
+    pub fos: bool,
 }
 
 /// Where an interrupted run stopped.
@@ -200,6 +205,10 @@ pub fn check_scenario(path: &Path) -> Result<String, FlemError> {
                 "dynamic, {duration} s ({} steps)",
                 flem_core::stage::dynamic_step_count(duration, s.dt)
             ),
+            StageKind::Fos(p) => format!(
+                "fos ({:?} <= {:e}, bracket width {}, budget {} P-wave crossings per trial)",
+                p.criterion, p.tolerance, p.width, p.budget_crossings
+            ),
         };
         let _ = writeln!(
             out,
@@ -275,7 +284,10 @@ struct LoadedRun {
 /// Phase 1, load: the scenario, its mesh and model, the output folder, and the
 /// checkpoint of a restart, all checked before the output is touched.
 fn load_run(options: &RunOptions) -> Result<LoadedRun, FlemError> {
-    let (scenario, mesh, built) = load(&options.scenario)?;
+    let (scenario, mesh, mut built) = load(&options.scenario)?;
+    if options.fos {
+        built.stages = fos_stages(built.stages, &options.scenario)?;
+    }
     if options.progress {
         // The header: whether each material's points separate, before a long run starts.
         for m in &scenario.materials {
@@ -303,6 +315,35 @@ fn load_run(options: &RunOptions) -> Result<LoadedRun, FlemError> {
         scenario_hash,
         restart,
     })
+}
+
+/// The stages `flem fos` runs: those up to the first `fos` stage, or those up to the last
+/// equilibrium stage and a `fos` stage with the defaults after it.
+fn fos_stages(mut stages: Vec<StagePlan>, scenario: &Path) -> Result<Vec<StagePlan>, FlemError> {
+    if let Some(i) = stages
+        .iter()
+        .position(|s| matches!(s.kind, StageKind::Fos(_)))
+    {
+        stages.truncate(i + 1);
+        return Ok(stages);
+    }
+    let Some(j) = stages
+        .iter()
+        .rposition(|s| matches!(s.kind, StageKind::Equilibrium { .. }))
+    else {
+        return Err(FlemError::Usage(format!(
+            "{}: `flem fos` needs an equilibrium stage (gravity at full strength) to start              the trials from; add a [[stage]] with kind = \"equilibrium\"",
+            scenario.display()
+        )));
+    };
+    stages.truncate(j + 1);
+    let mut fos = stages[j].clone();
+    fos.name = "fos".to_string();
+    fos.kind = StageKind::Fos(flem_core::fos::FosParams::default());
+    fos.reset_displacement = false;
+    fos.reset_velocity = false;
+    stages.push(fos);
+    Ok(stages)
 }
 
 /// A run in progress: the model and its state, the solver, the stages, the observer and
@@ -425,6 +466,11 @@ fn run_observer(
     position: StagePosition,
 ) -> RunObserver {
     RunObserver {
+        fos: FosOutput {
+            scenario: options.scenario.clone(),
+            json: crate::fos_report::fos_json_path(writer.path()),
+            print: options.progress,
+        },
         frames: FrameWriter::new(writer, &scenario.output),
         progress: Progress::new(options.progress),
         monitors,

@@ -5,12 +5,15 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+use flem_core::fos::{FosProgress, FosResult, FosTrial};
 use flem_core::stage::{
     Control, EquilibriumMethod, ObserverResult, StageKind, StageObserver, StageOutcome, StagePlan,
     StepInfo,
 };
 use flem_core::{Model, State};
 use flem_io::output::OutputError;
+
+use crate::fos_report::{summary_json, trial_line, write_fos_group};
 
 use crate::error::FlemError;
 use crate::frames::FrameWriter;
@@ -71,8 +74,20 @@ pub(crate) struct PauseRules {
     pub stop_after_step: Option<u64>,
 }
 
+/// Where the reports of `fos` stages go.
+#[derive(Debug, Clone)]
+pub(crate) struct FosOutput {
+    /// The scenario file (named in the JSON summary).
+    pub scenario: std::path::PathBuf,
+    /// The JSON summary file.
+    pub json: std::path::PathBuf,
+    /// Print a line per trial and the summary.
+    pub print: bool,
+}
+
 /// Writes frames and draws progress while the stages run.
 pub(crate) struct RunObserver {
+    pub fos: FosOutput,
     pub frames: FrameWriter,
     pub progress: Progress,
     pub monitors: Monitors,
@@ -86,6 +101,27 @@ pub(crate) struct RunObserver {
 }
 
 impl RunObserver {
+    /// Writes a frame named `name` and returns its index.
+    fn write_named(
+        &mut self,
+        model: &Model,
+        state: &State,
+        stage: usize,
+        name: &str,
+    ) -> ObserverResult<u64> {
+        match self.frames.write(model, state, stage, name) {
+            Ok(i) => {
+                self.monitors.committed();
+                Ok(i)
+            }
+            Err(e) => {
+                let msg = e.to_string();
+                self.error = Some(e);
+                Err(msg.into())
+            }
+        }
+    }
+
     pub fn write(&mut self, model: &Model, state: &State, stage: usize) -> ObserverResult<()> {
         match self
             .frames
@@ -254,6 +290,72 @@ impl StageObserver for RunObserver {
         }
     }
 
+    fn fos_progress(&mut self, p: &FosProgress) -> ObserverResult<Control> {
+        self.progress.fos(p);
+        let interrupted = self
+            .rules
+            .interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed));
+        Ok(if interrupted {
+            Control::Stop
+        } else {
+            Control::Continue
+        })
+    }
+
+    fn fos_trial_finished(&mut self, _stage: usize, trial: &FosTrial) -> ObserverResult<()> {
+        if self.fos.print {
+            let n = self.position.steps;
+            self.progress
+                .println(&trial_line(&self.position.stage_name, n as usize, trial));
+        }
+        self.position.steps += 1;
+        Ok(())
+    }
+
+    fn fos_finished(
+        &mut self,
+        stage: usize,
+        plan: &StagePlan,
+        model: &Model,
+        result: &FosResult,
+        stable: &State,
+        failed: Option<&State>,
+    ) -> ObserverResult<()> {
+        let name = format!("{}.stable", plan.name);
+        let stable_frame = self.write_named(model, stable, stage, &name)? as i64;
+        let failed_frame = match failed {
+            Some(f) => {
+                let name = format!("{}.failed", plan.name);
+                self.write_named(model, f, stage, &name)? as i64
+            }
+            None => -1,
+        };
+        if let Err(e) = write_fos_group(
+            self.frames.writer_mut(),
+            stage,
+            result,
+            [stable_frame, failed_frame],
+        ) {
+            let msg = e.to_string();
+            self.error = Some(e);
+            return Err(msg.into());
+        }
+        let json = summary_json(&self.fos.scenario, &plan.name, result);
+        std::fs::write(&self.fos.json, format!("{json}\n")).map_err(|e| {
+            format!(
+                "cannot write the factor-of-safety summary {}: {e}",
+                self.fos.json.display()
+            )
+        })?;
+        if self.fos.print {
+            self.progress.println(&json);
+        }
+        self.position.steps = 0;
+        Ok(())
+    }
+
     fn stage_finished(
         &mut self,
         stage: usize,
@@ -302,6 +404,6 @@ pub(crate) fn planned_steps(plan: &StagePlan) -> Option<u64> {
         StageKind::Dynamic { duration } => {
             Some(flem_core::stage::dynamic_step_count(duration, plan.dt))
         }
-        StageKind::Equilibrium { .. } => None,
+        StageKind::Equilibrium { .. } | StageKind::Fos(_) => None,
     }
 }

@@ -80,6 +80,33 @@ impl<O: StageObserver> StageObserver for Timed<O> {
         self.timed(|o| o.contacts(model, state, records))
     }
 
+    fn fos_progress(
+        &mut self,
+        progress: &flem_core::fos::FosProgress,
+    ) -> ObserverResult<flem_core::stage::Control> {
+        self.timed(|o| o.fos_progress(progress))
+    }
+
+    fn fos_trial_finished(
+        &mut self,
+        stage: usize,
+        trial: &flem_core::fos::FosTrial,
+    ) -> ObserverResult<()> {
+        self.timed(|o| o.fos_trial_finished(stage, trial))
+    }
+
+    fn fos_finished(
+        &mut self,
+        stage: usize,
+        plan: &StagePlan,
+        model: &Model,
+        result: &flem_core::fos::FosResult,
+        stable: &State,
+        failed: Option<&State>,
+    ) -> ObserverResult<()> {
+        self.timed(|o| o.fos_finished(stage, plan, model, result, stable, failed))
+    }
+
     fn stage_finished(
         &mut self,
         stage: usize,

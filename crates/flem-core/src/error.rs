@@ -86,6 +86,9 @@ pub enum CoreError {
         /// The largest contact stiffness [Pa].
         stiffness: f64,
     },
+    /// A factor-of-safety search cannot start (see [`crate::fos`]).
+    #[error("factor of safety: {0}")]
+    Fos(String),
     /// The implicit solver cannot be used or failed.
     #[error("implicit solve failed: {0}")]
     Implicit(String),

@@ -18,6 +18,7 @@ pub mod curve;
 pub mod elastic;
 pub mod element;
 pub mod error;
+pub mod fos;
 pub mod implicit;
 pub mod material;
 pub mod material_params;

@@ -1,7 +1,9 @@
 //! Stages of a run: `equilibrium` (damped relaxation, or a direct solve, until the
-//! unbalanced-force ratio is small) and `dynamic` (to a time).
+//! unbalanced-force ratio is small), `dynamic` (to a time) and `fos` (the factor of
+//! safety by strength reduction, see [`crate::fos`]).
 
 use crate::error::{CoreError, Result};
+use crate::fos::{search_factor_of_safety, FosParams, FosProgress, FosResult, FosTrial};
 use crate::model::{EdgePressure, Model, NodalForce, NodeCondition, State};
 use crate::par::Par;
 use crate::separation::{apply_separation, check_separation_with, CheckScratch, SeparationEvent};
@@ -35,6 +37,9 @@ pub enum StageKind {
         /// Duration [s].
         duration: f64,
     },
+    /// Factor of safety by strength reduction from the current state (see
+    /// [`crate::fos`]); leaves the state as it found it.
+    Fos(FosParams),
 }
 
 /// One stage: its kind, damping, resets and the conditions and loads active in it.
@@ -160,6 +165,30 @@ pub trait StageObserver {
     ) -> ObserverResult<()> {
         Ok(())
     }
+    /// Every [`RATIO_CHECK_EVERY`] steps of a trial of a `fos` stage (the observer sees no
+    /// `step_done` of the trials). The default goes on.
+    fn fos_progress(&mut self, _progress: &FosProgress) -> ObserverResult<Control> {
+        Ok(Control::Continue)
+    }
+    /// After each trial of a `fos` stage. The default does nothing.
+    fn fos_trial_finished(&mut self, _stage: usize, _trial: &FosTrial) -> ObserverResult<()> {
+        Ok(())
+    }
+    /// At the end of a `fos` stage (before `stage_finished`): the result, and the end
+    /// states of the last stable trial (the `F = 1` state when none converged) and of the
+    /// first failed one (the smallest failed factor), both with the time and step of the
+    /// state the search started from. The default does nothing.
+    fn fos_finished(
+        &mut self,
+        _stage: usize,
+        _plan: &StagePlan,
+        _model: &Model,
+        _result: &FosResult,
+        _stable: &State,
+        _failed: Option<&State>,
+    ) -> ObserverResult<()> {
+        Ok(())
+    }
     /// After the last step of a stage. The default does nothing.
     fn stage_finished(
         &mut self,
@@ -264,6 +293,16 @@ pub fn run_stage(
             method: EquilibriumMethod::Implicit,
             ..
         } => solve_directly(model, state, solver, implicit)?,
+        StageKind::Fos(params) => {
+            let (result, stopped) =
+                search_factor_of_safety(stage, plan, &params, model, state, solver, observer)?;
+            StageOutcome {
+                steps: result.trials.iter().map(|t| t.steps).sum(),
+                unbalanced_ratio: result.initial_ratio,
+                converged: true,
+                stopped,
+            }
+        }
         _ => {
             let start = StageResume {
                 steps_done: 0,
@@ -303,6 +342,13 @@ pub fn resume_stage(
     {
         return Err(CoreError::Implicit(format!(
             "stage `{}` is an implicit solve, which cannot be resumed part way",
+            plan.name
+        ))
+        .into());
+    }
+    if let StageKind::Fos(_) = plan.kind {
+        return Err(CoreError::Fos(format!(
+            "stage `{}` is a factor-of-safety search, which cannot be resumed part way",
             plan.name
         ))
         .into());
@@ -412,6 +458,13 @@ impl StepSchedule {
                 t0: start_time,
                 duration,
                 n_steps: dynamic_step_count(duration, plan.dt),
+            },
+            // Run by `search_factor_of_safety`, never stepped here: no step.
+            StageKind::Fos(_) => StepSchedule::March {
+                dt: plan.dt,
+                t0: start_time,
+                duration: 0.0,
+                n_steps: 0,
             },
         }
     }

@@ -1,6 +1,7 @@
 //! Turns a checked [`Scenario`] and its generated [`Mesh`] into the engine's
 //! [`Model`], initial [`State`] and list of [`StagePlan`]s.
 
+use flem_core::fos::{FosCriterion, FosParams};
 use flem_core::model::{DofKind, EdgePressure, NodalForce, NodeCondition};
 use flem_core::mohr_coulomb::{MohrCoulombParams, Softening};
 use flem_core::separation::{SeparationMode, SeparationParams};
@@ -247,6 +248,18 @@ fn stage_plan(
             },
         },
         StageKind::Dynamic { duration } => CoreStageKind::Dynamic { duration },
+        StageKind::Fos(f) => CoreStageKind::Fos(FosParams {
+            criterion: if f.displacement_rate {
+                FosCriterion::DisplacementRate
+            } else {
+                FosCriterion::UnbalancedForce
+            },
+            tolerance: f.tolerance,
+            width: f.width,
+            budget_crossings: f.budget_crossings,
+            displacement_limit: f.displacement_limit,
+            max_factor: f.max_factor,
+        }),
     };
     StagePlan {
         name: spec.name.clone(),

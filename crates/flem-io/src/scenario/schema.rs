@@ -819,6 +819,19 @@ pub enum StageKindValue {
     Equilibrium,
     /// Run for a duration of physical time.
     Dynamic,
+    /// Factor of safety by strength reduction from the state of the stages before.
+    Fos,
+}
+
+/// Convergence criteria of the trials of a `fos` stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CriterionValue {
+    /// Every node's unbalanced force over its weight `m g` at most `tolerance` (default).
+    UnbalancedForce,
+    /// The largest speed times the P-wave crossing time at most `tolerance` times the
+    /// largest displacement of the trial.
+    DisplacementRate,
 }
 
 /// Solution methods of equilibrium stages.
@@ -831,27 +844,65 @@ pub enum MethodValue {
     Implicit,
 }
 
-/// `[[stage]]`: one analysis stage. Keys marked "equilibrium only" or "dynamic only" are
-/// errors in the other kind of stage.
+/// `[[stage]]`: one analysis stage. Keys marked "equilibrium only", "dynamic only" or
+/// "fos only" are errors in the other kinds of stage.
+///
+/// A `fos` stage computes the factor of safety by strength reduction (Dawson, Roth &
+/// Drescher 1999) from the state the stages before it left, which must be in equilibrium
+/// under gravity at full strength (an `equilibrium` stage before it). Each trial factor
+/// `F` divides every Mohr-Coulomb material's cohesion and tension cut-off by `F`, sets
+/// `phi` to `atan(tan(phi)/F)`, caps the dilation angle at the reduced `phi` (softening
+/// residual values the same way), turns separation off, starts from that state and runs
+/// to equilibrium (`criterion`, `tolerance`) or fails (the budget of `budget_crossings`
+/// P-wave crossings of the model spent, a node moved more than `displacement_limit`
+/// times the model size, or the mesh collapsed). Factors double from 1 until one fails,
+/// then bisect to a bracket of `width`; the factor of safety is the middle of the last
+/// bracket. After it the model has its full strength and the state is the one the stage
+/// started from, so later stages go on from it.
+///
+/// ```toml
+/// [[stage]]
+/// name = "fos"
+/// kind = "fos"
+/// tolerance = 1e-3          # default: largest nodal unbalanced force / weight
+/// width = 0.01              # default: bracket width
+/// budget_crossings = 300    # default: step budget per trial, in P-wave crossings
+/// ```
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StageTable {
     /// Stage name (unique), referred to by `stages = [...]` of loads and conditions.
     pub name: S<String>,
-    /// `"equilibrium"` or `"dynamic"`.
+    /// `"equilibrium"`, `"dynamic"` or `"fos"`.
     pub kind: S<StageKindValue>,
     /// Equilibrium only: `"explicit"` (default) or `"implicit"`.
     pub method: Option<S<MethodValue>>,
-    /// Equilibrium only: unbalanced-force ratio to stop at, 0 < tolerance < 1 (default
-    /// 1e-5).
+    /// Equilibrium: unbalanced-force ratio to stop at, 0 < tolerance < 1 (default
+    /// 1e-5). Fos: the tolerance of `criterion`, 0 < tolerance < 1 (default 1e-3).
     pub tolerance: Option<S<f64>>,
+    /// Fos only: `"unbalanced-force"` (default: every node's unbalanced force over its
+    /// weight `m g` at most `tolerance`) or `"displacement-rate"` (the largest speed
+    /// times the P-wave crossing time `L / Vp` at most `tolerance` times the largest
+    /// displacement of the trial).
+    pub criterion: Option<S<CriterionValue>>,
+    /// Fos only: bracket width at which the bisection stops, > 0 (default 0.01).
+    pub width: Option<S<f64>>,
+    /// Fos only: step budget of one trial, in steps of a P-wave crossing of the model
+    /// (`L / (Vp dt)`, `L` the larger side of its bounding box), > 0 (default 300). The
+    /// steps of a crossing grow with the elements across the model, so the budget does.
+    pub budget_crossings: Option<S<f64>>,
+    /// Fos only: a trial fails once a node moved this fraction of the model size,
+    /// in (0, 1] (default 0.1).
+    pub displacement_limit: Option<S<f64>>,
+    /// Fos only: the largest factor tried while no trial has failed, > 1 (default 20).
+    pub max_factor: Option<S<f64>>,
     /// Equilibrium only: step limit, >= 1 (default 200000); reaching it is reported as
     /// not converged.
     pub max_steps: Option<S<u64>>,
     /// Dynamic only, required: duration \[s\], positive.
     pub duration: Option<S<f64>>,
     /// Cundall local damping coefficient, 0 <= local_damping < 1 (default 0.8 for
-    /// equilibrium, 0 for dynamic stages).
+    /// equilibrium and fos, 0 for dynamic stages).
     pub local_damping: Option<S<f64>>,
     /// Mass-proportional viscous damping alpha \[1/s\], >= 0 (default 0).
     pub viscous_alpha: Option<S<f64>>,

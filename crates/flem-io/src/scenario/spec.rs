@@ -415,6 +415,26 @@ pub enum StageKind {
         /// Duration \[s\], positive.
         duration: f64,
     },
+    /// Factor of safety by strength reduction.
+    Fos(FosSpec),
+}
+
+/// A `fos` stage's settings (see `schema::StageTable`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FosSpec {
+    /// Whether the trials are judged by the displacement rate (else the nodal
+    /// unbalanced force).
+    pub displacement_rate: bool,
+    /// Tolerance of the criterion, in (0, 1).
+    pub tolerance: f64,
+    /// Bracket width, > 0.
+    pub width: f64,
+    /// Step budget of a trial in P-wave crossings, > 0.
+    pub budget_crossings: f64,
+    /// Failure displacement as a fraction of the model size, in (0, 1].
+    pub displacement_limit: f64,
+    /// Largest factor tried while none failed, > 1.
+    pub max_factor: f64,
 }
 
 /// Equilibrium solution methods.

@@ -74,6 +74,7 @@ pub(crate) fn resolve(src: &Src<'_>, file: File) -> Result<Scenario> {
         .iter()
         .map(|s| v.stage(s.get_ref()))
         .collect::<Result<Vec<_>>>()?;
+    v.fos_stages_have_what_they_need(&file.stage, &stages, &materials)?;
     let implicit = file.stage.iter().find_map(|s| {
         s.get_ref()
             .method

@@ -7,15 +7,27 @@ use super::{
     DEFAULT_SAFETY, DEFAULT_TOLERANCE,
 };
 use crate::scenario::schema::{
-    MethodValue, OutputTable, StageKindValue, StageTable, TimeStepValue, TimeTable,
+    CriterionValue, MethodValue, OutputTable, StageKindValue, StageTable, TimeStepValue, TimeTable,
 };
 use crate::scenario::spec::{
-    EquilibriumMethod, OutputInterval, OutputSpec, StageKind, StageSpec, TimeSpec, TimeStep,
+    EquilibriumMethod, FosSpec, OutputInterval, OutputSpec, StageKind, StageSpec, TimeSpec,
+    TimeStep,
 };
+
+/// Defaults of a `fos` stage (those of `flem_core::fos::FosParams`).
+const DEFAULT_FOS_TOLERANCE: f64 = 1e-3;
+const DEFAULT_FOS_WIDTH: f64 = 0.01;
+const DEFAULT_FOS_BUDGET_CROSSINGS: f64 = 300.0;
+const DEFAULT_FOS_DISPLACEMENT_LIMIT: f64 = 0.1;
+const DEFAULT_FOS_MAX_FACTOR: f64 = 20.0;
 
 impl Checker<'_> {
     pub(super) fn stage(&self, s: &StageTable) -> Result<StageSpec> {
+        if *s.kind.get_ref() != StageKindValue::Fos {
+            self.reject_fos_keys(s)?;
+        }
         let kind = match *s.kind.get_ref() {
+            StageKindValue::Fos => StageKind::Fos(self.fos_stage(s)?),
             StageKindValue::Equilibrium => {
                 self.reject(
                     &s.duration,
@@ -74,7 +86,9 @@ impl Checker<'_> {
         let local_damping = match &s.local_damping {
             Some(d) => self.in_range(d, 0.0, true, 1.0, false)?,
             None => match kind {
-                StageKind::Equilibrium { .. } => DEFAULT_LOCAL_DAMPING_EQUILIBRIUM,
+                StageKind::Equilibrium { .. } | StageKind::Fos(_) => {
+                    DEFAULT_LOCAL_DAMPING_EQUILIBRIUM
+                }
                 StageKind::Dynamic { .. } => 0.0,
             },
         };
@@ -87,6 +101,121 @@ impl Checker<'_> {
             reset_displacement: s.reset_displacement.as_ref().is_some_and(|b| *b.get_ref()),
             reset_velocity: s.reset_velocity.as_ref().is_some_and(|b| *b.get_ref()),
         })
+    }
+
+    /// The keys of a `fos` stage, with their defaults.
+    fn fos_stage(&self, s: &StageTable) -> Result<FosSpec> {
+        let why = "it is not a key of a fos stage, and this stage has kind = \"fos\"";
+        self.reject(
+            &s.duration,
+            "duration",
+            why,
+            "remove it (a fos stage runs its trials to equilibrium)",
+        )?;
+        self.reject(
+            &s.method,
+            "method",
+            why,
+            "remove it (the trials are explicit)",
+        )?;
+        self.reject(
+            &s.max_steps,
+            "max_steps",
+            why,
+            "remove it; the step budget of a trial is `budget_crossings` P-wave crossings of the model",
+        )?;
+        let or =
+            |v: &Option<crate::scenario::schema::S<f64>>,
+             default: f64,
+             check: &dyn Fn(&crate::scenario::schema::S<f64>) -> Result<f64>| {
+                v.as_ref().map_or(Ok(default), check)
+            };
+        Ok(FosSpec {
+            displacement_rate: s
+                .criterion
+                .as_ref()
+                .is_some_and(|c| *c.get_ref() == CriterionValue::DisplacementRate),
+            tolerance: or(&s.tolerance, DEFAULT_FOS_TOLERANCE, &|t| {
+                self.in_range(t, 0.0, false, 1.0, false)
+            })?,
+            width: or(&s.width, DEFAULT_FOS_WIDTH, &|w| self.positive(w, ""))?,
+            budget_crossings: or(&s.budget_crossings, DEFAULT_FOS_BUDGET_CROSSINGS, &|b| {
+                self.positive(b, " (P-wave crossings of the model)")
+            })?,
+            displacement_limit: or(
+                &s.displacement_limit,
+                DEFAULT_FOS_DISPLACEMENT_LIMIT,
+                &|d| self.in_range(d, 0.0, false, 1.0, true),
+            )?,
+            max_factor: or(&s.max_factor, DEFAULT_FOS_MAX_FACTOR, &|m| {
+                self.in_range(m, 1.0, false, f64::INFINITY, false)
+            })?,
+        })
+    }
+
+    /// A `fos` stage needs an equilibrium stage before it (the `F = 1` state) and a
+    /// Mohr-Coulomb material (a strength to reduce).
+    pub(super) fn fos_stages_have_what_they_need(
+        &self,
+        tables: &[crate::scenario::schema::S<StageTable>],
+        stages: &[StageSpec],
+        materials: &[crate::scenario::spec::MaterialSpec],
+    ) -> Result<()> {
+        for (i, (t, s)) in tables.iter().zip(stages).enumerate() {
+            if !matches!(s.kind, StageKind::Fos(_)) {
+                continue;
+            }
+            let kind = &t.get_ref().kind;
+            let equilibrium_before = stages[..i]
+                .iter()
+                .any(|s| matches!(s.kind, StageKind::Equilibrium { .. }));
+            if !equilibrium_before {
+                return Err(self
+                    .src
+                    .invalid(
+                        kind.span(),
+                        format!(
+                            "fos stage `{}` has no equilibrium stage before it: the trials \
+                             start from the state in equilibrium under gravity at full strength",
+                            s.name
+                        ),
+                    )
+                    .with_help(
+                        "put a [[stage]] with kind = \"equilibrium\" (gravity on) before it",
+                    ));
+            }
+            let plastic = materials.iter().any(|m| {
+                matches!(
+                    m.model,
+                    crate::scenario::spec::MaterialModel::MohrCoulomb { .. }
+                )
+            });
+            if !plastic {
+                return Err(self
+                    .src
+                    .invalid(
+                        kind.span(),
+                        format!(
+                            "fos stage `{}`: no material has model = \"mohr-coulomb\", so \
+                             there is no strength to reduce",
+                            s.name
+                        ),
+                    )
+                    .with_help("give the soil or rock a Mohr-Coulomb material"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The keys only a `fos` stage takes, rejected in the others.
+    fn reject_fos_keys(&self, s: &StageTable) -> Result<()> {
+        let why = "it is only for fos stages";
+        let help = "remove it, or set kind = \"fos\"";
+        self.reject(&s.criterion, "criterion", why, help)?;
+        self.reject(&s.width, "width", why, help)?;
+        self.reject(&s.budget_crossings, "budget_crossings", why, help)?;
+        self.reject(&s.displacement_limit, "displacement_limit", why, help)?;
+        self.reject(&s.max_factor, "max_factor", why, help)
     }
 
     fn viscous_alpha(&self, s: &StageTable) -> Result<f64> {
