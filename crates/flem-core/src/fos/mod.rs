@@ -13,7 +13,10 @@
 //!
 //! # When a trial converges ([`FosCriterion`])
 //!
-//! Every [`crate::stage::RATIO_CHECK_EVERY`] steps:
+//! Checked every [`crate::stage::RATIO_CHECK_EVERY`] steps; a trial converges when the
+//! criterion has held at every check over ten P-wave crossings of the model (at least two
+//! checks): a collapsing mass under local damping passes through moments of small
+//! unbalanced force between surges, which a single check would take for equilibrium.
 //!
 //! - `UnbalancedForce` (default, Dawson et al.): every node group's unbalanced force over
 //!   its weight `m |g|` ([`measure::nodal_unbalanced_ratio`]) is at most `tolerance`
@@ -68,7 +71,7 @@ pub struct FosParams {
     pub width: f64,
     /// Step budget of a trial, in P-wave crossings of the model (default 300).
     pub budget_crossings: f64,
-    /// A trial fails once a node moved this fraction of the model size (default 0.1).
+    /// A trial fails once a node moved this fraction of the model size (default 0.01).
     pub displacement_limit: f64,
     /// Largest factor tried while no trial has failed (default 20).
     pub max_factor: f64,
@@ -81,7 +84,7 @@ impl Default for FosParams {
             tolerance: 1e-3,
             width: 0.01,
             budget_crossings: 300.0,
-            displacement_limit: 0.1,
+            displacement_limit: 0.01,
             max_factor: 20.0,
         }
     }

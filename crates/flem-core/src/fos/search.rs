@@ -47,11 +47,16 @@ impl FullStrength {
     }
 }
 
+/// P-wave crossings over which the criterion must hold (see [`settle_steps`]).
+const SETTLE_CROSSINGS: f64 = 10.0;
+
 /// What is fixed for every trial of one search.
 struct TrialSetup<'a> {
     params: &'a FosParams,
     step: StepParams,
     budget: u64,
+    /// Steps the criterion must hold for, checked at every check in between.
+    settle: u64,
     crossing_time: f64,
     size: f64,
 }
@@ -127,6 +132,7 @@ pub fn search_factor_of_safety(
             track_unbalanced: false,
         },
         budget,
+        settle: settle_steps(crossing_steps),
         crossing_time,
         size,
     };
@@ -198,6 +204,17 @@ pub fn search_factor_of_safety(
     Ok((result, stopped))
 }
 
+/// The steps a criterion must hold for: [`SETTLE_CROSSINGS`] P-wave crossings of the
+/// model, at least two checks. A failing mass under local damping passes through moments
+/// of small unbalanced force (the nodal ratio of a collapsing cut dips below 1e-3 between
+/// surges), and a steady slide has none (local damping removes a part of the force, not
+/// of the motion); over a few crossings the surge comes back or the slide moves on to
+/// the displacement limit.
+fn settle_steps(crossing_steps: f64) -> u64 {
+    let checks = (SETTLE_CROSSINGS * crossing_steps / RATIO_CHECK_EVERY as f64).ceil() as u64;
+    checks.max(2) * RATIO_CHECK_EVERY
+}
+
 /// A copy of `state` in `slot` (reusing its buffers), with the time and step of `base`:
 /// a trial is not a continuation in time of the run.
 fn keep(slot: &mut Option<State>, state: &State, base: &State) {
@@ -230,6 +247,8 @@ fn run_trial(
     let mut measure = f64::INFINITY;
     let mut max_displacement = 0.0;
     let mut stop = false;
+    // Steps since the criterion last failed a check.
+    let mut held: u64 = 0;
     let end = loop {
         if steps >= setup.budget {
             break TrialEnd::Budget;
@@ -273,7 +292,12 @@ fn run_trial(
             stop = true;
             break TrialEnd::Budget;
         }
-        if measure <= p.tolerance {
+        held = if measure <= p.tolerance {
+            held + RATIO_CHECK_EVERY
+        } else {
+            0
+        };
+        if held >= setup.settle {
             break TrialEnd::Converged;
         }
         if max_displacement > p.displacement_limit * setup.size {

@@ -892,7 +892,7 @@ pub struct StageTable {
     /// steps of a crossing grow with the elements across the model, so the budget does.
     pub budget_crossings: Option<S<f64>>,
     /// Fos only: a trial fails once a node moved this fraction of the model size,
-    /// in (0, 1] (default 0.1).
+    /// in (0, 1] (default 0.01).
     pub displacement_limit: Option<S<f64>>,
     /// Fos only: the largest factor tried while no trial has failed, > 1 (default 20).
     pub max_factor: Option<S<f64>>,

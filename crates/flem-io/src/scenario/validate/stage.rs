@@ -18,7 +18,7 @@ use crate::scenario::spec::{
 const DEFAULT_FOS_TOLERANCE: f64 = 1e-3;
 const DEFAULT_FOS_WIDTH: f64 = 0.01;
 const DEFAULT_FOS_BUDGET_CROSSINGS: f64 = 300.0;
-const DEFAULT_FOS_DISPLACEMENT_LIMIT: f64 = 0.1;
+const DEFAULT_FOS_DISPLACEMENT_LIMIT: f64 = 0.01;
 const DEFAULT_FOS_MAX_FACTOR: f64 = 20.0;
 
 impl Checker<'_> {

@@ -1,0 +1,274 @@
+//! Factor of safety by strength reduction (issue 26) against the closed form of a
+//! vertical cut in undrained clay (`phi = 0`, Tresca): the critical height is
+//! `H_c = 3.83 c / gamma` (Taylor 1948; the upper bound of limit analysis), so a cut of
+//! height `H` has `F = 3.83 c / (gamma H)`. Strength reduction on a coarse mesh gives a
+//! little more than the exact value; the tolerance is stated at each test.
+
+mod common;
+
+use common::build;
+use flem::core::fos::{FosResult, FosTrial};
+use flem::core::stage::{
+    run_stage, Control, ObserverResult, StageObserver, StageOutcome, StagePlan, StepInfo,
+};
+use flem::core::{Model, Par, Solver, State};
+
+const GAMMA: f64 = 2000.0 * 9.81;
+
+/// A vertical cut of height `h` [m] on a foundation as deep as the cut, 1.5 h of floor in
+/// front and 2 h of ground behind, in square elements of `h / n` (Tresca clay of cohesion
+/// `c` [Pa]); gravity equilibrium, then a `fos` stage.
+fn cut(h: f64, n: usize, c: f64, extra: &str) -> String {
+    let e = h / n as f64;
+    let (front, back) = (3 * n / 2, 2 * n);
+    format!(
+        r#"
+title = "vertical cut in undrained clay"
+gravity = [0.0, -9.81]
+
+[[mesh.region]]
+name = "base"
+kind = "rectangle"
+origin = [0.0, 0.0]
+size = [{w}, {h}]
+divisions = [{nw}, {n}]
+material = "clay"
+
+[[mesh.region]]
+name = "wall"
+kind = "rectangle"
+origin = [{xf}, {h}]
+size = [{xb}, {h}]
+divisions = [{back}, {n}]
+material = "clay"
+
+[[material]]
+name = "clay"
+model = "mohr-coulomb"
+density = 2000.0
+young = 5.0e7
+poisson = 0.3
+cohesion = {c}
+friction = 0.0
+dilation = 0.0
+
+[material.separation]
+enabled = false
+
+[time]
+dt = "auto"
+safety = 0.8
+
+[[boundary]]
+nodes = "base.bottom"
+fix = "xy"
+
+[[boundary]]
+nodes = "base.left"
+fix = "x"
+
+[[boundary]]
+nodes = "base.right"
+fix = "x"
+
+[[boundary]]
+nodes = "wall.right"
+fix = "x"
+
+[[stage]]
+name = "gravity"
+kind = "equilibrium"
+tolerance = 1e-6
+max_steps = 100000
+
+[[stage]]
+name = "fos"
+kind = "fos"
+{extra}
+"#,
+        w = e * (front + back) as f64,
+        nw = front + back,
+        xf = e * front as f64,
+        xb = e * back as f64,
+    )
+}
+
+/// Keeps what a `fos` stage reports.
+#[derive(Default)]
+struct Report {
+    result: Option<FosResult>,
+    trials: Vec<FosTrial>,
+}
+
+impl StageObserver for Report {
+    fn step_done(&mut self, _: &Model, _: &State, _: &StepInfo) -> ObserverResult<Control> {
+        Ok(Control::Continue)
+    }
+    fn fos_trial_finished(&mut self, _: usize, t: &FosTrial) -> ObserverResult<()> {
+        self.trials.push(*t);
+        Ok(())
+    }
+    fn fos_finished(
+        &mut self,
+        _: usize,
+        _: &StagePlan,
+        _: &Model,
+        r: &FosResult,
+        _: &State,
+        _: Option<&State>,
+    ) -> ObserverResult<()> {
+        self.result = Some(r.clone());
+        Ok(())
+    }
+}
+
+/// Runs every stage and returns the `fos` result and the state after the run.
+fn factor_of_safety(text: &str, par: Par) -> (FosResult, State, Vec<StageOutcome>) {
+    let (_, _, built) = build(text);
+    let (mut model, mut state) = (built.model, built.state);
+    let mut solver = Solver::new(&model, par);
+    let mut report = Report::default();
+    let mut outcomes = Vec::new();
+    for (i, plan) in built.stages.iter().enumerate() {
+        let o = run_stage(
+            i,
+            plan,
+            &mut model,
+            &mut state,
+            &mut solver,
+            &mut report,
+            None,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        outcomes.push(o);
+    }
+    (report.result.expect("a fos stage ran"), state, outcomes)
+}
+
+fn print(r: &FosResult, closed: f64) {
+    for t in &r.trials {
+        println!(
+            "  F = {:.4} {:>12} steps {:>6} u_max {:.3e} m ratio {:.3e} ({:.2} s)",
+            t.factor,
+            t.end.as_str(),
+            t.steps,
+            t.max_displacement,
+            t.unbalanced_ratio,
+            t.seconds
+        );
+    }
+    println!(
+        "F = {:.4} (bracket {:.4}..{:?}), closed form {closed:.4}, {:+.2}%, budget {} steps, {:.2} s",
+        r.factor,
+        r.stable,
+        r.failed,
+        100.0 * (r.factor / closed - 1.0),
+        r.budget,
+        r.seconds
+    );
+}
+
+#[test]
+fn vertical_cut_in_undrained_clay_matches_taylor() {
+    let h = 10.0;
+    // Two cohesions whose factors differ by 1.5: a wrong reduction (of c, or of nothing)
+    // cannot put both within the tolerance.
+    for c in [60e3, 90e3] {
+        let closed = 3.83 * c / (GAMMA * h);
+        let (r, _, _) = factor_of_safety(&cut(h, 10, c, ""), Par::Seq);
+        print(&r, closed);
+        assert!(r.failed.is_some(), "no trial failed");
+        assert!(r.failed.unwrap() - r.stable <= 0.01 + 1e-12);
+        let err = r.factor / closed - 1.0;
+        assert!(
+            (-0.03..=0.12).contains(&err),
+            "F = {} vs {closed} ({err:+.3})",
+            r.factor
+        );
+    }
+}
+
+#[test]
+fn trials_are_the_same_on_one_and_two_threads() {
+    let text = cut(10.0, 5, 60e3, "");
+    let (seq, s1, _) = factor_of_safety(&text, Par::Seq);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let (par, s2, _) = pool.install(|| factor_of_safety(&text, Par::Rayon));
+    assert_eq!(seq.trials.len(), par.trials.len());
+    for (a, b) in seq.trials.iter().zip(&par.trials) {
+        assert_eq!(a.factor.to_bits(), b.factor.to_bits());
+        assert_eq!(a.end, b.end);
+        assert_eq!(a.steps, b.steps);
+        assert_eq!(a.max_displacement.to_bits(), b.max_displacement.to_bits());
+        assert_eq!(a.unbalanced_ratio.to_bits(), b.unbalanced_ratio.to_bits());
+    }
+    assert_eq!(seq.factor.to_bits(), par.factor.to_bits());
+    // The search leaves the F = 1 state behind it.
+    assert_eq!(s1.motion, s2.motion);
+}
+
+#[test]
+fn flem_fos_writes_the_fos_group_the_frames_and_a_json_line() {
+    let dir = common::scratch("verification_fos_cli");
+    let scenario = dir.join("cut.toml");
+    std::fs::write(&scenario, cut(10.0, 5, 60e3, "width = 0.05")).unwrap();
+    let out = dir.join("cut.h5");
+    let summary = flem::run_scenario(&flem::RunOptions {
+        scenario: scenario.clone(),
+        output: Some(out.clone()),
+        fos: true,
+        ..flem::RunOptions::default()
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    println!("{summary}");
+    let json = std::fs::read_to_string(dir.join("cut.fos.json")).unwrap();
+    assert_eq!(json.lines().count(), 1);
+    assert!(json.contains("\"factor_of_safety\":"), "{json}");
+    let reader = flem::io::output::H5Reader::open(&out).unwrap();
+    let factor = reader.series_f64("/fos/factor").unwrap();
+    let trials = reader.series_f64("/fos/trials/factor").unwrap();
+    let steps = reader.series_f64("/fos/trials/steps").unwrap();
+    assert_eq!(factor.len(), 1);
+    assert!(trials.len() >= 4 && steps.len() == trials.len());
+    let stable = reader.series_f64("/fos/stable_frame").unwrap()[0] as u64;
+    let failed = reader.series_f64("/fos/failed_frame").unwrap()[0] as u64;
+    assert_eq!(
+        failed,
+        reader.frame_count() - 1,
+        "the failed trial is the last frame"
+    );
+    assert_eq!(reader.frame_stage(stable).unwrap().1, "fos.stable");
+    assert_eq!(reader.frame_stage(failed).unwrap().1, "fos.failed");
+    // The mechanism: the failed trial has more plastic strain than the stable one.
+    let kappa = |i| {
+        let f = reader.frame(i).unwrap();
+        f.f64_field("plastic_strain").unwrap().iter().sum::<f64>()
+    };
+    assert!(kappa(failed) > kappa(stable));
+}
+
+#[test]
+fn a_fos_stage_without_equilibrium_before_it_is_a_located_error() {
+    let text = cut(10.0, 5, 60e3, "").replace(
+        "[[stage]]\nname = \"gravity\"\nkind = \"equilibrium\"\ntolerance = 1e-6\nmax_steps = 100000\n",
+        "",
+    );
+    let err = flem::io::scenario::Scenario::from_str(&text, std::path::Path::new("cut.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("cut.toml:") && err.contains("no equilibrium stage before it"),
+        "{err}"
+    );
+    let text = cut(10.0, 5, 60e3, "max_steps = 10");
+    let err = flem::io::scenario::Scenario::from_str(&text, std::path::Path::new("cut.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("max_steps") && err.contains("budget_crossings"),
+        "{err}"
+    );
+}
