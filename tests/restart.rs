@@ -28,6 +28,7 @@ fn run(scenario: &Path, output: &Path, stop: Option<u64>, restart: Option<&Path>
         interrupt: None,
         stop_after_step: stop,
         timings: false,
+        fos: false,
     })
     .unwrap_or_else(|e| panic!("{e}"))
 }
