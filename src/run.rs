@@ -470,6 +470,7 @@ fn run_observer(
             scenario: options.scenario.clone(),
             json: crate::fos_report::fos_json_path(writer.path()),
             print: options.progress,
+            trials: 0,
         },
         frames: FrameWriter::new(writer, &scenario.output),
         progress: Progress::new(options.progress),

@@ -83,6 +83,8 @@ pub(crate) struct FosOutput {
     pub json: std::path::PathBuf,
     /// Print a line per trial and the summary.
     pub print: bool,
+    /// Trials of the running `fos` stage reported so far.
+    pub trials: usize,
 }
 
 /// Writes frames and draws progress while the stages run.
@@ -352,7 +354,7 @@ impl StageObserver for RunObserver {
         if self.fos.print {
             self.progress.println(&json);
         }
-        self.position.steps = 0;
+        self.fos.trials = 0;
         Ok(())
     }
 

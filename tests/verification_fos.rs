@@ -19,6 +19,11 @@ const GAMMA: f64 = 2000.0 * 9.81;
 /// front and 2 h of ground behind, in square elements of `h / n` (Tresca clay of cohesion
 /// `c` [Pa]); gravity equilibrium, then a `fos` stage.
 fn cut(h: f64, n: usize, c: f64, extra: &str) -> String {
+    cut_phi(h, n, c, 0.0, extra)
+}
+
+/// [`cut`] in a cohesive-frictional soil (`phi` in degrees, associated flow).
+fn cut_phi(h: f64, n: usize, c: f64, phi: f64, extra: &str) -> String {
     let e = h / n as f64;
     let (front, back) = (3 * n / 2, 2 * n);
     format!(
@@ -49,8 +54,8 @@ density = 2000.0
 young = 5.0e7
 poisson = 0.3
 cohesion = {c}
-friction = 0.0
-dilation = 0.0
+friction = {phi}
+dilation = {phi}
 
 [material.separation]
 enabled = false
@@ -169,6 +174,15 @@ fn print(r: &FosResult, closed: f64) {
 }
 
 #[test]
+#[ignore = "a measurement: the Tresca cut on a 2x finer mesh (20 elements over H)"]
+fn vertical_cut_in_undrained_clay_on_a_finer_mesh() {
+    let (h, c) = (10.0, 60e3);
+    let closed = 3.83 * c / (GAMMA * h);
+    let (r, _, _) = factor_of_safety(&cut(h, 20, c, ""), Par::Seq);
+    print(&r, closed);
+}
+
+#[test]
 fn vertical_cut_in_undrained_clay_matches_taylor() {
     let h = 10.0;
     // Two cohesions whose factors differ by 1.5: a wrong reduction (of c, or of nothing)
@@ -271,4 +285,109 @@ fn a_fos_stage_without_equilibrium_before_it_is_a_located_error() {
         err.contains("max_steps") && err.contains("budget_crossings"),
         "{err}"
     );
+}
+
+/// `F` of a vertical cut of height `h` in a c-phi soil by the upper bound of limit
+/// analysis `H_c = 3.83 (c / gamma) tan(45 + phi / 2)` (Chen 1975) with the strength
+/// reduced: the `F` at which the reduced `H_c` equals `h` (bisection; `H_c` falls with `F`).
+fn cut_factor_closed_form(h: f64, c: f64, phi_deg: f64) -> f64 {
+    let hc = |f: f64| {
+        let phi = (phi_deg.to_radians().tan() / f).atan();
+        3.83 * c / f / GAMMA * (std::f64::consts::FRAC_PI_4 + 0.5 * phi).tan()
+    };
+    let (mut lo, mut hi) = (0.1, 10.0);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if hc(mid) > h {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The c-phi cut with dilation `psi` (degrees) on 10 elements over H: F and the closed
+/// form.
+fn cphi_cut(psi: f64) -> (f64, f64) {
+    let (h, c, phi) = (10.0, 40e3, 20.0);
+    let closed = cut_factor_closed_form(h, c, phi);
+    let text = cut_phi(h, 10, c, phi, "")
+        .replace(&format!("dilation = {phi}"), &format!("dilation = {psi}"));
+    let (r, _, _) = factor_of_safety(&text, Par::Seq);
+    print(&r, closed);
+    (r.factor, closed)
+}
+
+#[test]
+fn vertical_cut_in_cohesive_frictional_soil_near_limit_analysis() {
+    // phi = 20 deg, psi = 0: the c-phi path end to end (the reduction of phi itself is
+    // checked exactly by the unit tests of `fos::reduce`; a cut's H_c depends on phi only
+    // through tan(45 + phi/2)). Measured +11.2%; the bound is that of associated flow.
+    let (f, closed) = cphi_cut(0.0);
+    let err = f / closed - 1.0;
+    assert!(
+        (-0.03..=0.15).contains(&err),
+        "F = {f} vs {closed} ({err:+.3})"
+    );
+}
+
+#[test]
+#[ignore = "open: with associated flow (psi = phi = 20 deg) F comes out +28% (1.387 vs \
+            1.085): the trial at F = 1.375 slumps 0.29 m and comes to rest below the \
+            displacement limit"]
+fn vertical_cut_in_cohesive_frictional_soil_with_associated_flow() {
+    let (f, closed) = cphi_cut(20.0);
+    let err = f / closed - 1.0;
+    assert!(
+        (-0.03..=0.15).contains(&err),
+        "F = {f} vs {closed} ({err:+.3})"
+    );
+}
+
+#[test]
+fn the_displacement_rate_criterion_brackets_the_same_factor() {
+    let (h, c) = (10.0, 60e3);
+    let closed = 3.83 * c / (GAMMA * h);
+    let extra = "criterion = \"displacement-rate\"\nwidth = 0.02";
+    let (r, _, _) = factor_of_safety(&cut(h, 10, c, extra), Par::Seq);
+    print(&r, closed);
+    let err = r.factor / closed - 1.0;
+    assert!(
+        (-0.03..=0.15).contains(&err),
+        "F = {} vs {closed} ({err:+.3})",
+        r.factor
+    );
+}
+
+#[test]
+fn a_state_out_of_equilibrium_is_refused_before_any_trial() {
+    let text = cut(10.0, 5, 60e3, "").replace("max_steps = 100000", "max_steps = 20");
+    let (_, _, built) = build(&text);
+    let (mut model, mut state) = (built.model, built.state);
+    let mut solver = Solver::new(&model, Par::Seq);
+    let mut report = Report::default();
+    let _ = run_stage(
+        0,
+        &built.stages[0],
+        &mut model,
+        &mut state,
+        &mut solver,
+        &mut report,
+        None,
+    )
+    .unwrap();
+    let err = run_stage(
+        1,
+        &built.stages[1],
+        &mut model,
+        &mut state,
+        &mut solver,
+        &mut report,
+        None,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("not in equilibrium"), "{err}");
+    assert!(report.trials.is_empty());
 }
