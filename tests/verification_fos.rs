@@ -391,3 +391,34 @@ fn a_state_out_of_equilibrium_is_refused_before_any_trial() {
     assert!(err.contains("not in equilibrium"), "{err}");
     assert!(report.trials.is_empty());
 }
+
+#[test]
+fn the_fos_command_prints_each_trial_and_the_json_line() {
+    let dir = common::scratch("verification_fos_command");
+    let scenario = dir.join("cut.toml");
+    // Without a fos stage `flem fos` adds one after the last equilibrium stage.
+    let text =
+        cut(10.0, 5, 60e3, "").replacen("\n[[stage]]\nname = \"fos\"\nkind = \"fos\"\n", "\n", 1);
+    assert!(!text.contains("kind = \"fos\""));
+    std::fs::write(&scenario, text).unwrap();
+    let stdout = common::stdout_of_success(
+        std::process::Command::new(env!("CARGO_BIN_EXE_flem"))
+            .args(["fos", "--threads", "2"])
+            .arg(&scenario),
+    );
+    println!("{stdout}");
+    assert!(
+        stdout.contains("stage `fos` trial 0: F = 2.0000"),
+        "{stdout}"
+    );
+    let json = stdout
+        .lines()
+        .find(|l| l.starts_with('{'))
+        .expect("a JSON line");
+    assert_eq!(
+        json,
+        std::fs::read_to_string(dir.join("cut.fos.json"))
+            .unwrap()
+            .trim_end()
+    );
+}

@@ -1535,3 +1535,75 @@ fn elastic_separation_without_a_strength_is_located() {
     assert_eq!(e.line, line_of(&text, "tension = -1.0"), "{e}");
     assert_has(&e, &["tension", ">= 0 Pa"]);
 }
+
+const FOS_STAGE: &str = "\n[[stage]]\nname = \"fos\"\nkind = \"fos\"\n";
+
+/// The column with its soil Mohr-Coulomb and a `fos` stage (with `keys`) after the
+/// equilibrium stage.
+fn column_fos(keys: &str) -> String {
+    let text = mutate(
+        "model = \"elastic\"",
+        "model = \"mohr-coulomb\"\ncohesion = 1.0e4\nfriction = 30.0\ndilation = 0.0",
+    );
+    text.replacen("\n[output]", &format!("{FOS_STAGE}{keys}\n[output]"), 1)
+}
+
+#[test]
+fn fos_stage_takes_its_keys_and_defaults() {
+    let s = parse(&column_fos("")).unwrap();
+    let StageKind::Fos(f) = s.stages[1].kind else {
+        panic!("not a fos stage: {:?}", s.stages[1].kind)
+    };
+    assert_eq!(
+        f,
+        FosSpec {
+            displacement_rate: false,
+            tolerance: 1e-3,
+            width: 0.01,
+            budget_crossings: 300.0,
+            displacement_limit: 0.01,
+            max_factor: 20.0,
+        }
+    );
+    assert_eq!(s.stages[1].local_damping, 0.8);
+    let keys = "criterion = \"displacement-rate\"\ntolerance = 1e-4\nwidth = 0.02\n\
+                budget_crossings = 50.0\ndisplacement_limit = 0.05\nmax_factor = 5.0\n";
+    let s = parse(&column_fos(keys)).unwrap();
+    let StageKind::Fos(f) = s.stages[1].kind else {
+        panic!("not a fos stage")
+    };
+    assert!(f.displacement_rate);
+    assert_eq!(
+        (
+            f.tolerance,
+            f.width,
+            f.budget_crossings,
+            f.displacement_limit,
+            f.max_factor
+        ),
+        (1e-4, 0.02, 50.0, 0.05, 5.0)
+    );
+}
+
+#[test]
+fn fos_stage_errors_are_located() {
+    // No Mohr-Coulomb material: nothing to reduce.
+    let text = COLUMN.replacen("\n[output]", &format!("{FOS_STAGE}\n[output]"), 1);
+    let e = err(&text);
+    assert_has(&e, &["no material has model = \"mohr-coulomb\""]);
+    assert_eq!(e.line, line_of(&text, "kind = \"fos\""));
+    // A fos key in an equilibrium stage, an equilibrium key in a fos stage, a bad value.
+    let e = err(&mutate(
+        "max_steps = 200000",
+        "max_steps = 200000\nwidth = 0.01",
+    ));
+    assert_has(&e, &["`width` is not allowed", "only for fos stages"]);
+    let text = column_fos("max_steps = 10\n");
+    let e = err(&text);
+    assert_has(&e, &["`max_steps` is not allowed", "budget_crossings"]);
+    assert_eq!(e.line, line_of(&text, "max_steps = 10"));
+    let e = err(&column_fos("max_factor = 1.0\n"));
+    assert_has(&e, &["max_factor", "must be in (1, inf)"]);
+    let e = err(&column_fos("criterion = \"energy\"\n"));
+    assert_has(&e, &["unbalanced-force", "displacement-rate"]);
+}
