@@ -163,6 +163,11 @@ pub fn search_factor_of_safety(
                 return Err(e);
             }
         };
+        if stop {
+            // An interrupted trial decides nothing: the bracket stays as it was.
+            stopped = true;
+            break;
+        }
         let finite = trial.end != TrialEnd::Collapse
             || state
                 .motion
@@ -178,10 +183,6 @@ pub fn search_factor_of_safety(
             .fos_trial_finished(stage, &trial)
             .map_err(RunError::Observer)?;
         trials.push(trial);
-        if stop {
-            stopped = true;
-            break;
-        }
     }
     full.restore(model);
     solver.resize(model);
