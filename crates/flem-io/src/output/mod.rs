@@ -111,7 +111,11 @@
 //! objects already written (about 10 per frame) and runs with many thousands
 //! of frames pay for it; putting the frame groups directly under the root
 //! would avoid the walk (the root is exempt), at the price of a different
-//! layout. Measured costs: `benches/README.md`.
+//! layout; measured, that trades the walk for a rebuild of the root's header,
+//! which grows too. Of the writer changes measured, only per-field 1-D
+//! datasets appended in place (`Dataset::append`) keep the cost flat; see
+//! `benches/README.md` (`cargo bench --bench output_commit`) for the numbers
+//! and what that layout still needs.
 //!
 //! # XDMF
 //!
