@@ -113,9 +113,10 @@
 //! would avoid the walk (the root is exempt), at the price of a different
 //! layout; measured, that trades the walk for a rebuild of the root's header,
 //! which grows too. Of the writer changes measured, only per-field 1-D
-//! datasets appended in place (`Dataset::append`) keep the cost flat; see
-//! `benches/README.md` (`cargo bench --bench output_commit`) for the numbers
-//! and what that layout still needs.
+//! datasets appended in place (`Dataset::append`) keep the cost flat, and
+//! meshio cannot read those per frame through the XDMF index; with the walk
+//! removed in `hdf5-pure` itself, frames in sub-groups of 100 stay within 2x.
+//! See `benches/README.md` (`cargo bench --bench output_commit`).
 //!
 //! # XDMF
 //!
