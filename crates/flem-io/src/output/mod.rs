@@ -121,9 +121,9 @@
 //! # XDMF
 //!
 //! See [`xdmf`] for what the `.xdmf` index contains and which readers it was
-//! checked against. With [`XdmfUpdate::EveryFrame`] (the default) the index,
-//! about 2 kB per frame, is rewritten after each frame: 2 MB at frame 1000,
-//! 20 MB at frame 10 000. For very long runs [`XdmfUpdate::OnClose`] writes
+//! checked against. With [`XdmfUpdate::EveryFrame`] (the default) the index
+//! is extended in place after each frame by the new frame's grid, about 2 kB,
+//! whatever the number of frames before it. [`XdmfUpdate::OnClose`] writes
 //! it once at the end, and [`write_xdmf`] rebuilds it from the `.h5` file at
 //! any time.
 

@@ -44,13 +44,21 @@
 //! * Number types: `Float` 8 (f64), `UInt` 4 (u32), `UChar` 1 (u8), `Int` 8
 //!   (i64).
 //!
-//! The writer rewrites the whole index after every frame by writing
-//! `<name>.xdmf.tmp` and renaming it over `<name>.xdmf`, so a reader always
-//! finds a complete index of committed frames. The index is not `fsync`ed:
-//! it can always be rebuilt from the `.h5` file with
+//! The writer writes the whole index once, at the first frame, by writing
+//! `<name>.xdmf.tmp` and renaming it over `<name>.xdmf`; after that it
+//! extends the index in place, writing each new frame's grid and the closing
+//! tags over the old closing tags in one write, so that a frame costs the
+//! same whatever the number of frames before it (rewriting the whole index,
+//! about 2 kB a frame, cost 20 MB a frame at frame 10 000). A reader finds a
+//! complete index of committed frames, except one that reads the index
+//! during that write (it sees part of the new grid: read it again). If the
+//! index on disk is not the length the writer left it (removed, replaced or
+//! cut), or a write fails, the next frame writes it whole again. The index is
+//! not `fsync`ed: it can always be rebuilt from the `.h5` file with
 //! [`XdmfDescription::from_reader`] and [`write_xdmf`].
 
 use std::fmt::Write as _;
+use std::io::{Seek as _, SeekFrom, Write as _};
 use std::path::{Path, PathBuf};
 
 use super::names::{frame_group_path, tmp_path};
@@ -127,8 +135,9 @@ pub fn write_xdmf(h5_path: &Path, desc: &XdmfDescription) -> Result<PathBuf, Out
     Ok(doc.xdmf_path)
 }
 
-/// The index being maintained by the writer: the rendered grids are kept, so
-/// each rewrite costs the file write only.
+/// The index being maintained by the writer: the rendered grids are kept (for
+/// a whole write), and each write after the first extends the index on disk
+/// by the new grids only (see the module docs).
 #[derive(Debug)]
 pub(crate) struct XdmfDocument {
     enabled: bool,
@@ -140,6 +149,17 @@ pub(crate) struct XdmfDocument {
     /// Rendered `<Grid>` elements of the frames so far.
     body: String,
     n_frames: u64,
+    /// The index on disk while it is extended in place; `None` until the
+    /// first whole write and after a failed write, so that the next one
+    /// writes it whole.
+    on_disk: Option<OnDisk>,
+}
+
+/// The index file the writer extends, and how much of `body` it holds.
+#[derive(Debug)]
+struct OnDisk {
+    file: std::fs::File,
+    body_len: usize,
 }
 
 const HEAD: &str = concat!(
@@ -173,6 +193,7 @@ impl XdmfDocument {
             n_element_nodes,
             body: String::new(),
             n_frames: 0,
+            on_disk: None,
         })
     }
 
@@ -186,6 +207,7 @@ impl XdmfDocument {
             n_element_nodes: 0,
             body: String::new(),
             n_frames: 0,
+            on_disk: None,
         }
     }
 
@@ -273,13 +295,55 @@ impl XdmfDocument {
         s
     }
 
-    /// Rewrites the index if enabled and it lists at least one frame (an
-    /// empty temporal collection trips up readers).
-    pub(crate) fn write(&self) -> Result<(), OutputError> {
+    /// Brings the index on disk up to date if enabled and it lists at least
+    /// one frame (an empty temporal collection trips up readers): in place
+    /// when the file is as the last write left it, else whole (see the module
+    /// docs).
+    pub(crate) fn write(&mut self) -> Result<(), OutputError> {
         if !self.enabled || self.n_frames == 0 {
             return Ok(());
         }
-        self.write_always()
+        if let Some(on_disk) = self.on_disk.take() {
+            if let Ok(on_disk) = self.extend(on_disk) {
+                self.on_disk = Some(on_disk);
+                return Ok(());
+            }
+        }
+        self.write_always()?;
+        // Without a handle the next frame writes the index whole again, which
+        // is slower but as correct.
+        self.on_disk = std::fs::OpenOptions::new()
+            .write(true)
+            .open(&self.xdmf_path)
+            .ok()
+            .map(|file| OnDisk {
+                file,
+                body_len: self.body.len(),
+            });
+        Ok(())
+    }
+
+    /// Writes the grids added since the last write and the closing tags
+    /// over the old closing tags, in one write. Fails, leaving the caller to
+    /// write the whole index, when the file is not the length the last
+    /// write left (someone removed, replaced or cut it).
+    fn extend(&self, mut on_disk: OnDisk) -> std::io::Result<OnDisk> {
+        let expected = (HEAD.len() + on_disk.body_len + TAIL.len()) as u64;
+        if std::fs::metadata(&self.xdmf_path)?.len() != expected
+            || on_disk.file.metadata()?.len() != expected
+        {
+            return Err(std::io::ErrorKind::InvalidData.into());
+        }
+        let new = &self.body[on_disk.body_len..];
+        let mut bytes = Vec::with_capacity(new.len() + TAIL.len());
+        bytes.extend_from_slice(new.as_bytes());
+        bytes.extend_from_slice(TAIL.as_bytes());
+        on_disk
+            .file
+            .seek(SeekFrom::Start((HEAD.len() + on_disk.body_len) as u64))?;
+        on_disk.file.write_all(&bytes)?;
+        on_disk.body_len = self.body.len();
+        Ok(on_disk)
     }
 
     fn write_always(&self) -> Result<(), OutputError> {
@@ -411,6 +475,8 @@ mod tests {
             times.push(f.time);
             let xml = std::fs::read_to_string(&xdmf).unwrap();
             check_index(&xml, &path, &times);
+            // Extended in place, it is the text a whole write makes.
+            assert_eq!(xml, writer_xml(&path));
             assert!(!dir.path().join("run.xdmf.tmp").exists());
         }
         writer.close().unwrap();
@@ -423,6 +489,48 @@ mod tests {
         assert_eq!(desc.frames.len(), 3);
         assert_eq!(write_xdmf(&path, &desc).unwrap(), xdmf);
         assert_eq!(std::fs::read_to_string(&xdmf).unwrap(), written);
+    }
+
+    #[test]
+    fn index_removed_or_cut_during_the_run_is_written_whole() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.h5");
+        let xdmf = dir.path().join("run.xdmf");
+        let mesh = SampleMesh::new();
+        let mut writer = H5Writer::create(&path, &header(), &mesh.data(&[])).unwrap();
+        let mut times = Vec::new();
+        for k in 0..5 {
+            match k {
+                2 => std::fs::remove_file(&xdmf).unwrap(),
+                // Cut inside the last grid: a reader or a tool touched it.
+                3 => {
+                    let f = std::fs::OpenOptions::new().write(true).open(&xdmf).unwrap();
+                    f.set_len(f.metadata().unwrap().len() - 40).unwrap();
+                }
+                // Replaced by a file of another length.
+                4 => std::fs::write(&xdmf, "<Xdmf/>").unwrap(),
+                _ => {}
+            }
+            let f = SampleFrame::new(k, &mesh.reference_position);
+            let fields = f.fields();
+            writer.write_frame(&f.data(&fields)).unwrap();
+            times.push(f.time);
+            let xml = std::fs::read_to_string(&xdmf).unwrap();
+            check_index(&xml, &path, &times);
+            assert_eq!(xml, writer_xml(&path));
+        }
+        writer.close().unwrap();
+    }
+
+    /// The index [`write_xdmf`] makes afresh from the file.
+    fn writer_xml(h5: &Path) -> String {
+        let reader = H5Reader::open(h5).unwrap();
+        let desc = XdmfDescription::from_reader(&reader).unwrap();
+        let mut doc = XdmfDocument::new(h5, desc.n_elements, desc.n_element_nodes).unwrap();
+        for frame in &desc.frames {
+            doc.push_frame(frame);
+        }
+        doc.to_xml()
     }
 
     #[test]

@@ -7,13 +7,15 @@ pub const MAX_CHUNK_ELEMENTS: u64 = 65_535;
 /// Default chunk length of series datasets.
 pub(super) const DEFAULT_SERIES_CHUNK: u64 = 1024;
 
-/// When the writer rewrites the `.xdmf` index beside the `.h5` file.
+/// When the writer writes the `.xdmf` index beside the `.h5` file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum XdmfUpdate {
     /// Never; call [`write_xdmf`](crate::output::write_xdmf) yourself if needed.
     Never,
-    /// After every committed frame (atomically, via `<name>.xdmf.tmp` and a
-    /// rename), so the index always lists exactly the committed frames.
+    /// After every committed frame, so the index lists exactly the committed
+    /// frames: written whole at the first (via `<name>.xdmf.tmp` and a
+    /// rename), then extended in place by each frame's grid (see
+    /// [`xdmf`](crate::output::xdmf)).
     EveryFrame,
     /// Once, in [`H5Writer::close`](super::H5Writer::close).
     OnClose,

@@ -186,7 +186,7 @@ impl H5Writer {
     /// every earlier frame; the writer stays usable unless the error is
     /// [`OutputError::Unusable`]. An [`OutputError::Xdmf`] error is the
     /// exception: the frame is committed, only the `.xdmf` index could not be
-    /// rewritten.
+    /// written.
     pub fn write_frame(&mut self, frame: &FrameData<'_>) -> Result<u64, OutputError> {
         self.check_usable()?;
         self.check_still_there()?;
