@@ -111,14 +111,19 @@
 //! objects already written (about 10 per frame) and runs with many thousands
 //! of frames pay for it; putting the frame groups directly under the root
 //! would avoid the walk (the root is exempt), at the price of a different
-//! layout. Measured costs: `benches/README.md`.
+//! layout; measured, that trades the walk for a rebuild of the root's header,
+//! which grows too. Of the writer changes measured, only per-field 1-D
+//! datasets appended in place (`Dataset::append`) keep the cost flat, and
+//! meshio cannot read those per frame through the XDMF index; with the walk
+//! removed in `hdf5-pure` itself, frames in sub-groups of 100 stay within 2x.
+//! See `benches/README.md` (`cargo bench --bench output_commit`).
 //!
 //! # XDMF
 //!
 //! See [`xdmf`] for what the `.xdmf` index contains and which readers it was
-//! checked against. With [`XdmfUpdate::EveryFrame`] (the default) the index,
-//! about 2 kB per frame, is rewritten after each frame: 2 MB at frame 1000,
-//! 20 MB at frame 10 000. For very long runs [`XdmfUpdate::OnClose`] writes
+//! checked against. With [`XdmfUpdate::EveryFrame`] (the default) the index
+//! is extended in place after each frame by the new frame's grid, about 2 kB,
+//! whatever the number of frames before it. [`XdmfUpdate::OnClose`] writes
 //! it once at the end, and [`write_xdmf`] rebuilds it from the `.h5` file at
 //! any time.
 
