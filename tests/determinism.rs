@@ -64,13 +64,7 @@ viscous_alpha = 2.0
 "#
     .replace("METHOD", method);
     let (_, _, mut built) = build(&text);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
-        run_all(&mut built, par, |_, _, _| {});
-    });
+    on_pool(threads, || run_all(&mut built, par, |_, _, _| {}));
     built.state
 }
 

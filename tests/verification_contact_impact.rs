@@ -304,12 +304,8 @@ duration = 0.15
     );
     let run = |par: Par, threads: usize| {
         let (_, _, mut built) = build(&text);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
         let mut contacts = 0usize;
-        pool.install(|| {
+        on_pool(threads, || {
             run_all(&mut built, par, |_, _, info| contacts += info.contacts);
         });
         let (model, state) = (&built.model, &built.state);

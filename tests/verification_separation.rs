@@ -305,11 +305,7 @@ duration = 0.3
     );
     let run = |par: Par, threads: usize| {
         let (_, _, mut built) = build(&text);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let rec = pool.install(|| run_recorded(&mut built, par));
+        let rec = on_pool(threads, || run_recorded(&mut built, par));
         (state_bits(&built.model, &built.state), rec.events.len())
     };
     let (seq, n_seq) = run(Par::Seq, 1);

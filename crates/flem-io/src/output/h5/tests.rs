@@ -33,6 +33,11 @@ fn assert_field_eq(read: &FieldArray, written: &Field<'_>) {
     }
 }
 
+/// The error message of a frame with `fields` that `writer` refuses.
+fn refused(writer: &mut H5Writer, f: &SampleFrame, fields: &[Field<'_>]) -> String {
+    writer.write_frame(&f.data(fields)).unwrap_err().to_string()
+}
+
 fn no_xdmf() -> WriterOptions {
     WriterOptions {
         xdmf: XdmfUpdate::Never,
@@ -250,10 +255,7 @@ fn wrong_shapes_are_reported_and_the_writer_stays_usable() {
 
     let mut fields = f.fields();
     fields[5] = Field::node("separated", 1, FieldValues::U8(&f.separated[..3]));
-    let msg = writer
-        .write_frame(&f.data(&fields))
-        .unwrap_err()
-        .to_string();
+    let msg = refused(&mut writer, &f, &fields);
     assert!(
         msg.contains("field `separated` has 3 values, expected n_element_nodes*1 = 8"),
         "{msg}"
@@ -264,10 +266,7 @@ fn wrong_shapes_are_reported_and_the_writer_stays_usable() {
         .into_iter()
         .filter(|x| x.name != "velocity")
         .collect();
-    let msg = writer
-        .write_frame(&f.data(&fields))
-        .unwrap_err()
-        .to_string();
+    let msg = refused(&mut writer, &f, &fields);
     assert!(
         msg.contains("standard field `velocity` is missing"),
         "{msg}"
@@ -275,10 +274,7 @@ fn wrong_shapes_are_reported_and_the_writer_stays_usable() {
 
     let mut fields = f.fields();
     fields[7] = Field::other("contacts", 3, FieldValues::F64(&[1.0, 2.0]));
-    let msg = writer
-        .write_frame(&f.data(&fields))
-        .unwrap_err()
-        .to_string();
+    let msg = refused(&mut writer, &f, &fields);
     assert!(msg.contains("not a whole number of rows of 3"), "{msg}");
 
     let mut fields = f.fields();
@@ -287,18 +283,12 @@ fn wrong_shapes_are_reported_and_the_writer_stays_usable() {
         1,
         FieldValues::F64(&f.plastic_strain),
     ));
-    let msg = writer
-        .write_frame(&f.data(&fields))
-        .unwrap_err()
-        .to_string();
+    let msg = refused(&mut writer, &f, &fields);
     assert!(msg.contains("`bad/name`"), "{msg}");
 
     let mut fields = f.fields();
     fields[0] = Field::node("position", 1, FieldValues::F64(&f.stress[..8]));
-    let msg = writer
-        .write_frame(&f.data(&fields))
-        .unwrap_err()
-        .to_string();
+    let msg = refused(&mut writer, &f, &fields);
     assert!(
         msg.contains("`position` must be node f64 with 2 components"),
         "{msg}"
