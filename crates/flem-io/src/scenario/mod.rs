@@ -20,6 +20,7 @@ mod parse;
 pub mod schema;
 mod spec;
 mod suggest;
+pub mod sweep;
 mod validate;
 
 use std::path::Path;

@@ -198,6 +198,11 @@ pub struct File {
     pub output: Option<S<OutputTable>>,
     /// `[contact]`: edge-to-node contact between separated parts. Optional (off).
     pub contact: Option<S<ContactTable>>,
+    /// `[sweep]`: a parameter study over this scenario (see the `sweep` section of the
+    /// module docs). Read separately by [`Sweep`](super::sweep::Sweep); a scenario with a
+    /// `[sweep]` is otherwise read as written (its base case).
+    #[serde(default)]
+    pub sweep: Option<IgnoredAny>,
     /// `[[monitor]]`: histories sampled while the run goes. Optional.
     #[serde(default)]
     pub monitor: Vec<S<MonitorTable>>,
