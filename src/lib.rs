@@ -9,13 +9,16 @@
 //! - [`contact`] (`flem-contact`): edge-to-node contact;
 //! - [`io`] (`flem-io`): scenario files, mesh generation, HDF5 + XDMF output.
 //!
-//! [`run`] drives a scenario file end to end (what `flem run` does).
+//! [`run`] drives a scenario file end to end (what `flem run` does); [`sweep`],
+//! [`sweep_case`] and [`collect`] run the cases of a scenario's `[sweep]` and gather them.
 
 pub use flem_contact as contact;
 pub use flem_core as core;
 pub use flem_io as io;
 
+pub mod case_summary;
 pub mod checkpoint;
+pub mod collect;
 pub mod error;
 pub mod fos_report;
 pub mod frames;
@@ -24,7 +27,10 @@ pub mod progress;
 pub mod run;
 mod run_checkpoint;
 mod run_observer;
+pub mod slurm;
 mod stage_summary;
+pub mod sweep;
+pub mod sweep_case;
 pub mod timings;
 
 pub use error::FlemError;

@@ -48,6 +48,58 @@ enum Command {
         /// loads, contact, separation check, implicit solve, output, other) at the end.
         #[arg(long)]
         timings: bool,
+        /// Run case N of the scenario's `[sweep]` into its own folder (scenario.toml,
+        /// output, summary.json, log.txt). Inside a SLURM array job the default is
+        /// `SLURM_ARRAY_TASK_ID` (for a scenario with a `[sweep]` only).
+        #[arg(long, value_name = "N")]
+        case: Option<usize>,
+    },
+    /// Parameter studies: the cases of a scenario's `[sweep]` (`--list`, the default), an
+    /// sbatch script for a SLURM array of them (`--slurm`), or the cases still to run
+    /// (`--resubmit`: failed, interrupted or never ran).
+    Sweep {
+        /// Scenario file with a `[sweep]` table.
+        scenario: PathBuf,
+        /// Print the cases: index, values, folder (and the error of an invalid case).
+        #[arg(long, conflicts_with = "resubmit")]
+        list: bool,
+        /// Write an sbatch script running the cases as an array job (with `--resubmit`:
+        /// only the cases still to run).
+        #[arg(long, conflicts_with = "list")]
+        slurm: bool,
+        /// Only the cases that failed, were interrupted or never ran: their `flem run
+        /// --case` commands, or with `--slurm` an sbatch script for them.
+        #[arg(long)]
+        resubmit: bool,
+        /// `--slurm`: time limit of each task.
+        #[arg(long, default_value = "01:00:00", value_name = "HH:MM:SS")]
+        time: String,
+        /// `--slurm`: memory of each task.
+        #[arg(long, default_value = "4G")]
+        mem: String,
+        /// `--slurm`: CPUs of each task (and its `--threads`).
+        #[arg(long, default_value_t = 1)]
+        cpus: usize,
+        /// `--slurm`: at most M tasks at once (`--array=0-N%M`).
+        #[arg(long, value_name = "M")]
+        max_parallel: Option<usize>,
+        /// `--slurm`: the partition to submit to.
+        #[arg(long)]
+        partition: Option<String>,
+        /// `--slurm`: the script file (default: `sweep.sbatch` or `resubmit.sbatch` in
+        /// the folder of the cases).
+        #[arg(short, long, value_name = "FILE")]
+        output: Option<PathBuf>,
+    },
+    /// Gather the `summary.json` of every case of a sweep folder into one CSV table
+    /// (case, status, values, seconds, final monitor values, factor of safety, error),
+    /// and list the cases that failed or never ran.
+    Collect {
+        /// Folder of the cases (`<scenario stem>.sweep`).
+        folder: PathBuf,
+        /// CSV file (default: `summary.csv` in FOLDER).
+        #[arg(short, long, value_name = "FILE.csv")]
+        output: Option<PathBuf>,
     },
     /// Factor of safety by strength reduction: run the scenario's stages up to its first
     /// `fos` stage (or up to its last equilibrium stage, then a `fos` stage with the
@@ -138,48 +190,94 @@ fn main() -> ExitCode {
             quiet,
             restart,
             timings,
-        } => match thread_pool(threads).and_then(|pool| {
-            let interrupt = install_interrupt_handler()?;
-            let options = RunOptions {
-                scenario: scenario.clone(),
-                output: output.clone(),
-                progress: !quiet,
-                par: flem::core::Par::Rayon,
-                restart,
-                interrupt: Some(interrupt),
-                stop_after_step: None,
-                timings,
-                fos: false,
-            };
-            // The whole run on a worker of the pool, so that each parallel pass starts by
-            // a split among the workers, not a hand-over from this thread and a wait.
-            pool.install(|| run_scenario(&options))
-        }) {
-            Ok(summary) => {
-                println!("{summary}");
-                if let Some(i) = &summary.interrupted {
-                    eprintln!(
-                        "interrupted: the run stopped after step {} (t = {:e} s) with a final \
-                         frame in {} and a checkpoint in {}\nresume with:\n  {}",
-                        i.step,
-                        i.time,
-                        summary.output.display(),
-                        i.checkpoint.display(),
-                        resume_command(
-                            &scenario,
-                            output.as_deref(),
-                            threads,
-                            quiet,
-                            timings,
-                            &i.checkpoint
-                        )
-                    );
-                    return ExitCode::from(130);
-                }
-                Ok(())
-            }
+            case,
+        } => match flem::sweep::sweep_for_run(&scenario, case) {
             Err(e) => Err(e),
+            Ok(Some(_)) if output.is_some() => Err(FlemError::Usage(
+                "-o does not go with a sweep case: each case writes into its own folder".into(),
+            )),
+            Ok(Some((sweep, n))) => {
+                let options = flem::sweep_case::CaseOptions {
+                    threads,
+                    quiet,
+                    restart,
+                    timings,
+                };
+                match flem::sweep_case::run_case(&sweep, n, &options) {
+                    Ok(code) => return code,
+                    Err(e) => Err(e),
+                }
+            }
+            Ok(None) => match thread_pool(threads).and_then(|pool| {
+                let interrupt = install_interrupt_handler()?;
+                let options = RunOptions {
+                    scenario: scenario.clone(),
+                    output: output.clone(),
+                    progress: !quiet,
+                    par: flem::core::Par::Rayon,
+                    restart,
+                    interrupt: Some(interrupt),
+                    stop_after_step: None,
+                    timings,
+                    fos: false,
+                };
+                // The whole run on a worker of the pool, so that each parallel pass starts by
+                // a split among the workers, not a hand-over from this thread and a wait.
+                pool.install(|| run_scenario(&options))
+            }) {
+                Ok(summary) => {
+                    println!("{summary}");
+                    if let Some(i) = &summary.interrupted {
+                        eprintln!(
+                            "interrupted: the run stopped after step {} (t = {:e} s) with a final \
+                         frame in {} and a checkpoint in {}\nresume with:\n  {}",
+                            i.step,
+                            i.time,
+                            summary.output.display(),
+                            i.checkpoint.display(),
+                            resume_command(
+                                &scenario,
+                                output.as_deref(),
+                                threads,
+                                quiet,
+                                timings,
+                                &i.checkpoint
+                            )
+                        );
+                        return ExitCode::from(130);
+                    }
+                    Ok(())
+                }
+                Err(e) => Err(e),
+            },
         },
+        Command::Sweep {
+            scenario,
+            list,
+            slurm,
+            resubmit,
+            time,
+            mem,
+            cpus,
+            max_parallel,
+            partition,
+            output,
+        } => sweep_command(
+            &scenario,
+            list || !(slurm || resubmit),
+            resubmit,
+            slurm.then_some(flem::slurm::SlurmOptions {
+                time,
+                mem,
+                cpus,
+                max_parallel,
+                partition,
+            }),
+            output.as_deref(),
+        ),
+        Command::Collect { folder, output } => {
+            flem::collect::collect(&folder, output.as_deref()).map(|s| println!("{s}"))
+        }
         Command::Fos {
             scenario,
             output,
@@ -227,6 +325,44 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// `flem sweep`: the list of cases, the sbatch script, or what to resubmit.
+fn sweep_command(
+    scenario: &Path,
+    list: bool,
+    resubmit: bool,
+    slurm: Option<flem::slurm::SlurmOptions>,
+    output: Option<&Path>,
+) -> Result<(), FlemError> {
+    let sweep = flem::io::scenario::sweep::Sweep::from_path(scenario)?.ok_or_else(|| {
+        FlemError::Usage(format!(
+            "{} has no [sweep] table (see `flem sweep --help` and the README)",
+            scenario.display()
+        ))
+    })?;
+    if let Some(0) = slurm.as_ref().and_then(|o| o.max_parallel) {
+        return Err(FlemError::Usage("--max-parallel must be at least 1".into()));
+    }
+    let cases: Vec<usize> = if resubmit {
+        flem::sweep::cases_to_rerun(&sweep)
+    } else {
+        (0..sweep.len()).collect()
+    };
+    let text = match slurm {
+        Some(_) if cases.is_empty() => flem::sweep::resubmit_commands(&sweep, &cases),
+        Some(options) => {
+            let name = if resubmit { "resubmit" } else { "sweep" };
+            flem::sweep::write_slurm(&sweep, &cases, &options, output, name)?
+        }
+        None if resubmit => flem::sweep::resubmit_commands(&sweep, &cases),
+        None => {
+            debug_assert!(list);
+            flem::sweep::list(&sweep)
+        }
+    };
+    println!("{text}");
+    Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -1,0 +1,226 @@
+//! `flem collect FOLDER`: every case's `summary.json` of a sweep folder in one CSV
+//! table, with the cases that failed or never ran and why.
+
+use std::collections::BTreeSet;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+use crate::case_summary::{
+    read_json, CaseStatus, CaseSummary, Manifest, MANIFEST_FILE, SUMMARY_FILE,
+};
+use crate::error::FlemError;
+
+/// One row of the table.
+struct Row {
+    case: usize,
+    folder: PathBuf,
+    parameters: std::collections::BTreeMap<String, serde_json::Value>,
+    /// The summary, or why there is none.
+    summary: Result<CaseSummary, String>,
+}
+
+impl Row {
+    fn status(&self) -> &'static str {
+        match &self.summary {
+            Ok(s) => s.status.as_str(),
+            Err(_) => "missing",
+        }
+    }
+
+    fn error(&self) -> Option<String> {
+        match &self.summary {
+            Ok(s) if s.status == CaseStatus::Running => Some(
+                "no final summary: still running, or killed before it could end (SIGKILL, \
+                 node failure)"
+                    .to_string(),
+            ),
+            Ok(s) => s.error.clone(),
+            Err(why) => Some(why.clone()),
+        }
+    }
+}
+
+/// Gathers the cases of `folder` into the CSV `output` (default `FOLDER/summary.csv`);
+/// returns the report printed: counts, and every case that is not ok with its error.
+///
+/// The cases are those of `sweep.json` (written by `flem run --case` and `flem sweep
+/// --slurm`), so a case that never started is listed; without it, the `case-*` folders.
+///
+/// # Errors
+/// The folder has neither, or the table cannot be written.
+pub fn collect(folder: &Path, output: Option<&Path>) -> Result<String, FlemError> {
+    let rows = rows(folder)?;
+    let manifest: Option<Manifest> = read_json(&folder.join(MANIFEST_FILE)).ok();
+    let keys: Vec<String> = match &manifest {
+        Some(m) => m.keys.clone(),
+        None => rows
+            .iter()
+            .flat_map(|r| r.parameters.keys().cloned())
+            .collect::<BTreeSet<_>>()
+            .into_iter()
+            .collect(),
+    };
+    let monitors: Vec<String> = rows
+        .iter()
+        .filter_map(|r| r.summary.as_ref().ok())
+        .flat_map(|s| s.monitors.keys().cloned())
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let mut csv = String::new();
+    let mut header = vec!["case".to_string(), "status".to_string()];
+    header.extend(keys.iter().cloned());
+    header.push("seconds".to_string());
+    header.extend(monitors.iter().cloned());
+    header.push("factor_of_safety".to_string());
+    header.push("error".to_string());
+    push_record(&mut csv, &header);
+    for r in &rows {
+        let mut rec = vec![r.case.to_string(), r.status().to_string()];
+        for k in &keys {
+            rec.push(r.parameters.get(k).map_or(String::new(), json_cell));
+        }
+        let s = r.summary.as_ref().ok();
+        rec.push(
+            s.and_then(|s| s.seconds)
+                .map_or(String::new(), |x| format!("{x:.3}")),
+        );
+        for m in &monitors {
+            let v = s.and_then(|s| s.monitors.get(m).copied().flatten());
+            rec.push(v.map_or(String::new(), |x| format!("{x:e}")));
+        }
+        rec.push(
+            s.and_then(|s| s.factor_of_safety)
+                .map_or(String::new(), |x| x.to_string()),
+        );
+        // One line per case in the table; the summary keeps the full text.
+        rec.push(r.error().map_or(String::new(), |e| one_line(&e)));
+        push_record(&mut csv, &rec);
+    }
+    let out = output.map_or_else(|| folder.join("summary.csv"), Path::to_path_buf);
+    std::fs::write(&out, &csv)
+        .map_err(|e| FlemError::Usage(format!("cannot write {}: {e}", out.display())))?;
+    Ok(report(&rows, &out))
+}
+
+/// The rows, in case order.
+fn rows(folder: &Path) -> Result<Vec<Row>, FlemError> {
+    let manifest_path = folder.join(MANIFEST_FILE);
+    let mut cases: Vec<(usize, PathBuf, _)> = match read_json::<Manifest>(&manifest_path) {
+        Ok(m) => m
+            .cases
+            .into_iter()
+            .map(|c| (c.case, folder.join(c.folder), c.parameters))
+            .collect(),
+        Err(_) => {
+            let entries = std::fs::read_dir(folder).map_err(|e| {
+                FlemError::Usage(format!(
+                    "cannot read the sweep folder {}: {e}",
+                    folder.display()
+                ))
+            })?;
+            entries
+                .filter_map(Result::ok)
+                .filter_map(|e| {
+                    let name = e.file_name().to_string_lossy().into_owned();
+                    let n = name.strip_prefix("case-")?.parse::<usize>().ok()?;
+                    Some((n, e.path(), Default::default()))
+                })
+                .collect()
+        }
+    };
+    if cases.is_empty() {
+        return Err(FlemError::Usage(format!(
+            "{} holds no sweep: no {MANIFEST_FILE} and no case-* folders (give the folder \
+             of the cases, e.g. slope.sweep)",
+            folder.display()
+        )));
+    }
+    cases.sort_by_key(|c| c.0);
+    Ok(cases
+        .into_iter()
+        .map(|(case, dir, parameters)| {
+            let path = dir.join(SUMMARY_FILE);
+            let summary = if path.exists() {
+                read_json::<CaseSummary>(&path).map_err(|e| format!("{}: {e}", path.display()))
+            } else if dir.is_dir() {
+                Err(format!("never ran: no {SUMMARY_FILE} in {}", dir.display()))
+            } else {
+                Err(format!("never ran: no folder {}", dir.display()))
+            };
+            let parameters = match &summary {
+                Ok(s) if parameters.is_empty() => s.parameters.clone(),
+                _ => parameters,
+            };
+            Row {
+                case,
+                folder: dir,
+                parameters,
+                summary,
+            }
+        })
+        .collect())
+}
+
+fn report(rows: &[Row], out: &Path) -> String {
+    let mut counts: Vec<(&str, usize)> = Vec::new();
+    for r in rows {
+        match counts.iter_mut().find(|(s, _)| *s == r.status()) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((r.status(), 1)),
+        }
+    }
+    let mut text = format!(
+        "{} cases: {}; table {}",
+        rows.len(),
+        counts
+            .iter()
+            .map(|(s, n)| format!("{n} {s}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        out.display()
+    );
+    for r in rows.iter().filter(|r| r.status() != "ok") {
+        let _ = write!(
+            text,
+            "\ncase {} {} ({}): {}",
+            r.case,
+            r.status(),
+            r.folder.display(),
+            r.error().map_or(String::new(), |e| one_line(&e))
+        );
+    }
+    text
+}
+
+fn json_cell(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// Lines joined with ` | `, blank ones dropped.
+fn one_line(s: &str) -> String {
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" | ")
+}
+
+/// A CSV record (RFC 4180: fields with a comma, quote or line break are quoted).
+fn push_record(out: &mut String, fields: &[String]) {
+    let cells: Vec<String> = fields
+        .iter()
+        .map(|f| {
+            if f.contains([',', '"', '\n', '\r']) {
+                format!("\"{}\"", f.replace('"', "\"\""))
+            } else {
+                f.clone()
+            }
+        })
+        .collect();
+    out.push_str(&cells.join(","));
+    out.push('\n');
+}
