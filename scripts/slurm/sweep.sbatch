@@ -2,7 +2,7 @@
 # One SLURM array task per case of a flem sweep.
 #
 # Written by `flem sweep SCENARIO --slurm` from the template scripts/slurm/sweep.sbatch of
-# the flem sources; the {{...}} fields come from its options. Submit with `sbatch FILE`.
+# the flem sources; its fields (in double braces there) come from the options. Submit with `sbatch FILE`.
 # Each task runs one case into its own folder (scenario.toml, .h5, summary.json, log.txt);
 # `flem collect FOLDER` gathers them, `flem sweep SCENARIO --resubmit --slurm` reruns the
 # cases that failed or never ran.
