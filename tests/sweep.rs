@@ -414,3 +414,135 @@ fn slurm_script_has_the_array_and_the_resources() {
     // The manifest lets collect report cases that never ran.
     assert!(s.parent().unwrap().join("tiny.sweep/sweep.json").exists());
 }
+
+/// A 2 x 2 undrained block with a `fos` stage (about 600 steps in all).
+const FOS: &str = r#"gravity = [0.0, -9.81]
+
+[[mesh.region]]
+name = "soil"
+kind = "rectangle"
+origin = [0.0, 0.0]
+size = [2.0, 2.0]
+divisions = [2, 2]
+material = "soil"
+
+[[material]]
+name = "soil"
+model = "mohr-coulomb"
+density = 2000.0
+young = 1.0e7
+poisson = 0.3
+cohesion = 1.0e4
+friction = 0.0
+[material.separation]
+enabled = false
+
+[[boundary]]
+nodes = "bottom"
+fix = "xy"
+
+[[stage]]
+name = "gravity"
+kind = "equilibrium"
+tolerance = 1e-5
+
+[[stage]]
+name = "fos"
+kind = "fos"
+width = 0.1
+
+[output]
+file = "fos.h5"
+
+[sweep]
+mode = "zip"
+[[sweep.parameter]]
+key = "material.soil.cohesion"
+values = [1.0e4, 2.0e4]
+"#;
+
+#[test]
+fn the_summary_has_the_factor_of_safety() {
+    let s = write_scenario("sweep_fos", FOS);
+    let folder = s.parent().unwrap().join("tiny.sweep");
+    for i in 0..2 {
+        let out = flem()
+            .arg("run")
+            .arg(&s)
+            .args(["--case", &i.to_string(), "--quiet"])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", text(&out).1);
+    }
+    let f: Vec<f64> = (0..2)
+        .map(|i| {
+            summary(&case_dir(&s, i).join("summary.json"))["factor_of_safety"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    // Undrained: F grows with the cohesion.
+    assert!(f[0] > 0.5 && f[1] > f[0], "{f:?}");
+    let out = flem().arg("collect").arg(&folder).output().unwrap();
+    assert!(text(&out).0.contains("2 cases: 2 ok"), "{}", text(&out).0);
+    let csv = std::fs::read_to_string(folder.join("summary.csv")).unwrap();
+    assert!(
+        csv.lines().nth(2).unwrap().contains(&format!(",{},", f[1])),
+        "{csv}"
+    );
+}
+
+#[test]
+fn an_interrupted_case_says_so_and_resumes_from_its_checkpoint() {
+    use std::os::unix::process::CommandExt;
+    let long = tiny(YOUNG)
+        .replace(
+            "kind = \"equilibrium\"\nmax_steps = 40",
+            "kind = \"dynamic\"\nduration = 1.0e3",
+        )
+        .replace("every_steps = 20", "every_steps = 5000");
+    let s = write_scenario("sweep_interrupted", &long);
+    // Its own process group, signalled as a whole, as the scheduler does with a task.
+    let mut child = flem()
+        .arg("run")
+        .arg(&s)
+        .args(["--case", "0", "--quiet"])
+        .process_group(0)
+        .spawn()
+        .unwrap();
+    let output = case_dir(&s, 0).join("tiny.h5");
+    let started = std::time::Instant::now();
+    while flem::io::output::H5Reader::open(&output).map_or(true, |r| r.frame_count() < 2) {
+        assert!(started.elapsed().as_secs() < 60, "no frames after 60 s");
+        assert!(child.try_wait().unwrap().is_none(), "the case ended early");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-TERM", "--", &format!("-{}", child.id())])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    let j = summary(&case_dir(&s, 0).join("summary.json"));
+    assert_eq!(j["status"], "interrupted", "{j}");
+    let ck = PathBuf::from(j["checkpoint"].as_str().unwrap());
+    assert!(ck.exists(), "{j}");
+    let out = flem()
+        .args(["sweep", "--resubmit"])
+        .arg(&s)
+        .output()
+        .unwrap();
+    let commands = text(&out).0;
+    let resume = format!("--case 0 --restart {}", ck.display());
+    assert!(commands.contains(&resume), "{commands}");
+    let again = flem()
+        .arg("run")
+        .arg(&s)
+        .args(["--case", "0", "--quiet", "--restart"])
+        .arg(&ck)
+        .output()
+        .unwrap();
+    assert!(again.status.success(), "{}", text(&again).1);
+    assert_eq!(summary(&case_dir(&s, 0).join("summary.json"))["status"], "ok");
+}
