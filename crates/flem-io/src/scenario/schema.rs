@@ -116,6 +116,43 @@
 //!
 //! A `[material.softening]` or `[material.separation]` header belongs to the
 //! `[[material]]` written just above it.
+//!
+//! # Sweeps
+//!
+//! A `[sweep]` table makes the file a parameter study: each case is the scenario with
+//! the listed values put in (read by [`Sweep`](super::sweep::Sweep); `flem sweep
+//! SCENARIO --list` prints the cases, `flem run SCENARIO --case N` runs one). Without
+//! `--case`, the file is read as written (its base case: `flem check` checks that).
+//!
+//! ```toml
+//! [sweep]
+//! mode = "product"                  # optional: "product" (default) or "zip"
+//! folder = "slope.sweep"            # optional (default <scenario stem>.sweep), relative
+//!                                   # to the scenario's folder
+//! [[sweep.parameter]]
+//! key = "material.soil.cohesion"    # a key written in the scenario, by dotted path
+//! values = [5.0e3, 1.0e4, 2.0e4]    # any TOML values the key takes
+//!
+//! [[sweep.parameter]]
+//! key = "stage.fos.tolerance"
+//! values = [1.0e-3, 5.0e-4]
+//! ```
+//!
+//! - `key`: segments separated by dots. A table's key (`time.safety`, `output.every_steps`,
+//!   `contact.friction`); in an array of tables (`[[material]]`, `[[stage]]`,
+//!   `[[mesh.region]]`, `[[boundary]]`, ...) a table's `name` or its 0-based index
+//!   (`material.soil.young`, `mesh.region.ring.divisions`, `boundary.2.fix`); in an
+//!   array value, an entry's index (`gravity.1`). The key must be written in the
+//!   scenario (write an optional key with its default value to sweep it): a path that
+//!   is not there is an error at the `key`, naming what is there.
+//! - `mode = "product"`: every combination, numbered with the first parameter varying
+//!   slowest (6 cases above); `"zip"`: case i takes the i-th value of every parameter,
+//!   and the lists must be of one length.
+//! - Case N goes to `<folder>/case-000N/`: `scenario.toml` (the case's text: the values
+//!   put in, comments kept, no `[sweep]`, `[output] file = "<scenario stem>.h5"` in that
+//!   folder, a relative `[mesh] file` rewritten to still find the mesh), the output,
+//!   `summary.json` and `log.txt`. A case is checked like any scenario; its errors start
+//!   with `sweep case N (key = value, ...)` and point into its `scenario.toml`.
 
 use std::marker::PhantomData;
 
