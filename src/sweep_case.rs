@@ -85,6 +85,10 @@ pub fn run_case(sweep: &Sweep, index: usize, options: &CaseOptions) -> Result<Ex
         Ok((text, _)) => text.clone(),
         Err(_) => sweep.case_text(index),
     };
+    let restart = options
+        .restart
+        .clone()
+        .or_else(|| resumable(&summary_path, &scenario_path, &text));
     write_file(&scenario_path, &text)?;
     let scenario = match resolved {
         Ok((_, s)) => s,
@@ -110,10 +114,17 @@ pub fn run_case(sweep: &Sweep, index: usize, options: &CaseOptions) -> Result<Ex
         .map_err(|e| FlemError::Usage(format!("cannot write {}: {e}", summary.log.display())))?;
     let log = Arc::new(Mutex::new(log));
     tee_line(&log, &header, options.quiet, false);
+    if let (Some(ck), None) = (&restart, &options.restart) {
+        let line = format!(
+            "resuming the interrupted case from its checkpoint {}",
+            ck.display()
+        );
+        tee_line(&log, &line, options.quiet, false);
+    }
     // The run's own signal handling does the work (checkpoint, final frame); this
     // process, which gets the same Ctrl-C or SIGTERM, waits for it to finish.
     let _ = ctrlc::set_handler(|| {});
-    let (code, stderr) = run_child(&scenario_path, options, &log)?;
+    let (code, stderr) = run_child(&scenario_path, options, restart.as_deref(), &log)?;
     summary.seconds = Some(started.elapsed().as_secs_f64());
     summary.exit_code = code;
     summary.status = match code {
@@ -152,6 +163,16 @@ pub fn run_case(sweep: &Sweep, index: usize, options: &CaseOptions) -> Result<Ex
     })
 }
 
+/// The checkpoint to go on from when the case ran before, was interrupted (the
+/// scheduler's time limit, say) and is still the same case (its scenario text is what
+/// it would be now): so that a resubmitted array task resumes instead of starting over.
+fn resumable(summary: &Path, scenario: &Path, text: &str) -> Option<PathBuf> {
+    let before: CaseSummary = crate::case_summary::read_json(summary).ok()?;
+    let ck = before.checkpoint.filter(|c| c.exists())?;
+    let same = std::fs::read_to_string(scenario).is_ok_and(|t| t == text);
+    (before.status == CaseStatus::Interrupted && same).then_some(ck)
+}
+
 fn write_file(path: &Path, text: &str) -> Result<(), FlemError> {
     std::fs::write(path, text)
         .map_err(|e| FlemError::Usage(format!("cannot write {}: {e}", path.display())))
@@ -176,6 +197,7 @@ fn tee_line(log: &Mutex<File>, line: &str, quiet: bool, to_stderr: bool) {
 fn run_child(
     scenario: &Path,
     options: &CaseOptions,
+    restart: Option<&Path>,
     log: &Arc<Mutex<File>>,
 ) -> Result<(Option<i32>, String), FlemError> {
     let exe = std::env::current_exe()
@@ -185,7 +207,7 @@ fn run_child(
     if let Some(n) = options.threads {
         cmd.arg("--threads").arg(n.to_string());
     }
-    if let Some(ck) = &options.restart {
+    if let Some(ck) = restart {
         cmd.arg("--restart").arg(ck);
     }
     if options.timings {

@@ -536,13 +536,22 @@ fn an_interrupted_case_says_so_and_resumes_from_its_checkpoint() {
     let commands = text(&out).0;
     let resume = format!("--case 0 --restart {}", ck.display());
     assert!(commands.contains(&resume), "{commands}");
+    // Run again as a resubmitted array task would, without --restart: it goes on from
+    // the checkpoint.
     let again = flem()
         .arg("run")
         .arg(&s)
-        .args(["--case", "0", "--quiet", "--restart"])
-        .arg(&ck)
+        .args(["--case", "0"])
         .output()
         .unwrap();
     assert!(again.status.success(), "{}", text(&again).1);
-    assert_eq!(summary(&case_dir(&s, 0).join("summary.json"))["status"], "ok");
+    assert!(
+        text(&again).0.contains("resuming the interrupted case"),
+        "{}",
+        text(&again).0
+    );
+    assert_eq!(
+        summary(&case_dir(&s, 0).join("summary.json"))["status"],
+        "ok"
+    );
 }
