@@ -102,7 +102,12 @@ pub struct ManifestCase {
 pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), FlemError> {
     let text = serde_json::to_string_pretty(value)
         .map_err(|e| FlemError::Usage(format!("cannot encode {}: {e}", path.display())))?;
-    let tmp = path.with_extension(format!("json.tmp-{}", std::process::id()));
+    // Unique even across the nodes of a cluster sharing the folder (process ids repeat).
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    let task = std::env::var(crate::sweep::ARRAY_TASK_VAR).unwrap_or_default();
+    let tmp = path.with_extension(format!("json.tmp-{}-{task}-{nanos}", std::process::id()));
     std::fs::write(&tmp, text + "\n")
         .and_then(|()| std::fs::rename(&tmp, path))
         .map_err(|e| FlemError::Usage(format!("cannot write {}: {e}", path.display())))

@@ -180,6 +180,19 @@ fn report(rows: &[Row], out: &Path) -> String {
             .join(", "),
         out.display()
     );
+    let redo: Vec<String> = rows
+        .iter()
+        .filter(|r| r.status() != "ok")
+        .map(|r| r.case.to_string())
+        .collect();
+    if !redo.is_empty() {
+        let _ = write!(
+            text,
+            "\nnot done: {} (rerun them with `flem sweep SCENARIO --resubmit`, or --cases {})",
+            redo.join(","),
+            redo.join(",")
+        );
+    }
     for r in rows.iter().filter(|r| r.status() != "ok") {
         let _ = write!(
             text,

@@ -71,6 +71,10 @@ enum Command {
         /// --case` commands, or with `--slurm` an sbatch script for them.
         #[arg(long)]
         resubmit: bool,
+        /// Only these cases (`1,4,7-9`; e.g. the list `flem collect` gives): with
+        /// `--slurm` an sbatch script for them, else their `flem run --case` commands.
+        #[arg(long, value_name = "LIST", conflicts_with_all = ["resubmit", "list"])]
+        cases: Option<String>,
         /// `--slurm`: time limit of each task.
         #[arg(long, default_value = "01:00:00", value_name = "HH:MM:SS")]
         time: String,
@@ -256,6 +260,7 @@ fn main() -> ExitCode {
             list,
             slurm,
             resubmit,
+            cases,
             time,
             mem,
             cpus,
@@ -264,8 +269,9 @@ fn main() -> ExitCode {
             output,
         } => sweep_command(
             &scenario,
-            list || !(slurm || resubmit),
+            list || !(slurm || resubmit || cases.is_some()),
             resubmit,
+            cases.as_deref(),
             slurm.then_some(flem::slurm::SlurmOptions {
                 time,
                 mem,
@@ -332,30 +338,37 @@ fn sweep_command(
     scenario: &Path,
     list: bool,
     resubmit: bool,
+    only: Option<&str>,
     slurm: Option<flem::slurm::SlurmOptions>,
     output: Option<&Path>,
 ) -> Result<(), FlemError> {
-    let sweep = flem::io::scenario::sweep::Sweep::from_path(scenario)?.ok_or_else(|| {
-        FlemError::Usage(format!(
+    let Some(sweep) = flem::io::scenario::sweep::Sweep::from_path(scenario)? else {
+        // A file that is not a scenario says so first.
+        flem::io::scenario::Scenario::from_path(scenario)?;
+        return Err(FlemError::Usage(format!(
             "{} has no [sweep] table (see `flem sweep --help` and the README)",
             scenario.display()
-        ))
-    })?;
+        )));
+    };
     if let Some(0) = slurm.as_ref().and_then(|o| o.max_parallel) {
         return Err(FlemError::Usage("--max-parallel must be at least 1".into()));
     }
-    let cases: Vec<usize> = if resubmit {
-        flem::sweep::cases_to_rerun(&sweep)
-    } else {
-        (0..sweep.len()).collect()
+    let cases: Vec<usize> = match only {
+        Some(list) => flem::sweep::parse_cases(list, sweep.len())?,
+        None if resubmit => flem::sweep::cases_to_rerun(&sweep),
+        None => (0..sweep.len()).collect(),
     };
     let text = match slurm {
         Some(_) if cases.is_empty() => flem::sweep::resubmit_commands(&sweep, &cases),
         Some(options) => {
-            let name = if resubmit { "resubmit" } else { "sweep" };
+            let name = if resubmit || only.is_some() {
+                "resubmit"
+            } else {
+                "sweep"
+            };
             flem::sweep::write_slurm(&sweep, &cases, &options, output, name)?
         }
-        None if resubmit => flem::sweep::resubmit_commands(&sweep, &cases),
+        None if resubmit || only.is_some() => flem::sweep::resubmit_commands(&sweep, &cases),
         None => {
             debug_assert!(list);
             flem::sweep::list(&sweep)

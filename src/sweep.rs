@@ -29,6 +29,8 @@ pub fn sweep_for_run(
 ) -> Result<Option<(Sweep, usize)>, FlemError> {
     let Some(sweep) = Sweep::from_path(scenario)? else {
         if case.is_some() {
+            // A file that is not a scenario says so first.
+            flem_io::scenario::Scenario::from_path(scenario)?;
             return Err(FlemError::Usage(format!(
                 "{}: --case needs a scenario with a [sweep] table; this one has none",
                 scenario.display()
@@ -63,6 +65,36 @@ pub fn sweep_for_run(
         )));
     }
     Ok(Some((sweep, index)))
+}
+
+/// The cases of `--cases 1,4,7-9`, each below `count`.
+///
+/// # Errors
+/// A list that does not parse, or a case past the last.
+pub fn parse_cases(list: &str, count: usize) -> Result<Vec<usize>, FlemError> {
+    let bad = |what: &str| {
+        FlemError::Usage(format!(
+            "--cases {list}: {what} (give indices and ranges such as 1,4,7-9, from 0 to {})",
+            count.saturating_sub(1)
+        ))
+    };
+    let mut out = Vec::new();
+    for part in list.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (a, b) = part.split_once('-').unwrap_or((part, part));
+        let (Ok(a), Ok(b)) = (a.trim().parse::<usize>(), b.trim().parse::<usize>()) else {
+            return Err(bad(&format!("`{part}` is not an index or a range")));
+        };
+        if a > b || b >= count {
+            return Err(bad(&format!("`{part}` is not a range of cases")));
+        }
+        out.extend(a..=b);
+    }
+    out.sort_unstable();
+    out.dedup();
+    if out.is_empty() {
+        return Err(bad("no cases"));
+    }
+    Ok(out)
 }
 
 /// `flem sweep --list`: one line per case (index, values, folder), a case whose scenario
@@ -137,7 +169,13 @@ pub fn write_manifest(sweep: &Sweep) -> Result<PathBuf, FlemError> {
             .collect(),
     };
     let path = sweep.folder.join(crate::case_summary::MANIFEST_FILE);
-    write_json(&path, &manifest)?;
+    // Every task of an array writes it as it starts: only the first (or a changed sweep)
+    // needs to, the others leave the file alone.
+    let unchanged = read_json::<Manifest>(&path)
+        .is_ok_and(|m| serde_json::to_value(&m).ok() == serde_json::to_value(&manifest).ok());
+    if !unchanged {
+        write_json(&path, &manifest)?;
+    }
     Ok(path)
 }
 
@@ -200,11 +238,7 @@ pub fn resubmit_commands(sweep: &Sweep, cases: &[usize]) -> String {
     if cases.is_empty() {
         return format!("every case of {} is done (status ok)", sweep.file.display());
     }
-    let mut out = format!(
-        "# {} of {} cases to run again (failed, interrupted or never ran):\n",
-        cases.len(),
-        sweep.len()
-    );
+    let mut out = format!("# {} of {} cases:\n", cases.len(), sweep.len());
     for &i in cases {
         let mut cmd = format!("flem run {} --case {i}", shell_word(&sweep.file));
         if let Some(ck) = summary_of(sweep, i)
@@ -230,5 +264,20 @@ pub fn shell_word(p: &Path) -> String {
         s
     } else {
         format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn case_lists() {
+        assert_eq!(parse_cases("1,4,7-9", 10).unwrap(), [1, 4, 7, 8, 9]);
+        assert_eq!(parse_cases(" 2, 2,0", 3).unwrap(), [0, 2]);
+        assert!(parse_cases("3", 3).is_err());
+        assert!(parse_cases("2-1", 3).is_err());
+        assert!(parse_cases("x", 3).is_err());
+        assert!(parse_cases("", 3).is_err());
     }
 }

@@ -304,6 +304,7 @@ fn collect_lists_the_failed_and_the_missing_cases() {
         stdout.contains("case 2 failed") && stdout.contains("must be positive"),
         "{stdout}"
     );
+    assert!(stdout.contains("not done: 1,2 "), "{stdout}");
     let csv = std::fs::read_to_string(&csv_path).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(
@@ -341,6 +342,16 @@ fn collect_lists_the_failed_and_the_missing_cases() {
     assert!(out.status.success(), "{}", text(&out).1);
     let script = std::fs::read_to_string(&script).unwrap();
     assert!(script.contains("#SBATCH --array=1-2\n"), "{script}");
+    // Or the cases named, as collect lists them.
+    let out = flem()
+        .args(["sweep", "--slurm", "--cases", "0,2", "--max-parallel", "1"])
+        .arg(&s)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out).1);
+    let script =
+        std::fs::read_to_string(s.parent().unwrap().join("tiny.sweep/resubmit.sbatch")).unwrap();
+    assert!(script.contains("#SBATCH --array=0,2%1\n"), "{script}");
 }
 
 #[test]
