@@ -20,7 +20,7 @@
 //! `toml_edit` (comments and layout kept), the `[sweep]` table removed, `[output] file`
 //! pointing into the case's folder and a relative `[mesh] file` still finding its mesh;
 //! [`Sweep::case_scenario`] validates that text like any scenario, with errors that name
-//! the case and its values. Path segments are described in [`edit`].
+//! the case and its values. Key paths are those of the `schema` section "Sweeps".
 
 mod edit;
 #[cfg(test)]
