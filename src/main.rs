@@ -303,7 +303,9 @@ fn main() -> ExitCode {
             pool.install(|| run_scenario(&options))
                 .map(|s| println!("{s}"))
         }),
-        Command::Check { scenario } => check_scenario(&scenario).map(|s| println!("{s}")),
+        Command::Check { scenario } => check_scenario(&scenario)
+            .map(|s| println!("{s}"))
+            .and_then(|()| check_sweep(&scenario)),
         Command::Plot {
             file,
             frame,
@@ -331,6 +333,25 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// `flem check` of a scenario with a `[sweep]`: after the base case, every case's
+/// scenario, failing when one is invalid.
+fn check_sweep(scenario: &Path) -> Result<(), FlemError> {
+    let Some(sweep) = flem::io::scenario::sweep::Sweep::from_path(scenario)? else {
+        return Ok(());
+    };
+    println!("{}", flem::sweep::list(&sweep));
+    let invalid = (0..sweep.len())
+        .filter(|&i| sweep.case_scenario(i).is_err())
+        .count();
+    if invalid > 0 {
+        return Err(FlemError::Usage(format!(
+            "{invalid} of {} sweep cases are invalid (listed above)",
+            sweep.len()
+        )));
+    }
+    Ok(())
 }
 
 /// `flem sweep`: the list of cases, the sbatch script, or what to resubmit.

@@ -134,6 +134,10 @@ pub fn run_case(sweep: &Sweep, index: usize, options: &CaseOptions) -> Result<Ex
     };
     summary.error = match summary.status {
         CaseStatus::Ok => None,
+        CaseStatus::Interrupted if !checkpoint_path(&summary.output).exists() => {
+            // A second Ctrl-C quits at once, without a checkpoint.
+            Some("interrupted without a checkpoint: run the case again".to_string())
+        }
         CaseStatus::Interrupted => {
             let ck = checkpoint_path(&summary.output);
             let how = format!(

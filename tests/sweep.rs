@@ -133,6 +133,18 @@ values = [10, 20]
         "{stdout}"
     );
     assert!(stdout.contains("2 of 4 cases are invalid"), "{stdout}");
+    // flem check checks the base case, then every case.
+    let out = flem().arg("check").arg(&s).output().unwrap();
+    let (stdout, stderr) = text(&out);
+    assert!(!out.status.success());
+    assert!(
+        stdout.contains("stage `gravity`") && stdout.contains("case 3:"),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains("2 of 4 sweep cases are invalid"),
+        "{stderr}"
+    );
     // Listing writes nothing.
     assert!(!s.parent().unwrap().join("tiny.sweep").exists());
 }

@@ -122,7 +122,8 @@
 //! A `[sweep]` table makes the file a parameter study: each case is the scenario with
 //! the listed values put in (read by [`Sweep`](super::sweep::Sweep); `flem sweep
 //! SCENARIO --list` prints the cases, `flem run SCENARIO --case N` runs one). Without
-//! `--case`, the file is read as written (its base case: `flem check` checks that).
+//! `--case`, the file is read as written (its base case; `flem check` checks it, then
+//! every case).
 //!
 //! ```toml
 //! [sweep]
