@@ -40,15 +40,32 @@ impl Row {
     }
 }
 
-/// Gathers the cases of `folder` into the CSV `output` (default `FOLDER/summary.csv`);
-/// returns the report printed: counts, and every case that is not ok with its error.
+/// What `flem collect` found.
+pub struct Collected {
+    /// The report printed: counts, and every case that is not ok with its error.
+    pub report: String,
+    /// Where exactly one parameter varies, and with numbers: its key and, per result
+    /// (`factor_of_safety`, each monitor), the (parameter, result) points of the cases
+    /// that ended ok, sorted by the parameter: what the picture draws.
+    pub varying: Option<Varying>,
+}
+
+/// The results of the cases against the one parameter that varies.
+pub struct Varying {
+    /// The parameter's key.
+    pub key: String,
+    /// Per result, its name and the (parameter, result) points.
+    pub results: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// Gathers the cases of `folder` into the CSV `output` (default `FOLDER/summary.csv`).
 ///
 /// The cases are those of `sweep.json` (written by `flem run --case` and `flem sweep
 /// --slurm`), so a case that never started is listed; without it, the `case-*` folders.
 ///
 /// # Errors
 /// The folder has neither, or the table cannot be written.
-pub fn collect(folder: &Path, output: Option<&Path>) -> Result<String, FlemError> {
+pub fn collect(folder: &Path, output: Option<&Path>) -> Result<Collected, FlemError> {
     let rows = rows(folder)?;
     let manifest: Option<Manifest> = read_json(&folder.join(MANIFEST_FILE)).ok();
     let keys: Vec<String> = match &manifest {
@@ -100,7 +117,61 @@ pub fn collect(folder: &Path, output: Option<&Path>) -> Result<String, FlemError
     let out = output.map_or_else(|| folder.join("summary.csv"), Path::to_path_buf);
     std::fs::write(&out, &csv)
         .map_err(|e| FlemError::Usage(format!("cannot write {}: {e}", out.display())))?;
-    Ok(report(&rows, &out))
+    Ok(Collected {
+        report: report(&rows, &out),
+        varying: varying(&rows, &keys, &monitors),
+    })
+}
+
+/// The one numeric parameter that varies and the results against it (see
+/// [`Collected::varying`]).
+fn varying(rows: &[Row], keys: &[String], monitors: &[String]) -> Option<Varying> {
+    let varies = |k: &String| {
+        let values: BTreeSet<String> = rows
+            .iter()
+            .filter_map(|r| r.parameters.get(k))
+            .map(|v| v.to_string())
+            .collect();
+        values.len() > 1
+    };
+    let mut varied = keys.iter().filter(|k| varies(k));
+    let key = varied.next()?;
+    if varied.next().is_some() {
+        return None;
+    }
+    let x_of = |r: &Row| r.parameters.get(key).and_then(serde_json::Value::as_f64);
+    if rows
+        .iter()
+        .any(|r| r.parameters.contains_key(key) && x_of(r).is_none())
+    {
+        return None;
+    }
+    let ok: Vec<(f64, &CaseSummary)> = rows
+        .iter()
+        .filter_map(|r| match &r.summary {
+            Ok(s) if s.status == CaseStatus::Ok => Some((x_of(r)?, s)),
+            _ => None,
+        })
+        .collect();
+    let mut results: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut add = |name: &str, y: &dyn Fn(&CaseSummary) -> Option<f64>| {
+        let mut pts: Vec<(f64, f64)> = ok
+            .iter()
+            .filter_map(|(x, s)| y(s).filter(|v| v.is_finite()).map(|v| (*x, v)))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if !pts.is_empty() {
+            results.push((name.to_string(), pts));
+        }
+    };
+    add("factor_of_safety", &|s| s.factor_of_safety);
+    for m in monitors {
+        add(m, &|s| s.monitors.get(m).copied().flatten());
+    }
+    Some(Varying {
+        key: key.clone(),
+        results,
+    })
 }
 
 /// The rows, in case order.

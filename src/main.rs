@@ -97,7 +97,8 @@ enum Command {
     },
     /// Gather the `summary.json` of every case of a sweep folder into one CSV table
     /// (case, status, values, seconds, final monitor values, factor of safety, error),
-    /// and list the cases that failed or never ran.
+    /// and list the cases that failed or never ran. Where one parameter varies, also a
+    /// PNG per result against it (`<result>_vs_<key>.png` in FOLDER).
     Collect {
         /// Folder of the cases (`<scenario stem>.sweep`).
         folder: PathBuf,
@@ -281,9 +282,7 @@ fn main() -> ExitCode {
             }),
             output.as_deref(),
         ),
-        Command::Collect { folder, output } => {
-            flem::collect::collect(&folder, output.as_deref()).map(|s| println!("{s}"))
-        }
+        Command::Collect { folder, output } => collect_command(&folder, output.as_deref()),
         Command::Fos {
             scenario,
             output,
@@ -333,6 +332,24 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// `flem collect`: the table, the report and, where one parameter varies, a picture per
+/// result against it (`<result>_vs_<key>.png` in the folder).
+fn collect_command(folder: &Path, output: Option<&Path>) -> Result<(), FlemError> {
+    let c = flem::collect::collect(folder, output)?;
+    println!("{}", c.report);
+    if let Some(flem::collect::Varying { key, results }) = c.varying {
+        for (name, pts) in results {
+            let path = folder.join(format!("{}_vs_{}.png", file_safe(&name), file_safe(&key)));
+            let title = format!("{}: {name} versus {key}", folder.display());
+            println!(
+                "{}",
+                plot::sweep_chart::draw(&path, &title, &key, &name, &pts)?
+            );
+        }
+    }
+    Ok(())
 }
 
 /// `flem check` of a scenario with a `[sweep]`: after the base case, every case's

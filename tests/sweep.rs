@@ -507,7 +507,16 @@ fn the_summary_has_the_factor_of_safety() {
     // Undrained: F grows with the cohesion.
     assert!(f[0] > 0.5 && f[1] > f[0], "{f:?}");
     let out = flem().arg("collect").arg(&folder).output().unwrap();
-    assert!(text(&out).0.contains("2 cases: 2 ok"), "{}", text(&out).0);
+    let report = text(&out).0;
+    assert!(report.contains("2 cases: 2 ok"), "{report}");
+    // One parameter varies: a picture of each result against it.
+    let png = folder.join("factor_of_safety_vs_material_soil_cohesion.png");
+    assert!(
+        report.contains(&format!("wrote {}", png.display())),
+        "{report}"
+    );
+    let img = image::open(&png).unwrap();
+    assert!(img.width() > 100 && img.height() > 100);
     let csv = std::fs::read_to_string(folder.join("summary.csv")).unwrap();
     assert!(
         csv.lines().nth(2).unwrap().contains(&format!(",{},", f[1])),

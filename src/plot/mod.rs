@@ -11,6 +11,7 @@ mod field;
 mod history;
 mod mesh;
 mod stage_samples;
+pub(crate) mod sweep_chart;
 mod units;
 
 use std::path::{Path, PathBuf};
