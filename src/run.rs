@@ -12,7 +12,7 @@ use flem_core::{Model, Par, Phase, Solver, State};
 use flem_io::mesh::Mesh;
 use flem_io::model_build::{build_model, BuiltModel};
 use flem_io::output::{FileHeader, H5Writer, MeshData};
-use flem_io::scenario::{separation_summary, Scenario};
+use flem_io::scenario::{material_summary, separation_summary, Scenario};
 
 use crate::checkpoint::{checkpoint_path, fnv1a64, Checkpoint};
 use crate::error::FlemError;
@@ -182,8 +182,11 @@ pub fn check_scenario(path: &Path) -> Result<String, FlemError> {
             .count();
         let _ = writeln!(
             out,
-            "material `{}`: {:?}, density {} kg/m^3, {} elements",
-            m.name, m.model, m.density, n
+            "material `{}`: {}, density {} kg/m^3, {} elements",
+            m.name,
+            material_summary(&m.model),
+            m.density,
+            n
         );
         let _ = writeln!(out, "  {}", separation_summary(m));
     }

@@ -7,6 +7,53 @@ use super::spec::{
     MaterialModel, MaterialSpec, SeparationModeSpec, SeparationSpec, SeparationTriggerSpec,
 };
 
+/// A material's model and values, as a user wrote them (SI units, angles in degrees), for
+/// `flem check` and the header of `flem run`.
+pub fn material_summary(model: &MaterialModel) -> String {
+    match *model {
+        MaterialModel::Elastic { young, poisson } => {
+            format!("elastic, E = {young:.4e} Pa, nu = {poisson}")
+        }
+        MaterialModel::MohrCoulomb {
+            young,
+            poisson,
+            cohesion,
+            friction,
+            dilation,
+            tension,
+            softening,
+        } => {
+            let cut_off = match tension {
+                Some(t) => format!("tension cut-off {t:.4e} Pa"),
+                None if friction > 0.0 => format!(
+                    "tension cut-off {:.4e} Pa (c / tan(phi))",
+                    cohesion / friction.tan()
+                ),
+                None => "no tension cut-off".to_string(),
+            };
+            let mut line = format!(
+                "Mohr-Coulomb, E = {young:.4e} Pa, nu = {poisson}, c = {cohesion:.4e} Pa, \
+                 phi = {:.4} deg, dilation {:.4} deg, {cut_off}",
+                friction.to_degrees(),
+                dilation.to_degrees()
+            );
+            match softening {
+                Some(s) => line.push_str(&format!(
+                    "; softening to c = {:.4e} Pa, phi = {:.4} deg{} at a plastic shear strain \
+                     of {:.4e}",
+                    s.cohesion,
+                    s.friction.to_degrees(),
+                    s.tension
+                        .map_or(String::new(), |t| format!(", tension cut-off {t:.4e} Pa")),
+                    s.plastic_strain
+                )),
+                None => line.push_str("; perfectly plastic"),
+            }
+            line
+        }
+    }
+}
+
 /// What separates where, for one material: "points separate ... (mode full)", or why
 /// they never do, with the key that changes it.
 pub fn separation_summary(m: &MaterialSpec) -> String {
@@ -208,6 +255,40 @@ mod tests {
         );
         assert!(line.contains("tension cut-off 1.732051e4 Pa"), "{line}");
         assert!(line.contains("enabled = false"), "{line}");
+    }
+
+    #[test]
+    fn a_material_is_described_by_its_values() {
+        let line = material_summary(&MaterialModel::Elastic {
+            young: 2e7,
+            poisson: 0.3,
+        });
+        assert_eq!(line, "elastic, E = 2.0000e7 Pa, nu = 0.3");
+        let mut m = mohr_coulomb(None).model;
+        let line = material_summary(&m);
+        assert!(
+            line.starts_with(
+                "Mohr-Coulomb, E = 1.0000e7 Pa, nu = 0.3, c = 1.0000e4 Pa, phi = 30.0000 deg"
+            ),
+            "{line}"
+        );
+        assert!(
+            line.contains("1.7321e4 Pa (c / tan(phi)); perfectly plastic"),
+            "{line}"
+        );
+        if let MaterialModel::MohrCoulomb { softening, .. } = &mut m {
+            *softening = Some(super::super::spec::SofteningSpec {
+                cohesion: 0.0,
+                friction: 25f64.to_radians(),
+                tension: None,
+                plastic_strain: 0.04,
+            });
+        }
+        let line = material_summary(&m);
+        assert!(
+            line.ends_with("softening to c = 0.0000e0 Pa, phi = 25.0000 deg at a plastic shear strain of 4.0000e-2"),
+            "{line}"
+        );
     }
 
     #[test]

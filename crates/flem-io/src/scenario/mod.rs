@@ -25,7 +25,7 @@ mod validate;
 
 use std::path::Path;
 
-pub use describe::separation_summary;
+pub use describe::{material_summary, separation_summary};
 pub use error::ScenarioError;
 pub use spec::*;
 pub use validate::{
