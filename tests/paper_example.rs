@@ -256,3 +256,33 @@ fn paper_example_fine_separates_points_that_then_move_individually() {
     println!("largest spread of a separated point's element nodes: {spread} m");
     assert!(spread > 1e-5, "{spread}");
 }
+
+/// The variant with the softening trigger (`paper_example_band.toml`, README "With the
+/// softening trigger"): no band is asserted, but it runs to the end, its peak is the
+/// plane's Coulomb estimate within 10% (measured 0.99), and the softening brings the push
+/// at 1 cm down towards the frictional residual (measured 1.21 x; eq. 4's run: 1.68 x).
+#[test]
+fn paper_example_band_runs_and_softens_towards_the_residual() {
+    let (out, log) = run_shipped(
+        "data/paper_example/paper_example_band.toml",
+        "paper_example_band",
+        &[],
+    );
+    assert!(log.contains(": done"), "{log}");
+    let r = H5Reader::open(&out).unwrap();
+    let push = r.series_f64("history/push/value").unwrap();
+    let sigma_n = Q + RHO * G * 0.1;
+    let tan_phi = 30f64.to_radians().tan();
+    let peak = push.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let end = *push.last().unwrap();
+    let (peak_estimate, residual) = ((9806.65 + sigma_n * tan_phi) * W, sigma_n * tan_phi * W);
+    println!(
+        "peak {:.3} of the estimate, push at 1 cm {:.3} of the frictional residual",
+        peak / peak_estimate,
+        end / residual
+    );
+    assert!((peak / peak_estimate - 1.0).abs() < 0.1);
+    assert!(end > residual && end < 1.4 * residual);
+    let n_sep = r.series_f64("separation/time").map_or(0, |t| t.len());
+    assert!(n_sep >= 1, "no joint opened");
+}
