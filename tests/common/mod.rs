@@ -2,6 +2,8 @@
 //! its stages with an observer that records what the test needs.
 #![allow(dead_code)]
 
+pub mod sweep;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -1,0 +1,283 @@
+//! A sweep on a real SLURM scheduler: the sbatch script of `flem sweep --slurm` submitted
+//! with `sbatch`, a case that fails on its value, `flem collect`, and the resubmission of
+//! that case alone once fixed.
+//!
+//! Needs a running cluster whose commands (`sbatch`, `squeue`, `scontrol`) work here:
+//! `scripts/slurm/local-cluster.sh start` and the `SLURM_CONF` it prints. Ignored by
+//! `cargo test`; `.ci/run` starts the cluster and runs it with `-- --ignored slurm`,
+//! where a cluster that is not there is a failure, not a skip.
+
+mod common;
+use common::sweep::*;
+use common::*;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant, SystemTime};
+
+/// Six cases of Young's modulus; case 3 is refused by the validator (negative).
+const SIX: &str = r#"
+[sweep]
+[[sweep.parameter]]
+key = "material.soil.young"
+values = [1.0e7, 1.5e7, 2.0e7, -1.0, 3.0e7, 4.0e7]
+"#;
+const BAD: usize = 3;
+
+/// How long an array of these tiny cases may take, queueing included.
+const ARRAY_TIMEOUT: Duration = Duration::from_secs(180);
+
+/// A SLURM command's standard output; panics with its error and how to start the
+/// local cluster when it fails.
+fn slurm(program: &str, args: &[&str]) -> String {
+    let out = Command::new(program)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| {
+            panic!(
+                "cannot run `{program}` ({e}): start a cluster with \
+                 `scripts/slurm/local-cluster.sh start` and export the SLURM_CONF it prints"
+            )
+        });
+    let (stdout, stderr) = text(&out);
+    assert!(
+        out.status.success(),
+        "`{program} {}` failed: {stderr}\n(is the cluster up? \
+         `scripts/slurm/local-cluster.sh status`; SLURM_CONF = {:?})",
+        args.join(" "),
+        std::env::var("SLURM_CONF").ok()
+    );
+    stdout
+}
+
+/// Submits `script`; returns the job id.
+fn sbatch(script: &Path) -> String {
+    let out = slurm("sbatch", &["--parsable", script.to_str().unwrap()]);
+    // `--parsable` prints `ID` or `ID;CLUSTER`.
+    let id = out.trim().split(';').next().unwrap().to_string();
+    assert!(id.parse::<u64>().is_ok(), "sbatch printed `{out}`");
+    id
+}
+
+/// Waits until no task of array `job` is pending, running or completing.
+fn wait_for(job: &str, folder: &Path) {
+    let started = Instant::now();
+    loop {
+        let queued = slurm(
+            "squeue",
+            &["-h", "-j", job, "-t", "PD,R,CG,CF,S", "-o", "%i %T"],
+        );
+        if queued.trim().is_empty() {
+            return;
+        }
+        if started.elapsed() > ARRAY_TIMEOUT {
+            let _ = Command::new("scancel").arg(job).status();
+            let logs: String = std::fs::read_dir(folder)
+                .unwrap()
+                .filter_map(Result::ok)
+                .filter(|e| e.file_name().to_string_lossy().starts_with("slurm-"))
+                .map(|e| std::fs::read_to_string(e.path()).unwrap_or_default())
+                .collect();
+            panic!(
+                "job {job} not done after {ARRAY_TIMEOUT:?}; still queued:\n{queued}\n\
+                 task logs:\n{logs}"
+            );
+        }
+        std::thread::sleep(Duration::from_millis(250));
+    }
+}
+
+/// `(JobState, ExitCode)` of every task of array `job`, by task index, as the scheduler
+/// recorded them.
+fn task_states(job: &str) -> BTreeMap<usize, (String, String)> {
+    let text = slurm("scontrol", &["show", "job", "-o", job]);
+    text.lines()
+        .filter_map(|record| {
+            let field = |name: &str| {
+                record
+                    .split_whitespace()
+                    .find_map(|w| w.strip_prefix(name)?.strip_prefix('='))
+                    .map(str::to_string)
+            };
+            Some((
+                field("ArrayTaskId")?.parse().ok()?,
+                (field("JobState")?, field("ExitCode")?),
+            ))
+        })
+        .collect()
+}
+
+/// The final monitor values of a case as bit patterns (null where it has none).
+fn monitor_bits(summary: &serde_json::Value) -> BTreeMap<String, Option<u64>> {
+    summary["monitors"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .map(|(k, v)| (k.clone(), v.as_f64().map(f64::to_bits)))
+        .collect()
+}
+
+/// Runs a case here, without the scheduler; whether it ended ok.
+fn run_direct(scenario: &Path, case: usize) -> bool {
+    flem()
+        .arg("run")
+        .arg(scenario)
+        .args(["--case", &case.to_string(), "--quiet"])
+        .output()
+        .unwrap()
+        .status
+        .success()
+}
+
+/// What a case that ended ok left: its summary's text and modification time, and its
+/// output's modification time.
+fn untouched_marks(scenario: &Path, case: usize) -> (String, SystemTime, SystemTime) {
+    let dir = case_dir(scenario, case);
+    let mtime = |f: &str| std::fs::metadata(dir.join(f)).unwrap().modified().unwrap();
+    (
+        std::fs::read_to_string(dir.join("summary.json")).unwrap(),
+        mtime("summary.json"),
+        mtime("tiny.h5"),
+    )
+}
+
+/// Every case of the array ended as the same case run directly: status ok, the same
+/// parameters, the final monitor values equal to the bit.
+fn assert_same_as_direct(on_slurm: &Path, direct: &Path, case: usize) {
+    let a = summary(&case_dir(on_slurm, case).join("summary.json"));
+    let b = summary(&case_dir(direct, case).join("summary.json"));
+    assert_eq!(a["status"], "ok", "case {case} on SLURM: {a}");
+    assert_eq!(b["status"], "ok", "case {case} run directly: {b}");
+    assert_eq!(a["parameters"], b["parameters"], "case {case}");
+    let bits = monitor_bits(&a);
+    assert!(
+        bits.get("settle").is_some_and(Option::is_some),
+        "case {case} has no final `settle`: {a}"
+    );
+    assert_eq!(bits, monitor_bits(&b), "case {case}: {a}\nvs directly: {b}");
+}
+
+#[test]
+#[ignore = "needs a SLURM cluster: scripts/slurm/local-cluster.sh start (see scripts/slurm/README.md)"]
+fn slurm_array_of_a_sweep_with_a_failing_case_then_its_resubmission() {
+    let root = scratch("slurm_sweep");
+    let on_slurm = root.join("array/tiny.toml");
+    let direct = root.join("direct/tiny.toml");
+    for s in [&on_slurm, &direct] {
+        std::fs::create_dir_all(s.parent().unwrap()).unwrap();
+        std::fs::write(s, tiny(SIX)).unwrap();
+    }
+    let folder = on_slurm.parent().unwrap().join("tiny.sweep");
+
+    // The whole array through the scheduler.
+    let out = flem()
+        .args(["sweep", "--slurm", "--time", "00:05:00", "--mem", "200M"])
+        .arg(&on_slurm)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out).1);
+    let script = folder.join("sweep.sbatch");
+    assert!(
+        std::fs::read_to_string(&script)
+            .unwrap()
+            .contains("#SBATCH --array=0-5\n"),
+        "{}",
+        script.display()
+    );
+    let job = sbatch(&script);
+    wait_for(&job, &folder);
+
+    // The scheduler saw five tasks complete and the bad one fail with flem's exit code.
+    let states = task_states(&job);
+    assert_eq!(states.len(), 6, "tasks of job {job}: {states:?}");
+    for (&i, (state, code)) in &states {
+        let expected = if i == BAD {
+            ("FAILED", "1:0")
+        } else {
+            ("COMPLETED", "0:0")
+        };
+        assert_eq!((state.as_str(), code.as_str()), expected, "task {i}");
+        assert!(
+            folder.join(format!("slurm-{job}_{i}.out")).exists(),
+            "no scheduler log of task {i}"
+        );
+    }
+
+    // The same cases run here, without the scheduler (1 thread there, the default here).
+    for i in 0..6 {
+        assert_eq!(run_direct(&direct, i), i != BAD, "case {i} run directly");
+    }
+    for i in (0..6).filter(|&i| i != BAD) {
+        assert_same_as_direct(&on_slurm, &direct, i);
+    }
+    let failed = summary(&case_dir(&on_slurm, BAD).join("summary.json"));
+    assert_eq!(failed["status"], "failed", "{failed}");
+    assert_eq!(failed["exit_code"], 1, "{failed}");
+    let error = failed["error"].as_str().unwrap();
+    assert!(
+        error.contains("sweep case 3 (material.soil.young = -1.0)") && error.contains("young"),
+        "{error}"
+    );
+
+    let out = flem().arg("collect").arg(&folder).output().unwrap();
+    let (report, stderr) = text(&out);
+    assert!(out.status.success(), "{stderr}");
+    assert!(report.contains("6 cases: 5 ok, 1 failed"), "{report}");
+    assert!(report.contains("not done: 3 "), "{report}");
+    let line = report
+        .lines()
+        .find(|l| l.starts_with("case 3 failed"))
+        .unwrap_or_else(|| panic!("case 3 is not reported failed:\n{report}"));
+    assert!(line.contains(error.lines().next().unwrap()), "{line}");
+
+    // Fixed, and resubmitted: only case 3 runs again.
+    let before: Vec<_> = (0..6)
+        .filter(|&i| i != BAD)
+        .map(|i| untouched_marks(&on_slurm, i))
+        .collect();
+    for s in [&on_slurm, &direct] {
+        std::fs::write(s, tiny(&SIX.replace("-1.0,", "2.5e7,"))).unwrap();
+    }
+    let out = flem()
+        .args(["sweep", "--resubmit", "--slurm", "--mem", "200M"])
+        .arg(&on_slurm)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out).1);
+    let script = folder.join("resubmit.sbatch");
+    assert!(
+        std::fs::read_to_string(&script)
+            .unwrap()
+            .contains("#SBATCH --array=3\n"),
+        "{}",
+        script.display()
+    );
+    let again = sbatch(&script);
+    wait_for(&again, &folder);
+    let states = task_states(&again);
+    assert_eq!(
+        states,
+        BTreeMap::from([(BAD, ("COMPLETED".to_string(), "0:0".to_string()))]),
+        "tasks of job {again}"
+    );
+    let after: Vec<_> = (0..6)
+        .filter(|&i| i != BAD)
+        .map(|i| untouched_marks(&on_slurm, i))
+        .collect();
+    assert_eq!(before, after, "a case that was ok was run again");
+    assert!(run_direct(&direct, BAD));
+    assert_same_as_direct(&on_slurm, &direct, BAD);
+
+    let out = flem().arg("collect").arg(&folder).output().unwrap();
+    let (report, _) = text(&out);
+    assert!(report.contains("6 cases: 6 ok"), "{report}");
+    assert!(!report.contains("not done"), "{report}");
+    let csv = std::fs::read_to_string(folder.join("summary.csv")).unwrap();
+    assert!(
+        csv.lines()
+            .nth(1 + BAD)
+            .is_some_and(|l| l.starts_with("3,ok,25000000.0,")),
+        "{csv}"
+    );
+}
