@@ -60,6 +60,29 @@ fn sbatch(script: &Path) -> String {
     id
 }
 
+/// `flem sweep SCENARIO --slurm` with `options`: checks that the script `name` it writes
+/// asks for `array`, submits it and waits for the array to end; returns the job id.
+fn submit(scenario: &Path, options: &[&str], name: &str, array: &str) -> String {
+    let out = flem()
+        .args(["sweep", "--slurm", "--time", "00:05:00", "--mem", "200M"])
+        .args(options)
+        .arg(scenario)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out).1);
+    let folder = scenario.parent().unwrap().join("tiny.sweep");
+    let script = folder.join(name);
+    let line = format!("#SBATCH --array={array}\n");
+    assert!(
+        std::fs::read_to_string(&script).unwrap().contains(&line),
+        "no `{line}` in {}",
+        script.display()
+    );
+    let job = sbatch(&script);
+    wait_for(&job, &folder);
+    job
+}
+
 /// Waits until no task of array `job` is pending, running or completing.
 fn wait_for(job: &str, folder: &Path) {
     let started = Instant::now();
@@ -171,22 +194,7 @@ fn slurm_array_of_a_sweep_with_a_failing_case_then_its_resubmission() {
     let folder = on_slurm.parent().unwrap().join("tiny.sweep");
 
     // The whole array through the scheduler.
-    let out = flem()
-        .args(["sweep", "--slurm", "--time", "00:05:00", "--mem", "200M"])
-        .arg(&on_slurm)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", text(&out).1);
-    let script = folder.join("sweep.sbatch");
-    assert!(
-        std::fs::read_to_string(&script)
-            .unwrap()
-            .contains("#SBATCH --array=0-5\n"),
-        "{}",
-        script.display()
-    );
-    let job = sbatch(&script);
-    wait_for(&job, &folder);
+    let job = submit(&on_slurm, &[], "sweep.sbatch", "0-5");
 
     // The scheduler saw five tasks complete and the bad one fail with flem's exit code.
     let states = task_states(&job);
@@ -239,22 +247,7 @@ fn slurm_array_of_a_sweep_with_a_failing_case_then_its_resubmission() {
     for s in [&on_slurm, &direct] {
         std::fs::write(s, tiny(&SIX.replace("-1.0,", "2.5e7,"))).unwrap();
     }
-    let out = flem()
-        .args(["sweep", "--resubmit", "--slurm", "--mem", "200M"])
-        .arg(&on_slurm)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", text(&out).1);
-    let script = folder.join("resubmit.sbatch");
-    assert!(
-        std::fs::read_to_string(&script)
-            .unwrap()
-            .contains("#SBATCH --array=3\n"),
-        "{}",
-        script.display()
-    );
-    let again = sbatch(&script);
-    wait_for(&again, &folder);
+    let again = submit(&on_slurm, &["--resubmit"], "resubmit.sbatch", "3");
     let states = task_states(&again);
     assert_eq!(
         states,
