@@ -54,7 +54,7 @@ fn main() {
     let mut solver = Solver::new(&model, Par::Rayon);
     solver.prepare(&model, &mut state).unwrap();
     let n_elements = model.n_elements();
-    common::step_until_yielding(&model, &mut state, &mut solver, &params, 4 * n_elements);
+    common::step_until_yielding(&model, &mut state, &mut solver, &params, 4 * n_elements).unwrap();
     let mut seq = Solver::new(&model, Par::Seq);
     seq.prepare(&model, &mut state).unwrap();
 

@@ -15,27 +15,18 @@ use flem::core::mohr_coulomb::Softening;
 use flem::core::separation::{
     apply_separation, check_separation_with, CheckScratch, SeparationTrigger,
 };
-use flem::core::{
-    critical_time_step, ElasticParams, Material, Model, Par, Solver, State, StepParams,
-};
+use flem::core::{critical_time_step, Material, Model, Par, Solver, State, StepParams};
 use std::time::Duration;
 
 mod common;
 use common::{
-    drive_in_shear, model_of, model_of_materials, mohr_coulomb, mohr_coulomb_model, sheared_model,
-    step_until_yielding, yielding_in_shear,
+    drive_in_shear, elastic, model_of, model_of_materials, mohr_coulomb, mohr_coulomb_model,
+    sheared_model, step_until_yielding, yielding_in_shear,
 };
 
 /// A gravity-loaded rectangle of `n x n` unit elements on a fixed base.
 fn model(n: u32) -> (Model, State, f64) {
-    model_of(
-        n,
-        Material::Elastic(ElasticParams {
-            density: 2000.0,
-            young: 1e8,
-            poisson: 0.3,
-        }),
-    )
+    model_of(n, elastic())
 }
 
 /// A group counting element-steps, 10 samples, longer for the 1M models.
@@ -166,7 +157,7 @@ fn bench_mohr_coulomb(c: &mut Criterion) {
             solver.prepare(&model, &mut state).unwrap();
             // Until the sub-triangles of the weak material yield in shear.
             let weak = 4 * model.element_material.iter().filter(|&&m| m == 0).count();
-            step_until_yielding(&model, &mut state, &mut solver, &params, weak);
+            step_until_yielding(&model, &mut state, &mut solver, &params, weak).unwrap();
             group.bench_function("step/Rayon", |b| {
                 b.iter(|| solver.step(&model, &mut state, &params).unwrap())
             });

@@ -35,6 +35,14 @@ pub enum FlemError {
         /// Frames committed.
         frames: u64,
     },
+    /// A model of `flem bench` failed in a step (a fault of the solver, not of the input).
+    #[error("flem bench, case {case}: {source}")]
+    Bench {
+        /// The case.
+        case: &'static str,
+        /// What the engine said.
+        source: CoreError,
+    },
     /// Bad command-line use.
     #[error("{0}")]
     Usage(String),

@@ -16,6 +16,9 @@ pub use flem_contact as contact;
 pub use flem_core as core;
 pub use flem_io as io;
 
+pub mod bench;
+pub mod bench_model;
+pub mod bench_report;
 pub mod case_summary;
 pub mod checkpoint;
 pub mod collect;

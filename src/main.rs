@@ -159,6 +159,45 @@ enum Command {
         #[arg(long, value_name = "WxH")]
         size: Option<plot::Size>,
     },
+    /// Measure the speed of the step on this machine and how it scales with threads: a
+    /// generated square of elements per case, a fixed number of steps timed per thread
+    /// count (each in its own pool), repeated; prints element-steps per second (median,
+    /// min-max), speed-up, efficiency and the stages that do not scale; writes the samples
+    /// as CSV and a PNG of speed-up against threads beside it.
+    Bench {
+        /// Elements of the model, or per thread with --weak (rounded to a square): e.g.
+        /// 2000, 100k, 1M.
+        #[arg(long, default_value = "100k", value_name = "N")]
+        elements: String,
+        /// Cases, comma-separated: elastic, mc-rest (Mohr-Coulomb at rest), mc-yield
+        /// (Mohr-Coulomb, every sub-triangle yielding), contact (every point separated,
+        /// with contact), or all.
+        #[arg(long, default_value = "all", value_name = "LIST")]
+        case: String,
+        /// Timed steps of each sample.
+        #[arg(long, default_value_t = 50)]
+        steps: u64,
+        /// Untimed steps before them.
+        #[arg(long, default_value_t = 10)]
+        warmup: u64,
+        /// Thread counts, comma-separated (1 is always run: the reference). Default 1, 2,
+        /// 4, ... up to the cores, and the core count.
+        #[arg(long, value_name = "LIST")]
+        threads: Option<String>,
+        /// Samples per case and thread count.
+        #[arg(long, default_value_t = 5)]
+        repeat: usize,
+        /// Weak scaling: --elements per thread, the model grows with the thread count
+        /// (default: strong scaling, one model for every thread count).
+        #[arg(long)]
+        weak: bool,
+        /// CSV of the samples; the PNG is beside it (`.png`).
+        #[arg(short, long, default_value = "bench.csv", value_name = "FILE.csv")]
+        output: PathBuf,
+        /// Do not print a line per sample while it runs.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Describe an output file: header, mesh, frames, fields, series, separations.
     Info {
         /// Output file written by `flem run` (.h5).
@@ -319,6 +358,26 @@ fn main() -> ExitCode {
             file, frame, field, history, versus, stage, output, scale, size,
         ),
         Command::Info { file } => info::info(&file).map(|s| println!("{s}")),
+        Command::Bench {
+            elements,
+            case,
+            steps,
+            warmup,
+            threads,
+            repeat,
+            weak,
+            output,
+            quiet,
+        } => bench_options(
+            &elements,
+            &case,
+            steps,
+            warmup,
+            threads.as_deref(),
+            repeat,
+            weak,
+        )
+        .and_then(|options| bench_command(&options, &output, quiet)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -350,6 +409,84 @@ fn collect_command(folder: &Path, output: Option<&Path>) -> Result<(), FlemError
         }
     }
     Ok(())
+}
+
+/// The options of `flem bench` from its command line.
+fn bench_options(
+    elements: &str,
+    case: &str,
+    steps: u64,
+    warmup: u64,
+    threads: Option<&str>,
+    repeat: usize,
+    weak: bool,
+) -> Result<flem::bench::BenchOptions, FlemError> {
+    use flem::bench::{default_threads, parse_elements, parse_threads, BenchCase, Scaling};
+    let options = flem::bench::BenchOptions {
+        elements: parse_elements(elements)?,
+        cases: BenchCase::parse_list(case)?,
+        steps,
+        warmup,
+        threads: match threads {
+            Some(list) => parse_threads(list)?,
+            None => default_threads(flem::bench::Machine::this().cores),
+        },
+        repeat,
+        scaling: if weak { Scaling::Weak } else { Scaling::Strong },
+    };
+    options.validate()?;
+    Ok(options)
+}
+
+/// `flem bench`: runs the samples, prints the report, writes the CSV and the PNG; fails
+/// when the final states differ between samples.
+fn bench_command(
+    options: &flem::bench::BenchOptions,
+    output: &Path,
+    quiet: bool,
+) -> Result<(), FlemError> {
+    use flem::bench_report::{report, summarize, write_csv};
+    // The header first: a path that cannot be written fails before the minutes of work.
+    write_csv(output, &[])?;
+    let figure = output.with_extension("png");
+    let machine = flem::bench::Machine::this();
+    let samples = flem::bench::run_bench(options, |s| {
+        if !quiet {
+            eprintln!(
+                "{} {} threads, {} elements, repeat {}/{}: {:.3} s, {:.3e} element-steps/s",
+                s.case,
+                s.threads,
+                s.elements,
+                s.repeat + 1,
+                options.repeat,
+                s.seconds,
+                s.rate()
+            );
+        }
+    })?;
+    write_csv(output, &samples)?;
+    let cases = summarize(&samples);
+    print!(
+        "{}",
+        report(
+            &machine,
+            options.steps,
+            options.warmup,
+            options.repeat,
+            &cases
+        )
+    );
+    let title = format!("flem bench, {} scaling: {machine}", options.scaling.name());
+    plot::bench_chart::draw(&figure, &title, &cases)?;
+    println!("wrote {} and {}", output.display(), figure.display());
+    match cases.iter().find(|c| c.differs()) {
+        Some(c) => Err(FlemError::Usage(format!(
+            "case {}: the final state differs between samples of one model (thread counts \
+             or repeats): please report this",
+            c.case
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// `flem check` of a scenario with a `[sweep]`: after the base case, every case's

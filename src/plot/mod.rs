@@ -6,9 +6,11 @@
 //!   with separated element nodes marked;
 //! - a history: `/history/<name>/value` against its time, or against another history.
 
+pub(crate) mod bench_chart;
 mod colormap;
 mod field;
 mod history;
+mod line_chart;
 mod mesh;
 mod stage_samples;
 pub(crate) mod sweep_chart;

@@ -1,0 +1,39 @@
+//! The picture of `flem bench`: speed-up against threads, a line per case, with the ideal
+//! (speed-up = threads) dashed.
+
+use std::path::Path;
+
+use flem::bench_report::CaseSummary;
+use flem::FlemError;
+
+use super::line_chart::{self, Line};
+
+/// Draws the speed-up of every case of `cases` against its thread counts into `out`.
+pub(crate) fn draw(out: &Path, title: &str, cases: &[CaseSummary]) -> Result<(), FlemError> {
+    let most = cases
+        .iter()
+        .flat_map(|c| c.rows.iter().map(|r| r.threads))
+        .max()
+        .unwrap_or(1);
+    let mut lines = vec![Line {
+        name: "ideal".into(),
+        points: vec![(1.0, 1.0), (most as f64, most as f64)],
+        reference: true,
+    }];
+    lines.extend(cases.iter().map(|c| {
+        Line {
+            name: c.case.name().into(),
+            points: c
+                .rows
+                .iter()
+                .map(|r| (r.threads as f64, r.speedup))
+                .collect(),
+            reference: false,
+        }
+    }));
+    let y = match cases.first().map(|c| c.scaling) {
+        Some(flem::bench::Scaling::Weak) => "scaled speed-up (weak scaling)",
+        _ => "speed-up against 1 thread",
+    };
+    line_chart::draw(out, title, "threads", y, &lines)
+}
