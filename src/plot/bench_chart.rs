@@ -6,7 +6,7 @@ use std::path::Path;
 use flem::bench_report::CaseSummary;
 use flem::FlemError;
 
-use super::line_chart::{self, Line};
+use super::line_chart::{self, Chart, Line, Style};
 
 /// Draws the speed-up of every case of `cases` against its thread counts into `out`.
 pub(crate) fn draw(out: &Path, title: &str, cases: &[CaseSummary]) -> Result<(), FlemError> {
@@ -18,7 +18,7 @@ pub(crate) fn draw(out: &Path, title: &str, cases: &[CaseSummary]) -> Result<(),
     let mut lines = vec![Line {
         name: "ideal".into(),
         points: vec![(1.0, 1.0), (most as f64, most as f64)],
-        reference: true,
+        style: Style::Reference,
     }];
     lines.extend(cases.iter().map(|c| {
         Line {
@@ -28,12 +28,22 @@ pub(crate) fn draw(out: &Path, title: &str, cases: &[CaseSummary]) -> Result<(),
                 .iter()
                 .map(|r| (r.threads as f64, r.speedup))
                 .collect(),
-            reference: false,
+            style: Style::Solid {
+                marker: 0.3,
+                min: 3.0,
+            },
         }
     }));
     let y = match cases.first().map(|c| c.scaling) {
         Some(flem::bench::Scaling::Weak) => "scaled speed-up (weak scaling)",
         _ => "speed-up against 1 thread",
     };
-    line_chart::draw(out, title, "threads", y, &lines)
+    let spec = Chart {
+        title,
+        x_label: "threads",
+        y_label: y,
+        size: None,
+        pad: 0.05,
+    };
+    line_chart::draw(out, &spec, &lines).map(|_| ())
 }

@@ -3,16 +3,12 @@
 
 use std::path::PathBuf;
 
-use flem::io::output::H5Reader;
-use flem::FlemError;
-use plotters::prelude::*;
-
-use super::colormap::tick_label;
+use super::line_chart::{self, Chart, Line, Style};
 use super::stage_samples::StageSteps;
 use super::units::AxisLabels;
-use super::{
-    check_figure_path, draw_error, figure_size, register_font, titled_canvas, Fonts, Size,
-};
+use super::{check_figure_path, Size};
+use flem::io::output::H5Reader;
+use flem::FlemError;
 
 /// What `flem plot FILE --history NAME [--versus OTHER]` draws.
 pub(crate) struct HistoryPlot {
@@ -145,75 +141,30 @@ pub(crate) fn plot_history(reader: &H5Reader, opts: &HistoryPlot) -> Result<Stri
     }
     let x_label = labels.label(&x_name);
     let y_label = labels.label(&opts.name);
-    let range = |f: fn(&(f64, f64)) -> f64| {
-        let lo = pts.iter().map(f).fold(f64::INFINITY, f64::min);
-        let hi = pts.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
-        if hi > lo {
-            let pad = 0.03 * (hi - lo);
-            (lo - pad, hi + pad)
-        } else {
-            let d = if lo == 0.0 { 1.0 } else { 0.05 * lo.abs() };
-            (lo - d, hi + d)
-        }
-    };
-    let (x0, x1) = range(|p| p.0);
-    let (y0, y1) = range(|p| p.1);
-
-    let (width, height) = figure_size(opts.size, 0.7);
-    let fonts = Fonts::for_size(width, height);
-    register_font();
-    let out = &opts.output;
     let file_name = path
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
     let title = format!("{file_name}: {} versus {x_name}{of_stage}", opts.name);
-    let (root, body) = titled_canvas(out, (width, height), &title, &fonts)?;
-    let mut chart = ChartBuilder::on(&body)
-        .margin((fonts.label * 0.8) as u32)
-        .margin_right((fonts.label * 2.0) as u32)
-        .x_label_area_size((fonts.label * 3.2) as u32)
-        .y_label_area_size((fonts.label * 6.0) as u32)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| draw_error(out, e))?;
-    let xs = x1 - x0;
-    let ys = y1 - y0;
-    let xm = x0.abs().max(x1.abs());
-    let ym = y0.abs().max(y1.abs());
-    let x_fmt = |v: &f64| tick_label(*v, xs, xm);
-    let y_fmt = |v: &f64| tick_label(*v, ys, ym);
-    chart
-        .configure_mesh()
-        .x_desc(x_label.as_str())
-        .y_desc(y_label.as_str())
-        .x_labels(8)
-        .y_labels(8)
-        .x_label_formatter(&x_fmt)
-        .y_label_formatter(&y_fmt)
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(210, 210, 210))
-        .label_style(("sans-serif", fonts.tick))
-        .axis_desc_style(("sans-serif", fonts.label))
-        .draw()
-        .map_err(|e| draw_error(out, e))?;
-    let blue = RGBColor(31, 119, 180);
-    let line_w = (fonts.label / 10.0).round().max(1.0) as u32;
-    chart
-        .draw_series(LineSeries::new(
-            pts.iter().copied(),
-            blue.stroke_width(line_w),
-        ))
-        .map_err(|e| draw_error(out, e))?;
-    if pts.len() <= 60 {
-        let r = (fonts.label * 0.22).max(2.0) as i32;
-        chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, r, blue.filled())))
-            .map_err(|e| draw_error(out, e))?;
-    }
-    root.present().map_err(|e| draw_error(out, e))?;
+    let spec = Chart {
+        title: &title,
+        x_label: &x_label,
+        y_label: &y_label,
+        size: opts.size,
+        pad: 0.03,
+    };
+    // Markers only where they can be told apart.
+    let marker = if pts.len() <= 60 { 0.22 } else { 0.0 };
+    let n_points = pts.len();
+    let line = Line {
+        name: opts.name.clone(),
+        points: pts,
+        style: Style::Solid { marker, min: 2.0 },
+    };
+    let (width, height) = line_chart::draw(&opts.output, &spec, &[line])?;
     Ok(format!(
         "wrote {} ({width}x{height}): {y_label} versus {x_label}{of_stage}, {} points",
-        out.display(),
-        pts.len()
+        opts.output.display(),
+        n_points
     ))
 }
 

@@ -5,8 +5,7 @@ use std::path::Path;
 
 use flem::FlemError;
 
-use super::figure_size;
-use super::line_chart::{self, Line};
+use super::line_chart::{self, Chart, Line, Style};
 
 /// Draws `pts` (parameter, result), sorted by the parameter, as a line with markers.
 pub(crate) fn draw(
@@ -16,13 +15,22 @@ pub(crate) fn draw(
     y_label: &str,
     pts: &[(f64, f64)],
 ) -> Result<String, FlemError> {
+    let spec = Chart {
+        title,
+        x_label,
+        y_label,
+        size: None,
+        pad: 0.05,
+    };
     let line = Line {
         name: y_label.to_string(),
         points: pts.to_vec(),
-        reference: false,
+        style: Style::Solid {
+            marker: 0.3,
+            min: 3.0,
+        },
     };
-    line_chart::draw(out, title, x_label, y_label, &[line])?;
-    let (width, height) = figure_size(None, 0.7);
+    let (width, height) = line_chart::draw(out, &spec, &[line])?;
     Ok(format!(
         "wrote {} ({width}x{height}): {y_label} versus {x_label}, {} cases",
         out.display(),
