@@ -120,10 +120,12 @@ fn every_case_on_one_and_two_threads_gives_the_same_final_state() {
             "{stdout}"
         );
     }
-    // The checksum sees the state: the cases end in different states.
-    let mut distinct: Vec<&str> = rows.iter().map(|r| r.checksum.as_str()).collect();
-    distinct.dedup();
-    assert_eq!(distinct.len(), cases.len(), "{distinct:?}");
+    // The checksum sees the state: the elastic block settling under gravity, the sheared
+    // one and the separated one end in different states. (Mohr-Coulomb at rest may end
+    // bit for bit as the elastic block: it takes the same elastic update.)
+    let sum_of = |case: &str| &rows.iter().find(|r| r.case == case).unwrap().checksum;
+    let (a, b, c) = (sum_of("elastic"), sum_of("mc-yield"), sum_of("contact"));
+    assert!(a != b && b != c && a != c, "{a} {b} {c}");
     // Speed-up exactly 1 on one thread, efficiency 100%, in every case's table.
     let one: Vec<&str> = stdout
         .lines()
