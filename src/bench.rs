@@ -287,7 +287,8 @@ struct Prepared {
 }
 
 /// Builds `case` at side `n` and brings it to the state that is timed (for `mc-yield`,
-/// until every sub-triangle yields). Run on the pool of the first thread count timed.
+/// until every sub-triangle yields). Run on the largest pool (the results do not depend
+/// on it).
 fn prepare(case: BenchCase, n: u32) -> Result<Prepared, CoreError> {
     let (model, mut state, dt) = match case {
         BenchCase::Elastic => bench_model::model_of(n, bench_model::elastic()),
