@@ -135,6 +135,16 @@ enum Command {
         /// Frame to draw: an index from 0, or `last`.
         #[arg(long, default_value = "last", value_name = "N|last")]
         frame: plot::FrameSel,
+        /// Animate these frames into a GIF instead of drawing one: `all`, a range `A..B`
+        /// (B may be `last`) or a list `0,5,9`; one region and one colour scale for all.
+        #[arg(long, value_name = "SPEC", conflicts_with_all = ["frame", "history"])]
+        frames: Option<plot::FrameList>,
+        /// With --frames: show every K-th of them.
+        #[arg(long, value_name = "K", default_value_t = 1, requires = "frames")]
+        every: u64,
+        /// With --frames: frames per second of the animation.
+        #[arg(long, value_name = "F", default_value_t = 10.0, requires = "frames")]
+        fps: f64,
         /// Field colouring the elements (default: plastic_state where anything yielded,
         /// else max shear stress). See below.
         #[arg(long, value_name = "F")]
@@ -149,7 +159,8 @@ enum Command {
         /// With --history: only the samples of stage NAME (as named in the scenario).
         #[arg(long, value_name = "NAME", requires = "history")]
         stage: Option<String>,
-        /// Figure file, PNG (default: beside FILE, named after the frame or history).
+        /// Figure file, PNG, or GIF with --frames (default: beside FILE, named after the
+        /// frame, the history or `_frames`).
         #[arg(short, long, value_name = "FIG.png")]
         output: Option<PathBuf>,
         /// Magnify displacements by this factor (reference + S * displacement).
@@ -308,6 +319,9 @@ fn main() -> ExitCode {
         Command::Plot {
             file,
             frame,
+            frames,
+            every,
+            fps,
             field,
             history,
             versus,
@@ -315,9 +329,12 @@ fn main() -> ExitCode {
             output,
             scale,
             size,
-        } => plot_command(
-            file, frame, field, history, versus, stage, output, scale, size,
-        ),
+        } => match frames {
+            Some(frames) => animate_command(file, frames, every, fps, field, output, scale, size),
+            None => plot_command(
+                file, frame, field, history, versus, stage, output, scale, size,
+            ),
+        },
         Command::Info { file } => info::info(&file).map(|s| println!("{s}")),
     };
     match result {
@@ -468,6 +485,41 @@ fn plot_command(
             )?
         }
     };
+    println!("{summary}");
+    Ok(())
+}
+
+/// `flem plot FILE --frames SPEC`: a GIF of the frames.
+#[allow(clippy::too_many_arguments)] // one per command-line option
+fn animate_command(
+    file: PathBuf,
+    frames: plot::FrameList,
+    every: u64,
+    fps: f64,
+    field: Option<String>,
+    output: Option<PathBuf>,
+    scale: Option<f64>,
+    size: Option<plot::Size>,
+) -> Result<(), FlemError> {
+    let reader = plot::open_output(&file, "plot")?;
+    let output = output.unwrap_or_else(|| {
+        let field = field
+            .as_deref()
+            .map_or(String::new(), |f| format!("_{}", file_safe(f)));
+        plot::default_figure_path(&file, &format!("_frames{field}")).with_extension("gif")
+    });
+    let summary = plot::animate(
+        &reader,
+        &plot::Animation {
+            frames,
+            every,
+            field,
+            output,
+            scale: scale.unwrap_or(1.0),
+            size,
+            fps,
+        },
+    )?;
     println!("{summary}");
     Ok(())
 }

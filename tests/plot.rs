@@ -498,3 +498,105 @@ fn history_axes_carry_units_and_one_stage_can_be_plotted() {
         "{e}"
     );
 }
+
+/// The frames of the GIF at `path`, as RGB images.
+fn gif_frames(path: &Path) -> Vec<image::RgbImage> {
+    use image::AnimationDecoder;
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    image::codecs::gif::GifDecoder::new(std::io::BufReader::new(file))
+        .unwrap()
+        .into_frames()
+        .map(|f| image::DynamicImage::ImageRgba8(f.unwrap().into_buffer()).to_rgb8())
+        .collect()
+}
+
+#[test]
+fn plot_animates_the_frames_of_a_run() {
+    let dir = scratch("plot_animate");
+    let plate = plate(&dir);
+    let n = H5Reader::open(&plate).unwrap().frame_count() as usize;
+    assert!(n >= 4, "the plate wrote {n} frames");
+
+    // Every frame: one GIF frame each, all of the asked size; the plate is pulled apart,
+    // so the first and the last picture differ, and every picture is more than a fill.
+    let gif = dir.join("plate.gif");
+    let mut cmd = flem();
+    cmd.args([
+        "plot", "--frames", "all", "--size", "640x400", "--scale", "20",
+    ])
+    .arg(&plate)
+    .arg("-o")
+    .arg(&gif);
+    let text = ok(cmd);
+    assert!(
+        text.contains(&format!("{n} frames (0 to {})", n - 1)),
+        "{text}"
+    );
+    assert!(text.contains("plastic state"), "{text}");
+    let frames = gif_frames(&gif);
+    assert_eq!(frames.len(), n);
+    for f in &frames {
+        assert_eq!((f.width(), f.height()), (640, 400));
+        let colours: HashSet<[u8; 3]> = f.pixels().map(|p| p.0).collect();
+        assert!(
+            colours.len() > 8,
+            "a frame of only {} colours",
+            colours.len()
+        );
+    }
+    assert_ne!(frames[0].as_raw(), frames[n - 1].as_raw());
+
+    // A range with a stride and a field: the default name beside the file.
+    let mut cmd = flem();
+    cmd.args([
+        "plot",
+        "--frames",
+        "1..last",
+        "--every",
+        "2",
+        "--field",
+        "stress.xx",
+    ])
+    .args(["--size", "400x300"])
+    .arg(&plate);
+    let text = ok(cmd);
+    let default = dir.join("plate_frames_stress_xx.gif");
+    assert!(text.contains("stress.xx from"), "{text}");
+    assert_eq!(gif_frames(&default).len(), (n - 1).div_ceil(2));
+
+    // The same animation twice is the same file: nothing in it depends on the clock.
+    let again = dir.join("again.gif");
+    let mut cmd = flem();
+    cmd.args([
+        "plot",
+        "--frames",
+        "1..last",
+        "--every",
+        "2",
+        "--field",
+        "stress.xx",
+    ])
+    .args(["--size", "400x300"])
+    .arg(&plate)
+    .arg("-o")
+    .arg(&again);
+    ok(cmd);
+    assert_eq!(
+        std::fs::read(&default).unwrap(),
+        std::fs::read(&again).unwrap()
+    );
+
+    // Mistakes name the fix.
+    for (args, expect) in [
+        (vec!["--frames", "0..99"], "no frame 99"),
+        (vec!["--frames", "3..1"], "is empty"),
+        (vec!["--frames", "all", "--every", "0"], "--every 0"),
+        (vec!["--frames", "all", "--fps", "0"], "0.1 to 50"),
+        (vec!["--frames", "all", "-o", "x.png"], ".gif"),
+    ] {
+        let mut cmd = flem();
+        cmd.arg("plot").args(&args).arg(&plate);
+        let e = fails(cmd);
+        assert!(e.contains(expect), "{args:?}: {e}");
+    }
+}

@@ -1,8 +1,8 @@
 //! A frame as a figure: the deformed mesh, element by element, coloured by a field.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use flem::io::output::H5Reader;
+use flem::io::output::{H5Reader, Mesh};
 use flem::FlemError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -11,8 +11,8 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use super::colormap::{general, plastic_colour, tick_label, viridis};
 use super::field::{element_values, ElementValues};
 use super::{
-    check_figure_path, draw_error, figure_size, register_font, resolve_frame, titled_canvas, Fonts,
-    FrameSel, Size,
+    check_figure_path, draw_error, figure_size, register_font, resolve_frame, titled_canvas,
+    Canvas, Fonts, FrameSel, Size,
 };
 
 /// What `flem plot FILE [--frame] [--field]` draws.
@@ -32,19 +32,72 @@ pub(crate) struct FramePlot {
 const EDGE: RGBColor = RGBColor(35, 35, 35);
 const MARKER: RGBColor = RGBColor(0, 0, 0);
 
-/// Draws the frame; returns a one-line description of what was written.
-pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, FlemError> {
-    if !opts.scale.is_finite() {
-        return Err(FlemError::Usage(format!(
-            "--scale {} is not a finite number",
-            opts.scale
-        )));
+/// One frame's drawable content: the deformed element nodes, the separated ones and the
+/// element values.
+pub(super) struct Scene {
+    /// Frame index.
+    pub(super) index: u64,
+    /// Simulated time of the frame [s].
+    pub(super) time: f64,
+    /// Step of the frame.
+    pub(super) step: u64,
+    /// Drawn position of every element node (reference + scale * displacement).
+    points: Vec<(f64, f64)>,
+    /// Whether each element node is separated.
+    separated: Vec<bool>,
+    /// How many element nodes are separated.
+    pub(super) n_separated: usize,
+    /// What colours the elements.
+    pub(super) values: ElementValues,
+    /// A note for the title where the default field fell back.
+    note: Option<String>,
+}
+
+/// The rectangle the finite points of one or more scenes take, in metres.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Bounds {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+impl Bounds {
+    /// The smallest rectangle holding both.
+    pub(super) fn union(self, o: Bounds) -> Bounds {
+        Bounds {
+            x0: self.x0.min(o.x0),
+            x1: self.x1.max(o.x1),
+            y0: self.y0.min(o.y0),
+            y1: self.y1.max(o.y1),
+        }
     }
-    check_figure_path(&opts.output)?;
-    let index = resolve_frame(reader, opts.frame)?;
-    let path = reader.path().to_path_buf();
-    let mesh = reader.mesh()?;
-    let ne = mesh.n_elements();
+    /// Height over width (the figure's default shape follows it).
+    pub(super) fn aspect(&self) -> f64 {
+        (self.y1 - self.y0) / (self.x1 - self.x0)
+    }
+}
+
+/// What stays the same over the frames of one figure or animation: the drawn region,
+/// the colour scale and the figure's size.
+pub(super) struct View {
+    /// Region of the mesh the chart shows (padded and fitted to the chart at drawing).
+    pub(super) bounds: Bounds,
+    /// Colour bar range of a scalar field (unused for the plastic states).
+    pub(super) range: (f64, f64),
+    /// Figure size in pixels.
+    pub(super) size: (u32, u32),
+}
+
+/// Reads frame `index` of `reader` for drawing, displacements magnified by `scale`.
+pub(super) fn load_scene(
+    reader: &H5Reader,
+    mesh: &Mesh,
+    index: u64,
+    field: Option<&str>,
+    scale: f64,
+) -> Result<Scene, FlemError> {
+    let path = reader.path();
     let nn = mesh.n_element_nodes();
     let frame_field = |name: &str| reader.frame_field(index, name);
     let position = frame_field("position")?;
@@ -58,7 +111,7 @@ pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, 
     let points: Vec<(f64, f64)> = (0..nn)
         .map(|i| {
             let d = |c: usize| {
-                reference[2 * i + c] + opts.scale * (position[2 * i + c] - reference[2 * i + c])
+                reference[2 * i + c] + scale * (position[2 * i + c] - reference[2 * i + c])
             };
             (d(0), d(1))
         })
@@ -74,53 +127,159 @@ pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, 
         Err(_) => vec![false; nn],
     };
     let n_separated = separated.iter().filter(|&&s| s).count();
-    let (values, note) = element_values(reader, index, &mesh, opts.field.as_deref())?;
+    let (values, note) = element_values(reader, index, mesh, field)?;
     let times = reader.frame_times()?;
     let steps = reader.frame_steps()?;
-    let time = times[index as usize];
-    let step = steps[index as usize];
+    Ok(Scene {
+        index,
+        time: times[index as usize],
+        step: steps[index as usize],
+        points,
+        separated,
+        n_separated,
+        values,
+        note,
+    })
+}
 
-    // Bounds of the drawn mesh.
-    let finite: Vec<&(f64, f64)> = points
-        .iter()
-        .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .collect();
-    if finite.is_empty() {
-        return Err(FlemError::Usage(format!(
-            "frame {index} of {} has no finite positions to draw",
-            path.display()
-        )));
-    }
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for p in &finite {
-        x0 = x0.min(p.0);
-        x1 = x1.max(p.0);
-        y0 = y0.min(p.1);
-        y1 = y1.max(p.1);
-    }
-    let (dx, dy) = (x1 - x0, y1 - y0);
-    let (width, height) = figure_size(opts.size, dy / dx);
-    let fonts = Fonts::for_size(width, height);
-
-    register_font();
-    let file_name = path
-        .file_name()
-        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    let mut title = format!(
-        "{file_name}: frame {index} of {}, t = {} s, step {step}",
-        times.len(),
-        general(time, 5)
-    );
-    if opts.scale != 1.0 {
-        title.push_str(&format!(", displacements x{}", general(opts.scale, 4)));
-    }
-    if let Some(n) = &note {
-        title.push_str(&format!(" ({n})"));
+impl Scene {
+    /// The rectangle of the finite points, or an error naming the frame if none is.
+    pub(super) fn bounds(&self, path: &Path) -> Result<Bounds, FlemError> {
+        let mut b = Bounds {
+            x0: f64::MAX,
+            x1: f64::MIN,
+            y0: f64::MAX,
+            y1: f64::MIN,
+        };
+        let mut any = false;
+        for p in self
+            .points
+            .iter()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+        {
+            any = true;
+            b.x0 = b.x0.min(p.0);
+            b.x1 = b.x1.max(p.0);
+            b.y0 = b.y0.min(p.1);
+            b.y1 = b.y1.max(p.1);
+        }
+        if !any {
+            return Err(FlemError::Usage(format!(
+                "frame {} of {} has no finite positions to draw",
+                self.index,
+                path.display()
+            )));
+        }
+        Ok(b)
     }
 
+    /// The range of a scalar field's finite values (`None` for the plastic states).
+    pub(super) fn value_range(&self) -> Option<(f64, f64)> {
+        match &self.values {
+            ElementValues::Scalar { values, .. } => Some(finite_range(values)),
+            ElementValues::Categorical { .. } => None,
+        }
+    }
+
+    /// The figure's title: file, frame, time, step and what the colours show.
+    pub(super) fn title(&self, file: &Path, n_frames: usize, scale: f64) -> String {
+        let file_name = file
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let mut title = format!(
+            "{file_name}: frame {} of {n_frames}, t = {} s, step {}",
+            self.index,
+            general(self.time, 5),
+            self.step
+        );
+        if scale != 1.0 {
+            title.push_str(&format!(", displacements x{}", general(scale, 4)));
+        }
+        if let Some(n) = &self.note {
+            title.push_str(&format!(" ({n})"));
+        }
+        title
+    }
+
+    /// A few words on the colours: the range of a field, or the count of each state.
+    pub(super) fn describe_values(&self) -> String {
+        match &self.values {
+            ElementValues::Scalar { values, label } => {
+                let (lo, hi) = finite_range(values);
+                format!("{label} from {} to {}", general(lo, 4), general(hi, 4))
+            }
+            ElementValues::Categorical { codes, names } => {
+                let counts: Vec<String> = names
+                    .iter()
+                    .enumerate()
+                    .map(|(c, n)| {
+                        format!("{n} {}", codes.iter().filter(|&&x| x as usize == c).count())
+                    })
+                    .collect();
+                format!("plastic state: {}", counts.join(", "))
+            }
+        }
+    }
+}
+
+/// Draws the frame; returns a one-line description of what was written.
+pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, FlemError> {
+    check_scale(opts.scale)?;
+    check_figure_path(&opts.output)?;
+    let index = resolve_frame(reader, opts.frame)?;
+    let path = reader.path().to_path_buf();
+    let mesh = reader.mesh()?;
+    let scene = load_scene(reader, &mesh, index, opts.field.as_deref(), opts.scale)?;
+    let bounds = scene.bounds(&path)?;
+    let view = View {
+        bounds,
+        range: value_range(scene.value_range().unwrap_or((0.0, 0.0))),
+        size: figure_size(opts.size, bounds.aspect()),
+    };
+    let title = scene.title(&path, reader.frame_count() as usize, opts.scale);
     let out = &opts.output;
-    let (root, body) = titled_canvas(out, (width, height), &title, &fonts)?;
-    let panel_w = match &values {
+    let (width, height) = view.size;
+    let fonts = Fonts::for_size(width, height);
+    register_font();
+    let (root, body) = titled_canvas(out, view.size, &title, &fonts)?;
+    draw_scene(&body, &scene, &mesh, &view, out)?;
+    root.present().map_err(|e| draw_error(out, e))?;
+    Ok(format!(
+        "wrote {} ({width}x{height}): frame {index}, t = {} s; {}; {} separated element nodes",
+        out.display(),
+        general(scene.time, 5),
+        scene.describe_values(),
+        scene.n_separated
+    ))
+}
+
+/// An error unless the displacement magnification is a finite number.
+pub(super) fn check_scale(scale: f64) -> Result<(), FlemError> {
+    if scale.is_finite() {
+        Ok(())
+    } else {
+        Err(FlemError::Usage(format!(
+            "--scale {scale} is not a finite number"
+        )))
+    }
+}
+
+/// Draws `scene` into `body` (the figure below its title) as `view` fixes it: the
+/// mesh, its colours, the separated element nodes and the colour bar or legend.
+pub(super) fn draw_scene(
+    body: &Canvas<'_>,
+    scene: &Scene,
+    mesh: &Mesh,
+    view: &View,
+    out: &Path,
+) -> Result<(), FlemError> {
+    let ne = mesh.n_elements();
+    let (width, height) = view.size;
+    let fonts = Fonts::for_size(width, height);
+    let Bounds { x0, x1, y0, y1 } = view.bounds;
+    let (dx, dy) = (x1 - x0, y1 - y0);
+    let points = &scene.points;
+    let panel_w = match &scene.values {
         ElementValues::Scalar { label, .. } => {
             // Room for the longest word of the label (it wraps at spaces).
             let longest = label.split(' ').map(str::len).max().unwrap_or(0);
@@ -130,7 +289,6 @@ pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, 
     }
     .min(width / 3);
     let (left, right) = body.split_horizontally(width - panel_w);
-
     // Equal aspect: measure the plotting area, then widen the shorter data range.
     let margin = (fonts.label * 0.8) as u32;
     let x_label_area = (fonts.label * 3.2) as u32;
@@ -173,9 +331,9 @@ pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, 
         .map_err(|e| draw_error(out, e))?;
 
     // Element colours.
-    let colours: Vec<RGBColor> = match &values {
+    let colours: Vec<RGBColor> = match &scene.values {
         ElementValues::Scalar { values, .. } => {
-            let (lo, hi) = value_range(values);
+            let (lo, hi) = view.range;
             values
                 .iter()
                 .map(|&v| viridis((v - lo) / (hi - lo)))
@@ -219,9 +377,9 @@ pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, 
 
     // Separated element nodes: a dot pulled a little into the element it belongs to, so
     // the element nodes of one point do not hide each other.
-    if n_separated > 0 {
+    if scene.n_separated > 0 {
         let r = (mean_side_px * 0.1).clamp(2.0, 6.0) as i32;
-        let mut dots = Vec::with_capacity(n_separated);
+        let mut dots = Vec::with_capacity(scene.n_separated);
         for e in 0..ne {
             let c = corners(e);
             if !drawable(&c) {
@@ -232,7 +390,7 @@ pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, 
                 c.iter().map(|p| p.1).sum::<f64>() / 4.0,
             );
             for (k, &n) in mesh.element_nodes[4 * e..4 * e + 4].iter().enumerate() {
-                if separated.get(n as usize).copied().unwrap_or(false) {
+                if scene.separated.get(n as usize).copied().unwrap_or(false) {
                     let p = c[k];
                     let toward = (centre.0 - p.0, centre.1 - p.1);
                     let len_px = (toward.0.hypot(toward.1) * px_per_m).max(1e-9);
@@ -250,16 +408,16 @@ pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, 
     }
 
     // The colour bar or the legend, then the separated marker's key.
-    let key_top = match &values {
-        ElementValues::Scalar { values, label } => {
-            colour_bar(&right, values, label, fonts, margin, x_label_area)
+    let key_top = match &scene.values {
+        ElementValues::Scalar { label, .. } => {
+            colour_bar(&right, view.range, label, fonts, margin, x_label_area)
                 .map_err(|e| draw_error(out, e))?
         }
         ElementValues::Categorical { codes, names } => {
             legend(&right, codes, names, fonts, margin).map_err(|e| draw_error(out, e))?
         }
     };
-    if n_separated > 0 {
+    if scene.n_separated > 0 {
         let y = key_top;
         let x = (fonts.label * 0.8) as i32;
         let r = (fonts.label * 0.25) as i32;
@@ -268,7 +426,7 @@ pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, 
             .map_err(|e| draw_error(out, e))?;
         right
             .draw_text(
-                &format!("separated ({n_separated})"),
+                &format!("separated ({})", scene.n_separated),
                 &("sans-serif", fonts.tick)
                     .into_font()
                     .color(&BLACK)
@@ -277,29 +435,8 @@ pub(crate) fn plot_frame(reader: &H5Reader, opts: &FramePlot) -> Result<String, 
             )
             .map_err(|e| draw_error(out, e))?;
     }
-    root.present().map_err(|e| draw_error(out, e))?;
     drop(chart);
-
-    let what = match &values {
-        ElementValues::Scalar { values, label } => {
-            let (lo, hi) = finite_range(values);
-            format!("{label} from {} to {}", general(lo, 4), general(hi, 4))
-        }
-        ElementValues::Categorical { codes, names } => {
-            let counts: Vec<String> = names
-                .iter()
-                .enumerate()
-                .map(|(c, n)| format!("{n} {}", codes.iter().filter(|&&x| x as usize == c).count()))
-                .collect();
-            format!("plastic state: {}", counts.join(", "))
-        }
-    };
-    Ok(format!(
-        "wrote {} ({width}x{height}): frame {index}, t = {} s; {what}; {n_separated} separated \
-         element nodes",
-        out.display(),
-        general(time, 5)
-    ))
+    Ok(())
 }
 
 /// Minimum and maximum of the finite values (0, 0 when there are none).
@@ -317,9 +454,8 @@ fn finite_range(values: &[f64]) -> (f64, f64) {
     }
 }
 
-/// The colour bar's range: the finite values' range, widened when they are all equal.
-fn value_range(values: &[f64]) -> (f64, f64) {
-    let (lo, hi) = finite_range(values);
+/// The colour bar's range from the values' `(lo, hi)`, widened when they are equal.
+pub(super) fn value_range((lo, hi): (f64, f64)) -> (f64, f64) {
     if hi - lo > 1e-12 * lo.abs().max(hi.abs()) && hi > lo {
         (lo, hi)
     } else {
@@ -332,13 +468,12 @@ fn value_range(values: &[f64]) -> (f64, f64) {
 /// below which further keys may go.
 fn colour_bar(
     area: &DrawingArea<BitMapBackend<'_>, Shift>,
-    values: &[f64],
+    (lo, hi): (f64, f64),
     label: &str,
     fonts: Fonts,
     margin: u32,
     x_label_area: u32,
 ) -> Result<i32, String> {
-    let (lo, hi) = value_range(values);
     let (w, h) = area.dim_in_pixel();
     // The label above the bar, wrapped at spaces to the panel's width.
     let label_lines = wrap(

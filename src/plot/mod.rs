@@ -6,6 +6,7 @@
 //!   with separated element nodes marked;
 //! - a history: `/history/<name>/value` against its time, or against another history.
 
+mod animate;
 mod colormap;
 mod field;
 mod history;
@@ -22,6 +23,7 @@ use flem::io::output::{H5Reader, OutputError};
 use flem::FlemError;
 use plotters::style::FontStyle;
 
+pub(crate) use animate::{animate, Animation, FrameList};
 pub(crate) use colormap::general;
 pub(crate) use history::{history_names, plot_history, HistoryPlot};
 pub(crate) use mesh::{plot_frame, FramePlot};
@@ -149,10 +151,16 @@ fn check_figure_path(path: &Path) -> Result<(), FlemError> {
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
     if ext.as_deref() != Some("png") {
         return Err(FlemError::Usage(format!(
-            "{}: figures are written as PNG; give a file name ending in .png",
+            "{}: figures are written as PNG; give a file name ending in .png (or an \
+             animation ending in .gif with --frames)",
             path.display()
         )));
     }
+    check_folder(path)
+}
+
+/// Checks that the folder `path` is to be written in exists.
+fn check_folder(path: &Path) -> Result<(), FlemError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         if !dir.is_dir() {
             return Err(FlemError::Usage(format!(
@@ -165,8 +173,7 @@ fn check_figure_path(path: &Path) -> Result<(), FlemError> {
     Ok(())
 }
 
-/// A drawing error, naming the figure.
-/// A drawing area of a PNG figure.
+/// A drawing area of a figure (a PNG, or one frame of a GIF).
 type Canvas<'a> =
     plotters::drawing::DrawingArea<plotters::backend::BitMapBackend<'a>, plotters::coord::Shift>;
 
@@ -179,8 +186,22 @@ fn titled_canvas<'a>(
     fonts: &Fonts,
 ) -> Result<(Canvas<'a>, Canvas<'a>), FlemError> {
     use plotters::prelude::*;
-    use plotters::style::text_anchor::{HPos, Pos, VPos};
     let root = BitMapBackend::new(out, (width, height)).into_drawing_area();
+    let body = title_band(&root, out, title, fonts)?;
+    Ok((root, body))
+}
+
+/// Fills `root` white and writes `title` centred in a band at its top; returns the area
+/// below the band.
+fn title_band<'a>(
+    root: &Canvas<'a>,
+    out: &Path,
+    title: &str,
+    fonts: &Fonts,
+) -> Result<Canvas<'a>, FlemError> {
+    use plotters::prelude::*;
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    let (width, _) = root.dim_in_pixel();
     root.fill(&WHITE).map_err(|e| draw_error(out, e))?;
     let title_h = (fonts.title * 2.2) as u32;
     let (top, body) = root.split_vertically(title_h);
@@ -193,9 +214,10 @@ fn titled_canvas<'a>(
         (width as i32 / 2, title_h as i32 / 2),
     )
     .map_err(|e| draw_error(out, e))?;
-    Ok((root, body))
+    Ok(body)
 }
 
+/// A drawing error, naming the figure.
 fn draw_error(path: &Path, e: impl std::fmt::Display) -> FlemError {
     FlemError::Usage(format!("cannot draw {}: {e}", path.display()))
 }
