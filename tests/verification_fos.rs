@@ -512,3 +512,105 @@ fn dawson_simple_slope_with_associated_flow() {
     print(&r, 1.0);
     assert!((0.97..=1.03).contains(&r.factor), "F = {}", r.factor);
 }
+
+/// Planar sliding of a rock block on a daylighting joint (Hoek & Bray, dry; issue 26
+/// point 3): a parallelogram block of vertical thickness `T` = 2 m resting on a joint of
+/// length `A` = 10 m dipping `psi` = 30 deg, over a base whose top runs on along the joint
+/// plane 2 m beyond both ends of the block. Block and base elastic (E = 10 GPa), so that
+/// only the joint, of friction `phi_j` [deg] and cohesion `c_j` [Pa], can fail.
+/// `[[mesh.joint]]` gives the joint by its end points (the base's whole top face).
+///
+/// Why the base runs on: where a corner of the block starts exactly on a corner of the
+/// base (the block's toe at the base's crest), the first motion along the joint
+/// penetrates the other body's side face before its top face, the contact takes that
+/// face and keeps it (history has priority), and the corner wedges the block in place.
+fn planar_sliding(phi_j: f64, c_j: f64) -> String {
+    let (len, psi, t) = (10.0f64, 30f64.to_radians(), 2.0);
+    let (lx, ly) = (len * psi.cos(), len * psi.sin());
+    // The base's top, from 2 m below the block's toe to 2 m above its back.
+    let ([ax, ay], [bx, by]) = ([-0.2 * lx, -0.2 * ly], [1.2 * lx, 1.2 * ly]);
+    format!(
+        r#"
+title = "planar sliding on a daylighting joint"
+gravity = [0.0, -9.81]
+
+[[mesh.region]]
+name = "base"
+kind = "quad"
+corners = [[{ax}, -3.0], [{bx}, -3.0], [{bx}, {by}], [{ax}, {ay}]]
+divisions = [14, 2]
+material = "rock"
+
+[[mesh.region]]
+name = "block"
+kind = "quad"
+corners = [[0.0, 0.0], [{lx}, {ly}], [{lx}, {top}], [0.0, {t}]]
+divisions = [10, 2]
+material = "rock"
+
+[[mesh.joint]]
+name = "bedding"
+line = [[{ax}, {ay}], [{bx}, {by}]]
+normal_stiffness = 2.0e9
+shear_stiffness = 1.0e9
+friction = {phi_j}
+cohesion = {c_j}
+
+[[material]]
+name = "rock"
+model = "elastic"
+density = 2500.0
+young = 1.0e10
+poisson = 0.25
+
+[contact]
+
+[time]
+dt = "auto"
+safety = 0.8
+
+[[boundary]]
+nodes = "base.bottom"    # only: the sides' end points are the block's too
+fix = "xy"
+
+
+[[stage]]
+name = "gravity"
+kind = "equilibrium"
+tolerance = 1e-6
+max_steps = 100000
+
+[[stage]]
+name = "fos"
+kind = "fos"
+"#,
+        top = ly + t,
+    )
+}
+
+/// Hoek & Bray's `F = (c_j A + W cos(psi) tan(phi_j)) / (W sin(psi))` of
+/// [`planar_sliding`] (dry, no tension crack): `W = rho g (A cos psi) T`.
+fn planar_sliding_closed_form(phi_j: f64, c_j: f64) -> f64 {
+    let (len, psi, t) = (10.0f64, 30f64.to_radians(), 2.0);
+    let w = 2500.0 * 9.81 * len * psi.cos() * t;
+    (c_j * len + w * psi.cos() * phi_j.to_radians().tan()) / (w * psi.sin())
+}
+
+#[test]
+fn planar_sliding_on_a_cohesive_joint_matches_hoek_and_bray() {
+    // F = 1.353 (c_j = 7.5 kPa, phi_j = 30 deg = psi); within 3%.
+    let closed = planar_sliding_closed_form(30.0, 7.5e3);
+    let (r, _, _) = factor_of_safety(&planar_sliding(30.0, 7.5e3), Par::Seq);
+    print(&r, closed);
+    assert!((r.factor / closed - 1.0).abs() < 0.03, "F = {}", r.factor);
+}
+
+#[test]
+fn planar_sliding_on_a_frictional_joint_is_tan_phi_over_tan_psi() {
+    // c_j = 0: F = tan(35) / tan(30) = 1.213; within 3%.
+    let closed = 35f64.to_radians().tan() / 30f64.to_radians().tan();
+    assert!((planar_sliding_closed_form(35.0, 0.0) - closed).abs() < 1e-12);
+    let (r, _, _) = factor_of_safety(&planar_sliding(35.0, 0.0), Par::Seq);
+    print(&r, closed);
+    assert!((r.factor / closed - 1.0).abs() < 0.03, "F = {}", r.factor);
+}

@@ -51,7 +51,7 @@ pub use error::ContactError;
 pub use flem_par::Par;
 pub use history::HistoryEntry;
 pub use narrow::{to_edge_frame, LocalPoint};
-pub use params::{ContactConfig, ContactParams};
+pub use params::{ContactConfig, ContactParams, NO_JOINT};
 pub use surface::{Edge, Surface};
 pub use system::{ContactRecord, ContactStats, ContactSystem};
 

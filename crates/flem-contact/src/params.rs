@@ -138,8 +138,17 @@ impl ContactParams {
     }
 }
 
-/// Configuration of a [`crate::ContactSystem`]: broad-phase skin, depth limit and the
-/// table of law parameters per (node material, edge material).
+/// No joint on this element face (an entry of [`ContactConfig::face_joints`]).
+pub const NO_JOINT: u32 = u32::MAX;
+
+/// Configuration of a [`crate::ContactSystem`]: broad-phase skin, depth limit, the
+/// table of law parameters per (node material, edge material) and the joints.
+///
+/// A joint is a set of element faces with a law of its own: an exposed edge on a joint
+/// face takes the joint's law against every node, whatever the materials (the joint is a
+/// property of the surface, as a bedding plane is). Every other edge takes the law of
+/// the (node material, edge material) pair. The laws are looked up by *column*: column
+/// `m < n_materials` is edge material `m`, column `n_materials + j` is joint `j`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactConfig {
     margin: f64,
@@ -147,6 +156,11 @@ pub struct ContactConfig {
     vertex_tolerance: f64,
     n_materials: usize,
     table: Vec<ContactParams>,
+    /// The law of each joint.
+    joints: Vec<ContactParams>,
+    /// Per element face (`4 element + local edge`): its joint, or [`NO_JOINT`]; empty
+    /// when there are no joints.
+    face_joint: Vec<u32>,
     /// Number of pair-list refreshes between full rebuilds of the bounding-volume trees;
     /// the refreshes in between only refit the trees (same topology, new boxes). 1 rebuilds
     /// at every refresh. Default 4 (see the benches: a rebuild costs a few refits, and a
@@ -206,8 +220,103 @@ impl ContactConfig {
             vertex_tolerance: 1e-9,
             n_materials,
             table,
+            joints: Vec::new(),
+            face_joint: Vec::new(),
             rebuild_interval: 4,
         })
+    }
+
+    /// The same configuration with joints: `joints[j]` the law of joint `j`, and
+    /// `face_joint[4 e + k]` the joint of face `k` of element `e` ([`NO_JOINT`] where
+    /// none; one entry per face of every element the system will be given).
+    pub fn with_joints(
+        mut self,
+        joints: Vec<ContactParams>,
+        face_joint: Vec<u32>,
+    ) -> Result<Self, ContactError> {
+        // Each edge's record holds its law column in 16 bits (see `narrow::edge_table`).
+        let max = u16::MAX as usize + 1;
+        if self.n_materials + joints.len() > max {
+            return Err(ContactError::TooManyMaterials {
+                n_materials: self.n_materials + joints.len(),
+                max,
+            });
+        }
+        for p in &joints {
+            p.validate()?;
+        }
+        if let Some(&j) = face_joint
+            .iter()
+            .find(|&&j| j != NO_JOINT && j as usize >= joints.len())
+        {
+            return Err(ContactError::InvalidParameter {
+                name: "face_joint",
+                value: j as f64,
+                reason: "names a joint that has no law",
+            });
+        }
+        self.joints = joints;
+        self.face_joint = face_joint;
+        Ok(self)
+    }
+
+    /// The same configuration (faces included) with new joint laws, one per joint (the
+    /// strength reduction's trials).
+    pub fn with_joint_laws(&self, joints: Vec<ContactParams>) -> Result<Self, ContactError> {
+        if joints.len() != self.joints.len() {
+            return Err(ContactError::LengthMismatch {
+                what: "joints",
+                len: joints.len(),
+                expected: self.joints.len(),
+            });
+        }
+        self.clone().with_joints(joints, self.face_joint.clone())
+    }
+
+    /// The law of each joint.
+    pub fn joints(&self) -> &[ContactParams] {
+        &self.joints
+    }
+
+    /// Per element face (`4 element + local edge`): its joint or [`NO_JOINT`] (empty
+    /// without joints).
+    pub fn face_joints(&self) -> &[u32] {
+        &self.face_joint
+    }
+
+    /// Number of law columns: the materials, then the joints.
+    pub fn n_columns(&self) -> usize {
+        self.n_materials + self.joints.len()
+    }
+
+    /// The law column of face `local` of element `element` of material `material`: its
+    /// joint's, or its material's.
+    pub fn face_column(&self, element: u32, local: u8, material: u32) -> u32 {
+        match self.face_joint.get(4 * element as usize + local as usize) {
+            Some(&j) if j != NO_JOINT => self.n_materials as u32 + j,
+            _ => material,
+        }
+    }
+
+    /// Parameters for a node of material `node_material` against an edge of law column
+    /// `column` (see [`Self::face_column`]).
+    pub fn column_params(&self, node_material: u32, column: u32) -> &ContactParams {
+        match (column as usize).checked_sub(self.n_materials) {
+            Some(j) => &self.joints[j],
+            None => self.params(node_material, column),
+        }
+    }
+
+    /// Whether `other` differs from `self` in the laws only (same skin, depth limit,
+    /// tolerance, materials and joint faces).
+    pub fn same_geometry(&self, other: &ContactConfig) -> bool {
+        self.margin == other.margin
+            && self.depth_limit == other.depth_limit
+            && self.vertex_tolerance == other.vertex_tolerance
+            && self.n_materials == other.n_materials
+            && self.joints.len() == other.joints.len()
+            && self.face_joint == other.face_joint
+            && self.rebuild_interval == other.rebuild_interval
     }
 
     /// One material: the same `params` for every pair.
@@ -261,19 +370,21 @@ impl ContactConfig {
         &self.table[node_material as usize * self.n_materials + edge_material as usize]
     }
 
-    /// The smallest [`ContactParams::critical_dt`] over the table, for nodes of mass at
-    /// least `mass_min`.
+    /// The smallest [`ContactParams::critical_dt`] over the table and the joints, for
+    /// nodes of mass at least `mass_min`.
     pub fn critical_dt(&self, mass_min: f64) -> f64 {
         self.table
             .iter()
+            .chain(&self.joints)
             .map(|p| p.critical_dt(mass_min))
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// The largest stiffness in the table [Pa].
+    /// The largest stiffness in the table and the joints [Pa].
     pub fn max_stiffness(&self) -> f64 {
         self.table
             .iter()
+            .chain(&self.joints)
             .map(ContactParams::max_stiffness)
             .fold(0.0, f64::max)
     }
@@ -359,6 +470,45 @@ mod tests {
         ));
         let c = ContactConfig::new(0.01, 0.1, 2, vec![paper(); 4]).unwrap();
         assert_eq!(c.params(1, 0), &paper());
+    }
+
+    #[test]
+    fn a_joint_face_takes_the_joints_law_against_every_material() {
+        let mut joint = paper();
+        joint.friction = 20f64.to_radians();
+        joint.normal_stiffness = 9e9;
+        // Two elements; face 2 of element 1 is on joint 0.
+        let mut faces = vec![NO_JOINT; 8];
+        faces[4 + 2] = 0;
+        let c = ContactConfig::new(0.01, 0.1, 2, vec![paper(); 4])
+            .unwrap()
+            .with_joints(vec![joint], faces)
+            .unwrap();
+        assert_eq!(c.n_columns(), 3);
+        assert_eq!(c.face_column(1, 2, 1), 2);
+        assert_eq!(c.face_column(1, 1, 1), 1);
+        assert_eq!(c.face_column(0, 2, 0), 0);
+        for node_material in 0..2 {
+            assert_eq!(c.column_params(node_material, 2), &joint);
+            assert_eq!(c.column_params(node_material, 1), &paper());
+        }
+        // The stiffer joint sets the time step and the largest stiffness.
+        assert_eq!(c.max_stiffness(), 9e9);
+        assert_eq!(c.critical_dt(1.0), joint.critical_dt(1.0));
+        // New laws keep the faces; a face naming a joint without a law is refused.
+        let weaker = c.with_joint_laws(vec![paper()]).unwrap();
+        assert!(weaker.same_geometry(&c) && weaker != c);
+        assert!(c.with_joint_laws(vec![]).is_err());
+        let bad = ContactConfig::uniform(0.01, 0.1, paper())
+            .unwrap()
+            .with_joints(vec![paper()], vec![1, NO_JOINT, NO_JOINT, NO_JOINT]);
+        assert!(matches!(
+            bad,
+            Err(ContactError::InvalidParameter {
+                name: "face_joint",
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -124,13 +124,7 @@ impl ContactSystem {
     /// A system with no surface yet; call [`update_topology`](Self::update_topology)
     /// before the first [`compute`](Self::compute).
     pub fn new(config: ContactConfig) -> Self {
-        let n = config.n_materials();
-        let mut laws = Vec::with_capacity(n * n);
-        for a in 0..n as u32 {
-            for b in 0..n as u32 {
-                laws.push(Law::from(config.params(a, b)));
-            }
-        }
+        let laws = law_table(&config);
         let broad = BroadPhase::new(
             config.margin(),
             config.depth_limit(),
@@ -166,6 +160,25 @@ impl ContactSystem {
     /// The configuration.
     pub fn config(&self) -> &ContactConfig {
         &self.config
+    }
+
+    /// Replaces the laws (material pairs and joints) by those of `config`, keeping the
+    /// surface, the pair list and the history: the strength reduction's trials. `config`
+    /// must differ from the current one in its laws only
+    /// ([`ContactConfig::same_geometry`]).
+    pub fn set_laws(&mut self, config: &ContactConfig) -> Result<(), ContactError> {
+        if !config.same_geometry(&self.config) {
+            return Err(ContactError::InvalidParameter {
+                name: "config",
+                value: f64::NAN,
+                reason: "differs in more than its laws (skin, depth limit, materials or \
+                         joint faces); make a new contact system",
+            });
+        }
+        self.laws = law_table(config);
+        self.any_cohesion = self.laws.iter().any(|l| l.cohesion > 0.0);
+        self.config = config.clone();
+        Ok(())
     }
 
     /// Rebuilds the surface (exposed edges, candidate nodes) and the broad-phase trees for
@@ -208,9 +221,15 @@ impl ContactSystem {
         self.surface = surface;
         self.doubled = coincident_nodes(&self.surface, group, x, self.coincidence_window(x));
         let (edges, materials) = (self.surface.edges(), self.surface.edge_materials());
+        // The law column of each edge: its face's joint, or its element's material.
+        let columns: Vec<u32> = edges
+            .iter()
+            .zip(materials)
+            .map(|(e, &m)| self.config.face_column(e.element, e.local, m))
+            .collect();
         self.geom.clear();
         self.geom.resize(edges.len(), EdgeGeom::default());
-        edge_statics(edges, materials, group, &self.doubled, &mut self.geom);
+        edge_statics(edges, &columns, group, &self.doubled, &mut self.geom);
         self.n_chunks = 0;
         self.n_pairs = 0;
         self.broad.build(&self.surface, x);
@@ -290,7 +309,7 @@ impl ContactSystem {
             surface: &self.surface,
             geom: &self.geom,
             laws: &self.laws,
-            n_materials: self.config.n_materials(),
+            n_columns: self.config.n_columns(),
             depth_limit: self.config.depth_limit(),
             vertex_tolerance: self.config.vertex_tolerance(),
             any_cohesion: self.any_cohesion,
@@ -544,6 +563,31 @@ fn check_len(what: &'static str, len: usize, expected: usize) -> Result<(), Cont
             expected,
         })
     }
+}
+
+/// The law of every (node material, edge column) pair, row by node material (see
+/// [`ContactConfig::column_params`]).
+///
+/// A joint's cohesion `c_j` is halved in its law: across a closed joint contact is
+/// checked both ways, the nodes of each side against the edges of the other, and each
+/// pair adds `c_j` times its node's tributary length to its shear limit, so the two sides
+/// together carry `2 c_j` per metre of joint (the planar sliding test of
+/// `tests/verification_fos.rs` measured the factor of safety of a cohesive joint at
+/// `1 + 2 c_j A / (W sin psi)` without the halving). Friction needs no such share: the
+/// two sides' pairs share the normal force.
+fn law_table(config: &ContactConfig) -> Vec<Law> {
+    let (n, cols) = (config.n_materials() as u32, config.n_columns() as u32);
+    (0..n)
+        .flat_map(|a| {
+            (0..cols).map(move |b| {
+                let mut law = Law::from(config.column_params(a, b));
+                if b >= n {
+                    law.cohesion *= 0.5;
+                }
+                law
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -831,7 +875,7 @@ mod tests {
                 surface: &sys.surface,
                 geom: &geom,
                 laws: &sys.laws,
-                n_materials: 2,
+                n_columns: 2,
                 depth_limit: sys.config.depth_limit(),
                 vertex_tolerance: sys.config.vertex_tolerance(),
                 any_cohesion: sys.any_cohesion,

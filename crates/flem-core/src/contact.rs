@@ -81,6 +81,12 @@ impl ContactStage {
             .map_err(contact_error)
     }
 
+    /// Replaces the contact laws by those of `config` (which must differ from the stage's
+    /// in its laws only): the strength reduction's trials.
+    pub fn set_laws(&mut self, config: &ContactConfig) -> Result<()> {
+        self.system.set_laws(config).map_err(contact_error)
+    }
+
     /// Adds the contact forces on the current configuration into `state.force`, with the
     /// displacement increment `v dt` of the step just taken (`dt = 0` when the forces are
     /// only being refreshed, at the start of a stage: no increment, the history stays).

@@ -132,7 +132,10 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
         }
     }
     model.gravity = scenario.gravity;
-    model.contact = contact_config(scenario, mesh, &model)?;
+    let joint_faces = scenario
+        .all_joint_faces(mesh)
+        .map_err(|e| CoreError::InvalidModel(e.to_string()))?;
+    model.contact = contact_config(scenario, mesh, &model, &joint_faces)?;
     model.curves = scenario
         .curves
         .iter()
@@ -143,6 +146,7 @@ pub fn build_model(scenario: &Scenario, mesh: &Mesh) -> Result<BuiltModel, CoreE
         .collect::<Result<_, _>>()?;
 
     apply_splits(scenario, mesh, &mut model)?;
+    apply_joints(mesh, &mut model, &joint_faces)?;
     let nodes_at = JunctionIndex::new(&model);
     let mut state = State::at_rest(&model);
     for s in &scenario.initial_stresses {
@@ -337,6 +341,104 @@ fn apply_splits(scenario: &Scenario, mesh: &Mesh, model: &mut Model) -> Result<(
     model.rebuild_groups()
 }
 
+/// `[[mesh.joint]]`: at every point of a joint, the element corners there that are
+/// joined through an element edge not on a joint stay one group; each other such set of
+/// corners becomes a group of its own (the first keeps the point's group). A point where
+/// a joint ends inside the mesh stays joined: its corners are joined around the tip.
+fn apply_joints(
+    mesh: &Mesh,
+    model: &mut Model,
+    joint_faces: &[Vec<(u32, u8)>],
+) -> Result<(), CoreError> {
+    if joint_faces.is_empty() {
+        return Ok(());
+    }
+    let mut on_joint: Vec<(u32, u8)> = joint_faces.iter().flatten().copied().collect();
+    on_joint.sort_unstable();
+    on_joint.dedup();
+    let is_joint = |e: usize, k: usize| on_joint.binary_search(&(e as u32, k as u8)).is_ok();
+    let mut points: Vec<u32> = on_joint
+        .iter()
+        .flat_map(|&(e, k)| {
+            let c = mesh.elements[e as usize];
+            [c[k as usize], c[(k as usize + 1) % 4]]
+        })
+        .collect();
+    points.sort_unstable();
+    points.dedup();
+    let index = JunctionIndex::new(model);
+    let mut next = model.groups.len() as u32;
+    let group = &mut model.nodes.group;
+    for p in points {
+        let at: &[u32] = index.of(p);
+        // Union-find over the element nodes at `p` (few: the elements around a point).
+        let mut root: Vec<usize> = (0..at.len()).collect();
+        for a in 0..at.len() {
+            for b in a + 1..at.len() {
+                let (na, nb) = (at[a] as usize, at[b] as usize);
+                if group[na] == group[nb] && joined_at(mesh, p, na, nb, &is_joint) {
+                    let (ra, rb) = (find(&root, a), find(&root, b));
+                    root[ra.max(rb)] = ra.min(rb);
+                }
+            }
+        }
+        // Each set keeps its group if it is the first set with it, else takes a new one.
+        let mut taken: Vec<(usize, u32)> = Vec::new();
+        let mut kept: Vec<u32> = Vec::new();
+        for a in 0..at.len() {
+            let r = find(&root, a);
+            let g = match taken.iter().find(|(t, _)| *t == r) {
+                Some(&(_, g)) => g,
+                None => {
+                    let own = group[at[r] as usize];
+                    let g = if kept.contains(&own) {
+                        next += 1;
+                        next - 1
+                    } else {
+                        kept.push(own);
+                        own
+                    };
+                    taken.push((r, g));
+                    g
+                }
+            };
+            group[at[a] as usize] = g;
+        }
+    }
+    model.rebuild_groups()
+}
+
+/// The root of `a` in the union-find forest `root`.
+fn find(root: &[usize], mut a: usize) -> usize {
+    while root[a] != a {
+        a = root[a];
+    }
+    a
+}
+
+/// Whether element nodes `na` and `nb` (corners of two elements at mesh point `p`) are
+/// joined through an element edge at `p` that both elements share and no joint covers.
+fn joined_at(
+    mesh: &Mesh,
+    p: u32,
+    na: usize,
+    nb: usize,
+    is_joint: &impl Fn(usize, usize) -> bool,
+) -> bool {
+    let (ea, eb) = (na / 4, nb / 4);
+    let (ca, cb) = (mesh.elements[ea], mesh.elements[eb]);
+    let (ka, kb) = (na % 4, nb % 4);
+    debug_assert!(ca[ka] == p && cb[kb] == p);
+    // The two edges of `a` at `p`: face `ka` (to the next corner) and face `ka - 1`.
+    let faces_a = [(ka, ca[(ka + 1) % 4]), ((ka + 3) % 4, ca[(ka + 3) % 4])];
+    let faces_b = [(kb, cb[(kb + 1) % 4]), ((kb + 3) % 4, cb[(kb + 3) % 4])];
+    faces_a.iter().any(|&(fa, qa)| {
+        faces_b
+            .iter()
+            .any(|&(fb, qb)| qa == qb && !is_joint(ea, fa) && !is_joint(eb, fb))
+    })
+}
+
 /// Element nodes at each mesh point, in id order.
 struct JunctionIndex {
     start: Vec<u32>,
@@ -380,6 +482,7 @@ fn contact_config(
     scenario: &Scenario,
     mesh: &Mesh,
     model: &Model,
+    joint_faces: &[Vec<(u32, u8)>],
 ) -> Result<Option<flem_contact::ContactConfig>, CoreError> {
     let Some(spec) = &scenario.contact else {
         return Ok(None);
@@ -394,20 +497,7 @@ fn contact_config(
                 .rev()
                 .find(|(p, q, _)| (*p, *q) == (a, b) || (*p, *q) == (b, a))
                 .map_or(spec.law, |(_, _, l)| *l);
-            let (ea, eb) = (model.materials[a].elastic(), model.materials[b].elastic());
-            let soft = if ea.young <= eb.young { ea } else { eb };
-            let rule = flem_contact::ContactParams::from_elastic(
-                soft.young,
-                soft.poisson,
-                DEFAULT_STIFFNESS_SCALE,
-            );
-            table.push(flem_contact::ContactParams {
-                normal_stiffness: law.normal_stiffness.unwrap_or(rule.normal_stiffness),
-                shear_stiffness: law.shear_stiffness.unwrap_or(rule.shear_stiffness),
-                friction: law.friction,
-                cohesion: law.cohesion,
-                damping_ratio: law.damping_ratio,
-            });
+            table.push(contact_params(&law, model, [a, b]));
         }
     }
     let h = mesh.min_edge_length();
@@ -418,5 +508,53 @@ fn contact_config(
         table,
     )
     .map_err(|e| CoreError::InvalidModel(format!("[contact]: {e}")))?;
+    if scenario.mesh.joints.is_empty() {
+        return Ok(Some(config));
+    }
+    let mut face_joint = vec![flem_contact::NO_JOINT; 4 * mesh.elements.len()];
+    let mut laws = Vec::with_capacity(joint_faces.len());
+    for (j, (spec, faces)) in scenario.mesh.joints.iter().zip(joint_faces).enumerate() {
+        // A face on several joints takes the last (file order).
+        for &(e, k) in faces {
+            face_joint[4 * e as usize + k as usize] = j as u32;
+        }
+        // The default stiffness rule from the softest material along the joint.
+        let mut along: Vec<usize> = faces
+            .iter()
+            .map(|&(e, _)| model.element_material[e as usize] as usize)
+            .collect();
+        along.sort_unstable();
+        along.dedup();
+        laws.push(contact_params(&spec.law, model, along));
+    }
+    let config = config
+        .with_joints(laws, face_joint)
+        .map_err(|e| CoreError::InvalidModel(format!("[[mesh.joint]]: {e}")))?;
     Ok(Some(config))
+}
+
+/// The contact parameters of `law`, its stiffnesses not given taken by the default rule
+/// from the softest (smallest Young's modulus) of `materials` (not empty).
+fn contact_params(
+    law: &crate::scenario::ContactLawSpec,
+    model: &Model,
+    materials: impl IntoIterator<Item = usize>,
+) -> flem_contact::ContactParams {
+    let soft = materials
+        .into_iter()
+        .map(|m| model.materials[m].elastic())
+        .reduce(|a, b| if b.young < a.young { b } else { a })
+        .expect("at least one material");
+    let rule = flem_contact::ContactParams::from_elastic(
+        soft.young,
+        soft.poisson,
+        DEFAULT_STIFFNESS_SCALE,
+    );
+    flem_contact::ContactParams {
+        normal_stiffness: law.normal_stiffness.unwrap_or(rule.normal_stiffness),
+        shear_stiffness: law.shear_stiffness.unwrap_or(rule.shear_stiffness),
+        friction: law.friction,
+        cohesion: law.cohesion,
+        damping_ratio: law.damping_ratio,
+    }
 }

@@ -27,9 +27,10 @@ pub(crate) struct EdgeGeom {
     pub group_i: u32,
     /// Junction (group) of `j`.
     pub group_j: u32,
-    /// Material of the owning element (a `u16`, so that the record stays one line:
-    /// `ContactConfig::new` refuses more materials).
-    pub material: u16,
+    /// Law column: the material of the owning element, or `n_materials + j` where the
+    /// edge lies on joint `j` (a `u16`, so that the record stays one line:
+    /// `ContactConfig` refuses more columns).
+    pub column: u16,
     /// Bit 0 (`i`) and bit 1 (`j`): the end is doubled, it coincided with a node of
     /// another junction when the surface was made (see `coincident`); only such ends'
     /// positions are compared by `law::meet_at`.
@@ -75,22 +76,22 @@ impl EdgeGeom {
 }
 
 /// Fills the parts of `geom` (one entry per exposed edge) that stay from one topology to
-/// the next: each edge's element, material (`material`, per edge, each below
-/// `u16::MAX`: `ContactConfig::new` checks), end junctions (`group`, per element node)
+/// the next: each edge's element, law column (`column`, per edge, each at most
+/// `u16::MAX`: `ContactConfig` checks), end junctions (`group`, per element node)
 /// and doubled bits (`doubled`, per element node, see `coincident`).
 pub(crate) fn edge_statics(
     edges: &[Edge],
-    material: &[u32],
+    column: &[u32],
     group: &[u32],
     doubled: &[bool],
     geom: &mut [EdgeGeom],
 ) {
-    for ((g, e), &m) in geom.iter_mut().zip(edges).zip(material) {
+    for ((g, e), &m) in geom.iter_mut().zip(edges).zip(column) {
         let (i, j) = (e.i as usize, e.j as usize);
         g.element = e.element;
         g.group_i = group[i];
         g.group_j = group[j];
-        g.material = m as u16;
+        g.column = m as u16;
         g.doubled = doubled[i] as u16 | (doubled[j] as u16) << 1;
     }
 }

@@ -469,7 +469,7 @@ mod tests {
             element,
             group_i: groups[0],
             group_j: groups[1],
-            material: 0,
+            column: 0,
             doubled,
         }
     }

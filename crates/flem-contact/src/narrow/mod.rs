@@ -152,8 +152,10 @@ pub(crate) struct StepInput<'a> {
     pub inv_dt: f64,
     pub surface: &'a Surface,
     pub geom: &'a [EdgeGeom],
+    /// Row by node material, column by edge column (material or joint, see
+    /// `ContactConfig::column_params`).
     pub laws: &'a [Law],
-    pub n_materials: usize,
+    pub n_columns: usize,
     pub depth_limit: f64,
     pub vertex_tolerance: f64,
     /// Some law has cohesion (the force law then needs the nodes' tributary lengths).
@@ -161,10 +163,11 @@ pub(crate) struct StepInput<'a> {
 }
 
 impl StepInput<'_> {
-    /// The law between a node of material `node_material` and the edge `g`.
+    /// The law between a node of material `node_material` and the edge `g` (its joint's
+    /// where it lies on a joint).
     #[inline(always)]
     pub fn law(&self, node_material: u32, g: &EdgeGeom) -> &Law {
-        &self.laws[node_material as usize * self.n_materials + g.material as usize]
+        &self.laws[node_material as usize * self.n_columns + g.column as usize]
     }
 
     /// Whether element nodes `a` and `b` are the same surface vertex ([`law::one_vertex`]).

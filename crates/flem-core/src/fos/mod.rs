@@ -2,9 +2,9 @@
 //! Drescher 1999, "Slope stability analysis by strength reduction", Géotechnique 49(6)).
 //!
 //! From the state of the equilibrium stage before it (gravity on, full strength), a
-//! `fos` stage runs trials: each divides the strength of every Mohr-Coulomb material by a
-//! factor `F` ([`reduce`]), starts from that stored `F = 1` state (never from a failed
-//! trial), with separation off (a continuum factor of safety), and steps with the stage's
+//! `fos` stage runs trials: each divides the strength of every Mohr-Coulomb material and
+//! of every joint by a factor `F` ([`reduce`]), starts from that stored `F = 1` state and
+//! its contact history (never from a failed trial), with separation off (a continuum factor of safety), and steps with the stage's
 //! damping until it converges or is declared failed. The factors come from [`bracket`]:
 //! doubling from 1 until a trial fails, then bisection to a bracket of `width`. The
 //! factor of safety is the middle of the last bracket. After the stage the model has its
@@ -46,7 +46,7 @@ pub mod reduce;
 mod search;
 
 pub use bracket::Bracket;
-pub use reduce::{reduce_material, reduce_mohr_coulomb};
+pub use reduce::{reduce_joint, reduce_material, reduce_mohr_coulomb};
 pub use search::search_factor_of_safety;
 
 /// How a trial is judged to have reached equilibrium.

@@ -1,7 +1,11 @@
 //! The strength reduction of one material by a factor `F` (Dawson, Roth & Drescher 1999):
 //! `c/F`, `atan(tan(phi)/F)`, the tension cut-off `sigma_t/F` (it scales with the
 //! cohesion), the dilation angle capped at the reduced friction angle, and the residual
-//! values of a softening law reduced the same way. Elastic materials are unchanged.
+//! values of a softening law reduced the same way. Elastic materials are unchanged. A
+//! joint's contact law is reduced the same way: `c_j/F`, `atan(tan(phi_j)/F)` (the
+//! contact law has no tensile strength to scale).
+
+use flem_contact::ContactParams;
 
 use crate::material::Material;
 use crate::mohr_coulomb::MohrCoulombParams;
@@ -39,6 +43,12 @@ pub fn reduce_material(m: &Material, f: f64) -> Material {
         Material::Elastic(_) => *m,
         Material::MohrCoulomb(p) => Material::MohrCoulomb(reduce_mohr_coulomb(p, f)),
     }
+}
+
+/// A joint's contact law with its strength divided by `f` (> 0): `c_j / f`,
+/// `atan(tan(phi_j) / f)`; the stiffnesses and the damping stay.
+pub fn reduce_joint(p: &ContactParams, f: f64) -> ContactParams {
+    p.with_strength(reduced_angle(p.friction, f), p.cohesion / f)
 }
 
 #[cfg(test)]
@@ -111,5 +121,28 @@ mod tests {
         r.validate().unwrap();
         let e = Material::Elastic(soil().elastic);
         assert_eq!(reduce_material(&e, 2.0), e);
+    }
+
+    #[test]
+    fn a_joints_cohesion_and_friction_are_reduced_and_its_stiffness_kept() {
+        let joint = ContactParams {
+            normal_stiffness: 2e9,
+            shear_stiffness: 1e9,
+            friction: 35f64.to_radians(),
+            cohesion: 25e3,
+            damping_ratio: 0.1,
+        };
+        let r = reduce_joint(&joint, 1.25);
+        assert_eq!(r.cohesion, 20e3);
+        let tan = 35f64.to_radians().tan() / 1.25;
+        assert!((r.friction.tan() - tan).abs() < 1e-15);
+        assert_eq!(
+            (r.normal_stiffness, r.shear_stiffness, r.damping_ratio),
+            (2e9, 1e9, 0.1)
+        );
+        r.validate().unwrap();
+        let one = reduce_joint(&joint, 1.0);
+        assert_eq!(one.cohesion, joint.cohesion);
+        assert!((one.friction - joint.friction).abs() < 1e-15);
     }
 }

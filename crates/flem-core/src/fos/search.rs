@@ -6,44 +6,75 @@ use super::measure::{
     largest_displacement, largest_speed, largest_wave_speed, model_size, nodal_unbalanced_ratio,
 };
 use super::{
-    reduce_material, Bracket, FosCriterion, FosParams, FosProgress, FosResult, FosTrial, TrialEnd,
+    reduce_joint, reduce_material, Bracket, FosCriterion, FosParams, FosProgress, FosResult,
+    FosTrial, TrialEnd,
 };
+use flem_contact::{ContactConfig, HistoryEntry};
+
 use crate::error::CoreError;
 use crate::material::Material;
 use crate::model::{Model, State};
 use crate::stage::{Control, RunError, StageObserver, StagePlan, RATIO_CHECK_EVERY};
 use crate::step::{Solver, StepParams};
 
-/// The materials as the model had them before the search (put back after it).
+/// The materials and joints as the model had them before the search (put back after
+/// it), with the contact history of the `F = 1` state.
 struct FullStrength {
     materials: Vec<Material>,
     separation: Vec<Option<crate::separation::SeparationParams>>,
+    contact: Option<ContactConfig>,
+    history: Option<Vec<HistoryEntry>>,
 }
 
 impl FullStrength {
-    fn of(model: &Model) -> Self {
+    /// The model's strengths, and the history of the contact stage (once prepared).
+    fn of(model: &Model, solver: &Solver) -> Self {
         FullStrength {
             materials: model.materials.clone(),
             separation: model.separation.clone(),
+            contact: model.contact.clone(),
+            history: solver.contact().map(|c| c.history()),
         }
     }
 
-    /// Puts every material at its strength divided by `factor`, with separation off.
-    fn reduce(&self, model: &mut Model, factor: f64) {
+    /// Puts every material and joint at its strength divided by `factor`, with
+    /// separation off.
+    fn reduce(&self, model: &mut Model, factor: f64) -> Result<(), CoreError> {
         for (m, full) in self.materials.iter().enumerate() {
             model.materials[m] = reduce_material(full, factor);
             model.kernels[m] = model.materials[m].kernel();
             model.separation[m] = None;
         }
+        if let Some(c) = self.contact.as_ref().filter(|c| !c.joints().is_empty()) {
+            let joints = c.joints().iter().map(|j| reduce_joint(j, factor)).collect();
+            let reduced = c
+                .with_joint_laws(joints)
+                .map_err(|e| CoreError::Contact(e.to_string()))?;
+            model.contact = Some(reduced);
+        }
+        Ok(())
     }
 
-    /// Gives the model its own materials and separation back.
+    /// Gives the model its own materials, joints and separation back.
     fn restore(&self, model: &mut Model) {
         model.materials.clone_from(&self.materials);
         for (m, full) in self.materials.iter().enumerate() {
             model.kernels[m] = full.kernel();
         }
         model.separation.clone_from(&self.separation);
+        model.contact.clone_from(&self.contact);
+    }
+
+    /// Gives the solver's contact stage the model's (reduced or full) laws and the
+    /// history of the `F = 1` state: a trial starts from that state, contacts included.
+    fn reset_contact(&self, model: &Model, solver: &mut Solver) -> Result<(), CoreError> {
+        if let (Some(stage), Some(config)) = (solver.contact_mut(), &model.contact) {
+            stage.set_laws(config)?;
+            if let Some(h) = &self.history {
+                stage.set_history(h);
+            }
+        }
+        Ok(())
     }
 }
 
@@ -64,14 +95,19 @@ struct TrialSetup<'a> {
 /// Checks that a search can run on this model, before any trial.
 fn check_model(model: &Model, plan: &StagePlan) -> Result<(), CoreError> {
     let fos = |m: String| CoreError::Fos(format!("stage `{}`: {m}", plan.name));
-    if !model
-        .materials
-        .iter()
-        .any(|m| matches!(m, Material::MohrCoulomb(_)))
+    let has_joints = model
+        .contact
+        .as_ref()
+        .is_some_and(|c| !c.joints().is_empty());
+    if !has_joints
+        && !model
+            .materials
+            .iter()
+            .any(|m| matches!(m, Material::MohrCoulomb(_)))
     {
         return Err(fos(
-            "the model has no Mohr-Coulomb material, so there is no strength to reduce; \
-             give a material model = \"mohr-coulomb\""
+            "the model has no Mohr-Coulomb material and no joint, so there is no strength \
+             to reduce; give a material model = \"mohr-coulomb\" or a [[mesh.joint]]"
                 .into(),
         ));
     }
@@ -118,7 +154,7 @@ pub fn search_factor_of_safety(
         .into());
     }
     let base = state.clone();
-    let full = FullStrength::of(model);
+    let full = FullStrength::of(model, solver);
     let size = model_size(model);
     let crossing_time = size / largest_wave_speed(model);
     let crossing_steps = crossing_time / plan.dt;
@@ -142,7 +178,13 @@ pub fn search_factor_of_safety(
     let mut failed_state: Option<State> = None;
     let mut stopped = false;
     while let Some(factor) = bracket.next() {
-        full.reduce(model, factor);
+        if let Err(e) = full
+            .reduce(model, factor)
+            .and_then(|()| full.reset_contact(model, solver))
+        {
+            full.restore(model);
+            return Err(e.into());
+        }
         solver.resize(model);
         state.clone_from(&base);
         solver.prepare(model, state)?;
@@ -185,6 +227,7 @@ pub fn search_factor_of_safety(
         trials.push(trial);
     }
     full.restore(model);
+    full.reset_contact(model, solver)?;
     solver.resize(model);
     state.clone_from(&base);
     solver.prepare(model, state)?;

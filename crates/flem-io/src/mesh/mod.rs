@@ -17,6 +17,7 @@ mod generate;
 pub mod gmsh;
 mod grading;
 mod merge;
+mod on_line;
 mod sets;
 mod shape;
 
@@ -28,6 +29,7 @@ pub use generate::{generate, quad, rectangle, Region};
 pub use gmsh::{parse_gmsh, read_gmsh, GmshError, GmshMesh, PhysicalGroup};
 pub(crate) use grading::check_ratio;
 pub use merge::{join, MERGE_TOLERANCE};
+pub use on_line::{edges_on_segment, LineFault};
 pub use sets::{EdgeSelector, ElementSelector, NodeSelector, BOX_TOLERANCE};
 pub use shape::{Shape, RING_SECTOR_SIDE_NAMES};
 

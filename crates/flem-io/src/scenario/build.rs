@@ -54,6 +54,7 @@ impl Scenario {
                 .map_err(|e| set_error(&src, e, &s.spans))?;
         }
         self.check_references(&src, &mesh)?;
+        self.check_joints(&src, &mesh)?;
         Ok(mesh)
     }
 
@@ -283,7 +284,7 @@ impl PointElements {
 }
 
 /// The named set, which must exist and not be empty.
-fn require<'m, T>(
+pub(super) fn require<'m, T>(
     src: &Src<'_>,
     sets: &'m BTreeMap<String, Vec<T>>,
     kind: SetKind,

@@ -15,6 +15,7 @@
 mod build;
 mod describe;
 mod error;
+mod joint_faces;
 mod locate;
 mod parse;
 pub mod schema;

@@ -427,6 +427,52 @@ pub struct MeshTable {
     /// `[[mesh.split]]`: points detached at the start (after the sets are evaluated).
     #[serde(default)]
     pub split: Vec<S<SplitTable>>,
+    /// `[[mesh.joint]]`: joints, detached at the start and given their own contact law.
+    #[serde(default)]
+    pub joint: Vec<S<JointTable>>,
+}
+
+/// `[[mesh.joint]]`: a joint along a curve of element edges. Every point along it splits
+/// at the start (the elements on its two sides are detached there, as `[[mesh.split]]`
+/// does; a point where the joint ends inside the mesh stays joined), and the contact
+/// across it takes the joint's law instead of the material pair's. Needs `[contact]`.
+/// Strength reduction (`kind = "fos"`) reduces the joint too: `c_j/F`,
+/// `atan(tan(phi_j)/F)`. The contact law has no tensile strength (a joint opens at zero
+/// normal force).
+///
+/// ```toml
+/// [[mesh.joint]]
+/// name = "bedding"
+/// curve = "bedding"               # a Gmsh physical curve (or any edge set), or:
+/// # line = [[0.0, 2.0], [10.0, 7.77]]  # end points: the element edges on this segment
+/// normal_stiffness = 1.0e9        # Pa (N/m per m of thickness)
+/// shear_stiffness = 5.0e8         # Pa
+/// friction = 30.0                 # deg
+/// cohesion = 10.0e3               # Pa
+/// ```
+///
+/// Keys not given: `friction`, `cohesion`, `damping_ratio` 0, the stiffnesses by the
+/// `[contact]` default rule from the softest material along the joint.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointTable {
+    /// Name, for messages and reports.
+    pub name: S<String>,
+    /// Edge set (a Gmsh physical curve, or a `[[mesh.edge_set]]`) the joint runs along.
+    pub curve: Option<S<String>>,
+    /// The joint's end points `[[x0, y0], [x1, y1]]` \[m\]: the element edges on this
+    /// segment (every element it crosses must have an edge along it).
+    pub line: Option<S<Fixed<Fixed<f64, 2>, 2>>>,
+    /// `k_n` \[Pa\], positive.
+    pub normal_stiffness: Option<S<f64>>,
+    /// `k_s` \[Pa\], >= 0.
+    pub shear_stiffness: Option<S<f64>>,
+    /// Joint friction angle \[deg\], 0 <= friction < 90.
+    pub friction: Option<S<f64>>,
+    /// Joint cohesion \[Pa\], >= 0.
+    pub cohesion: Option<S<f64>>,
+    /// Normal damping ratio, 0 <= ratio < 1.
+    pub damping_ratio: Option<S<f64>>,
 }
 
 /// `[[mesh.split]]`: at each point of `nodes`, the corners of the elements of `elements`

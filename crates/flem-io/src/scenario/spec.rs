@@ -75,6 +75,35 @@ pub struct MeshSpec {
     pub element_sets: Vec<ElementSetSpec>,
     /// Points detached at the start (`[[mesh.split]]`), in file order.
     pub splits: Vec<SplitSpec>,
+    /// Joints (`[[mesh.joint]]`), in file order.
+    pub joints: Vec<JointSpec>,
+}
+
+/// `[[mesh.joint]]`: a curve of element edges, split at the start, with its own law.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointSpec {
+    /// Name.
+    pub name: String,
+    /// Byte range of the name.
+    pub span: Range<usize>,
+    /// Where it runs.
+    pub path: JointPath,
+    /// Its contact law (stiffnesses `None`: the default rule).
+    pub law: ContactLawSpec,
+}
+
+/// The element edges of a joint.
+#[derive(Debug, Clone, PartialEq)]
+pub enum JointPath {
+    /// The edges of an edge set (`curve`).
+    Curve(SetRef),
+    /// The element edges on a segment (`line`), with the byte range of the value.
+    Line {
+        /// End points \[m\].
+        ends: [[f64; 2]; 2],
+        /// Byte range of `line`.
+        span: Range<usize>,
+    },
 }
 
 /// At most this many `[[mesh.split]]` sections (a point's sides are a bit mask).

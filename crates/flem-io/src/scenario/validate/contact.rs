@@ -1,11 +1,11 @@
 //! `[contact]` and `[[contact.pair]]`.
 
 use super::{Checker, Names, Result};
-use crate::scenario::schema::{ContactPairTable, ContactTable, S};
+use crate::scenario::schema::{ContactPairTable, ContactTable, JointTable, S};
 use crate::scenario::spec::{ContactLawSpec, ContactSpec};
 
-/// The law keys of a `[contact]` or `[[contact.pair]]` table.
-struct LawKeys<'a> {
+/// The law keys of a `[contact]`, `[[contact.pair]]` or `[[mesh.joint]]` table.
+pub(super) struct LawKeys<'a> {
     normal_stiffness: &'a Option<S<f64>>,
     shear_stiffness: &'a Option<S<f64>>,
     friction: &'a Option<S<f64>>,
@@ -37,6 +37,27 @@ impl<'a> From<&'a ContactPairTable> for LawKeys<'a> {
     }
 }
 
+impl<'a> From<&'a JointTable> for LawKeys<'a> {
+    fn from(t: &'a JointTable) -> Self {
+        LawKeys {
+            normal_stiffness: &t.normal_stiffness,
+            shear_stiffness: &t.shear_stiffness,
+            friction: &t.friction,
+            cohesion: &t.cohesion,
+            damping_ratio: &t.damping_ratio,
+        }
+    }
+}
+
+/// The law of a table that gives no key: default stiffnesses, no strength, no damping.
+pub(super) const BARE_LAW: ContactLawSpec = ContactLawSpec {
+    normal_stiffness: None,
+    shear_stiffness: None,
+    friction: 0.0,
+    cohesion: 0.0,
+    damping_ratio: 0.0,
+};
+
 impl Checker<'_> {
     pub(super) fn contact(
         &self,
@@ -46,14 +67,7 @@ impl Checker<'_> {
         if t.enabled.as_ref().is_some_and(|e| !*e.get_ref()) {
             return Ok(None);
         }
-        let base = ContactLawSpec {
-            normal_stiffness: None,
-            shear_stiffness: None,
-            friction: 0.0,
-            cohesion: 0.0,
-            damping_ratio: 0.0,
-        };
-        let law = self.law(LawKeys::from(t), base)?;
+        let law = self.law(LawKeys::from(t), BARE_LAW)?;
         let mut pairs = Vec::new();
         for p in &t.pair {
             let p = p.get_ref();
@@ -71,7 +85,7 @@ impl Checker<'_> {
     }
 
     /// The law of `keys`, with `base` for the keys not given.
-    fn law(&self, keys: LawKeys<'_>, base: ContactLawSpec) -> Result<ContactLawSpec> {
+    pub(super) fn law(&self, keys: LawKeys<'_>, base: ContactLawSpec) -> Result<ContactLawSpec> {
         Ok(ContactLawSpec {
             normal_stiffness: match keys.normal_stiffness {
                 Some(k) => Some(self.positive(k, " (Pa, N/m per m of thickness)")?),

@@ -56,6 +56,7 @@ impl Checker<'_> {
                 .map(|s| self.element_set(s))
                 .collect::<Result<_>>()?,
             splits: self.splits(&m.split)?,
+            joints: self.joints(&m.joint)?,
         })
     }
 

@@ -6,6 +6,7 @@
 
 mod contact;
 mod items;
+mod joint;
 mod mesh;
 mod monitor;
 mod region;
@@ -74,7 +75,8 @@ pub(crate) fn resolve(src: &Src<'_>, file: File) -> Result<Scenario> {
         .iter()
         .map(|s| v.stage(s.get_ref()))
         .collect::<Result<Vec<_>>>()?;
-    v.fos_stages_have_what_they_need(&file.stage, &stages, &materials)?;
+    let has_joints = !file.mesh.get_ref().joint.is_empty();
+    v.fos_stages_have_what_they_need(&file.stage, &stages, &materials, has_joints)?;
     let implicit = file.stage.iter().find_map(|s| {
         s.get_ref()
             .method

@@ -154,12 +154,13 @@ impl Checker<'_> {
     }
 
     /// A `fos` stage needs an equilibrium stage before it (the `F = 1` state) and a
-    /// Mohr-Coulomb material (a strength to reduce).
+    /// Mohr-Coulomb material or a joint (a strength to reduce).
     pub(super) fn fos_stages_have_what_they_need(
         &self,
         tables: &[crate::scenario::schema::S<StageTable>],
         stages: &[StageSpec],
         materials: &[crate::scenario::spec::MaterialSpec],
+        has_joints: bool,
     ) -> Result<()> {
         for (i, (t, s)) in tables.iter().zip(stages).enumerate() {
             if !matches!(s.kind, StageKind::Fos(_)) {
@@ -190,18 +191,21 @@ impl Checker<'_> {
                     crate::scenario::spec::MaterialModel::MohrCoulomb { .. }
                 )
             });
-            if !plastic {
+            if !plastic && !has_joints {
                 return Err(self
                     .src
                     .invalid(
                         kind.span(),
                         format!(
-                            "fos stage `{}`: no material has model = \"mohr-coulomb\", so \
-                             there is no strength to reduce",
+                            "fos stage `{}`: no material has model = \"mohr-coulomb\" and \
+                             there is no [[mesh.joint]], so there is no strength to reduce",
                             s.name
                         ),
                     )
-                    .with_help("give the soil or rock a Mohr-Coulomb material"));
+                    .with_help(
+                        "give the soil or rock a Mohr-Coulomb material, or the rock a \
+                         [[mesh.joint]]",
+                    ));
             }
         }
         Ok(())
