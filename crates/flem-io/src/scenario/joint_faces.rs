@@ -18,10 +18,8 @@ impl Scenario {
         mesh: &Mesh,
         j: &JointSpec,
     ) -> Result<Vec<(u32, u8)>, ScenarioError> {
-        match &j.path {
-            JointPath::Curve(set) => {
-                Ok(require(src, &mesh.edge_sets, SetKind::Edge, set)?.to_vec())
-            }
+        let faces = match &j.path {
+            JointPath::Curve(set) => require(src, &mesh.edge_sets, SetKind::Edge, set)?.to_vec(),
             JointPath::Line { ends, span } => edges_on_segment(mesh, *ends).map_err(|f| {
                 let (msg, help) = match f {
                     LineFault::NoEdges => (
@@ -46,8 +44,9 @@ impl Scenario {
                     ),
                 };
                 src.error(span.clone(), msg).with_help(help)
-            }),
-        }
+            })?,
+        };
+        Ok(with_twins(mesh, &faces))
     }
 
     /// The faces of every joint, in file order (see [`Self::joint_faces`]).
@@ -97,10 +96,10 @@ impl Scenario {
     }
 }
 
-/// The faces `(element, local edge)` that another element shares (an edge between the
-/// same two mesh points), sorted.
-fn interior_faces(mesh: &Mesh) -> Vec<(u32, u8)> {
-    let mut keyed: Vec<((u32, u32), (u32, u8))> = Vec::with_capacity(4 * mesh.elements.len());
+/// Every face `(element, local edge)` keyed by its mesh edge (the two point ids, the
+/// smaller first), sorted by key: the faces of one mesh edge are neighbours.
+fn faces_by_edge(mesh: &Mesh) -> Vec<((u32, u32), (u32, u8))> {
+    let mut keyed = Vec::with_capacity(4 * mesh.elements.len());
     for (e, c) in mesh.elements.iter().enumerate() {
         for k in 0..4 {
             let (p, q) = (c[k], c[(k + 1) % 4]);
@@ -108,13 +107,36 @@ fn interior_faces(mesh: &Mesh) -> Vec<(u32, u8)> {
         }
     }
     keyed.sort_unstable();
-    let mut out: Vec<(u32, u8)> = keyed
+    keyed
+}
+
+/// The faces of the mesh edges that `keep` accepts the faces of, sorted.
+fn faces_of_edges(
+    mesh: &Mesh,
+    keep: impl Fn(&[((u32, u32), (u32, u8))]) -> bool,
+) -> Vec<(u32, u8)> {
+    let mut out: Vec<(u32, u8)> = faces_by_edge(mesh)
         .chunk_by(|a, b| a.0 == b.0)
-        .filter(|run| run.len() > 1)
+        .filter(|run| keep(run))
         .flat_map(|run| run.iter().map(|r| r.1))
         .collect();
     out.sort_unstable();
     out
+}
+
+/// The faces that another element shares (an edge between the same two mesh points).
+fn interior_faces(mesh: &Mesh) -> Vec<(u32, u8)> {
+    faces_of_edges(mesh, |run| run.len() > 1)
+}
+
+/// `faces` with the faces of the other side of each mesh edge added, sorted: an edge set
+/// of one side (a region's side) makes the same joint as a Gmsh curve, which has both.
+fn with_twins(mesh: &Mesh, faces: &[(u32, u8)]) -> Vec<(u32, u8)> {
+    let mut wanted = faces.to_vec();
+    wanted.sort_unstable();
+    faces_of_edges(mesh, |run| {
+        run.iter().any(|r| wanted.binary_search(&r.1).is_ok())
+    })
 }
 
 #[cfg(test)]
@@ -123,21 +145,26 @@ mod tests {
 
     use crate::scenario::{Scenario, ScenarioError};
 
-    /// A 4 x 2 block of 1 m elements with a joint along y = 1 (`joint` the joint's keys).
+    /// Two 4 x 1 blocks of 1 m elements, one on the other, with a joint along y = 1
+    /// (`joint` the joint's keys; the edge set `low.top` is the lower block's side only).
     fn scenario(joint: &str, contact: bool) -> String {
         format!(
             r#"
 [[mesh.region]]
-name = "r"
+name = "low"
 kind = "rectangle"
 origin = [0.0, 0.0]
-size = [4.0, 2.0]
-divisions = [4, 2]
+size = [4.0, 1.0]
+divisions = [4, 1]
 material = "rock"
 
-[[mesh.edge_set]]
-name = "mid"
-box = [-0.1, 0.99, 4.1, 1.01]
+[[mesh.region]]
+name = "high"
+kind = "rectangle"
+origin = [0.0, 1.0]
+size = [4.0, 1.0]
+divisions = [4, 1]
+material = "rock"
 
 [[mesh.joint]]
 name = "bedding"
@@ -176,7 +203,7 @@ kind = "equilibrium"
 
     #[test]
     fn a_curve_or_a_line_gives_the_faces_of_both_sides() {
-        for joint in ["curve = \"mid\"", "line = [[0.0, 1.0], [4.0, 1.0]]"] {
+        for joint in ["curve = \"low.top\"", "line = [[0.0, 1.0], [4.0, 1.0]]"] {
             let s = Scenario::from_str(&scenario(joint, true), Path::new("j.toml")).unwrap();
             let mesh = s.build_mesh().unwrap();
             let faces = s.all_joint_faces(&mesh).unwrap();
@@ -187,8 +214,8 @@ kind = "equilibrium"
 
     #[test]
     fn bad_joints_are_located_errors_with_the_fix() {
-        let e = mesh_error(&scenario("curve = \"midd\"", true));
-        assert_has(&e, &["j.toml:", "unknown edge set `midd`", "mid"]);
+        let e = mesh_error(&scenario("curve = \"low.tpo\"", true));
+        assert_has(&e, &["j.toml:", "unknown edge set `low.tpo`", "low.top"]);
         let e = mesh_error(&scenario("line = [[0.0, 0.5], [4.0, 0.5]]", true));
         assert_has(
             &e,
@@ -201,21 +228,24 @@ kind = "equilibrium"
         assert_has(&e, &["`bedding` lies on no element edge"]);
         let e = mesh_error(&scenario("line = [[0.0, 0.0], [4.0, 0.0]]", true));
         assert_has(&e, &["outer boundary of the mesh only"]);
-        let e = mesh_error(&scenario("curve = \"mid\"", false));
+        let e = mesh_error(&scenario("curve = \"low.top\"", false));
         assert_has(&e, &["needs contact", "add a [contact] section"]);
         let e = mesh_error(&scenario("", true));
         assert_has(&e, &["neither `curve` nor `line`"]);
         let e = mesh_error(&scenario(
-            "curve = \"mid\"\nline = [[0.0, 1.0], [4.0, 1.0]]",
+            "curve = \"low.top\"\nline = [[0.0, 1.0], [4.0, 1.0]]",
             true,
         ));
         assert_has(&e, &["both `curve` and `line`"]);
-        let e = mesh_error(&scenario("curve = \"mid\"\nnormal_stiffness = -1.0", true));
+        let e = mesh_error(&scenario(
+            "curve = \"low.top\"\nnormal_stiffness = -1.0",
+            true,
+        ));
         assert_has(&e, &["j.toml:", "normal_stiffness"]);
         assert_eq!(e.key, "mesh.joint[0].normal_stiffness", "{e}");
-        let e = mesh_error(&scenario("curve = \"mid\"\nfriction = 95.0", true));
+        let e = mesh_error(&scenario("curve = \"low.top\"\nfriction = 95.0", true));
         assert_eq!(e.key, "mesh.joint[0].friction", "{e}");
-        let e = mesh_error(&scenario("curve = \"mid\"\ncohesion = -5.0", true));
+        let e = mesh_error(&scenario("curve = \"low.top\"\ncohesion = -5.0", true));
         assert_eq!(e.key, "mesh.joint[0].cohesion", "{e}");
     }
 }
