@@ -15,6 +15,19 @@ use flem::core::{Model, Par, Solver, State};
 
 const GAMMA: f64 = 2000.0 * 9.81;
 
+/// The F = 1 state (gravity equilibrium at full strength), then the search.
+const FOS_STAGES: &str = r#"
+[[stage]]
+name = "gravity"
+kind = "equilibrium"
+tolerance = 1e-6
+max_steps = 100000
+
+[[stage]]
+name = "fos"
+kind = "fos"
+"#;
+
 /// A vertical cut of height `h` [m] on a foundation as deep as the cut, 1.5 h of floor in
 /// front and 2 h of ground behind, in square elements of `h / n` (Tresca clay of cohesion
 /// `c` [Pa]); gravity equilibrium, then a `fos` stage.
@@ -80,16 +93,7 @@ fix = "x"
 nodes = "wall.right"
 fix = "x"
 
-[[stage]]
-name = "gravity"
-kind = "equilibrium"
-tolerance = 1e-6
-max_steps = 100000
-
-[[stage]]
-name = "fos"
-kind = "fos"
-{extra}
+{FOS_STAGES}{extra}
 "#,
         w = e * (front + back) as f64,
         nw = front + back,
@@ -481,16 +485,7 @@ fix = "x"
 nodes = "slope.right"
 fix = "x"
 
-[[stage]]
-name = "gravity"
-kind = "equilibrium"
-tolerance = 1e-6
-max_steps = 100000
-
-[[stage]]
-name = "fos"
-kind = "fos"
-"#,
+{FOS_STAGES}"#,
         rho = 20e3 / 9.81
     )
 }
@@ -574,16 +569,7 @@ nodes = "base.bottom"    # only: the sides' end points are the block's too
 fix = "xy"
 
 
-[[stage]]
-name = "gravity"
-kind = "equilibrium"
-tolerance = 1e-6
-max_steps = 100000
-
-[[stage]]
-name = "fos"
-kind = "fos"
-"#,
+{FOS_STAGES}"#,
         top = ly + t,
     )
 }

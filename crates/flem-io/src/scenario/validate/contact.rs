@@ -13,41 +13,24 @@ pub(super) struct LawKeys<'a> {
     damping_ratio: &'a Option<S<f64>>,
 }
 
-impl<'a> From<&'a ContactTable> for LawKeys<'a> {
-    fn from(t: &'a ContactTable) -> Self {
-        LawKeys {
-            normal_stiffness: &t.normal_stiffness,
-            shear_stiffness: &t.shear_stiffness,
-            friction: &t.friction,
-            cohesion: &t.cohesion,
-            damping_ratio: &t.damping_ratio,
+/// `LawKeys` of each table type that has the law keys.
+macro_rules! law_keys_of {
+    ($($table:ty),*) => {$(
+        impl<'a> From<&'a $table> for LawKeys<'a> {
+            fn from(t: &'a $table) -> Self {
+                LawKeys {
+                    normal_stiffness: &t.normal_stiffness,
+                    shear_stiffness: &t.shear_stiffness,
+                    friction: &t.friction,
+                    cohesion: &t.cohesion,
+                    damping_ratio: &t.damping_ratio,
+                }
+            }
         }
-    }
+    )*};
 }
 
-impl<'a> From<&'a ContactPairTable> for LawKeys<'a> {
-    fn from(t: &'a ContactPairTable) -> Self {
-        LawKeys {
-            normal_stiffness: &t.normal_stiffness,
-            shear_stiffness: &t.shear_stiffness,
-            friction: &t.friction,
-            cohesion: &t.cohesion,
-            damping_ratio: &t.damping_ratio,
-        }
-    }
-}
-
-impl<'a> From<&'a JointTable> for LawKeys<'a> {
-    fn from(t: &'a JointTable) -> Self {
-        LawKeys {
-            normal_stiffness: &t.normal_stiffness,
-            shear_stiffness: &t.shear_stiffness,
-            friction: &t.friction,
-            cohesion: &t.cohesion,
-            damping_ratio: &t.damping_ratio,
-        }
-    }
-}
+law_keys_of!(ContactTable, ContactPairTable, JointTable);
 
 /// The law of a table that gives no key: default stiffnesses, no strength, no damping.
 pub(super) const BARE_LAW: ContactLawSpec = ContactLawSpec {
