@@ -1,11 +1,11 @@
 //! `[contact]` and `[[contact.pair]]`.
 
 use super::{Checker, Names, Result};
-use crate::scenario::schema::{ContactPairTable, ContactTable, S};
+use crate::scenario::schema::{ContactPairTable, ContactTable, JointTable, S};
 use crate::scenario::spec::{ContactLawSpec, ContactSpec};
 
-/// The law keys of a `[contact]` or `[[contact.pair]]` table.
-struct LawKeys<'a> {
+/// The law keys of a `[contact]`, `[[contact.pair]]` or `[[mesh.joint]]` table.
+pub(super) struct LawKeys<'a> {
     normal_stiffness: &'a Option<S<f64>>,
     shear_stiffness: &'a Option<S<f64>>,
     friction: &'a Option<S<f64>>,
@@ -13,29 +13,33 @@ struct LawKeys<'a> {
     damping_ratio: &'a Option<S<f64>>,
 }
 
-impl<'a> From<&'a ContactTable> for LawKeys<'a> {
-    fn from(t: &'a ContactTable) -> Self {
-        LawKeys {
-            normal_stiffness: &t.normal_stiffness,
-            shear_stiffness: &t.shear_stiffness,
-            friction: &t.friction,
-            cohesion: &t.cohesion,
-            damping_ratio: &t.damping_ratio,
+/// `LawKeys` of each table type that has the law keys.
+macro_rules! law_keys_of {
+    ($($table:ty),*) => {$(
+        impl<'a> From<&'a $table> for LawKeys<'a> {
+            fn from(t: &'a $table) -> Self {
+                LawKeys {
+                    normal_stiffness: &t.normal_stiffness,
+                    shear_stiffness: &t.shear_stiffness,
+                    friction: &t.friction,
+                    cohesion: &t.cohesion,
+                    damping_ratio: &t.damping_ratio,
+                }
+            }
         }
-    }
+    )*};
 }
 
-impl<'a> From<&'a ContactPairTable> for LawKeys<'a> {
-    fn from(t: &'a ContactPairTable) -> Self {
-        LawKeys {
-            normal_stiffness: &t.normal_stiffness,
-            shear_stiffness: &t.shear_stiffness,
-            friction: &t.friction,
-            cohesion: &t.cohesion,
-            damping_ratio: &t.damping_ratio,
-        }
-    }
-}
+law_keys_of!(ContactTable, ContactPairTable, JointTable);
+
+/// The law of a table that gives no key: default stiffnesses, no strength, no damping.
+pub(super) const BARE_LAW: ContactLawSpec = ContactLawSpec {
+    normal_stiffness: None,
+    shear_stiffness: None,
+    friction: 0.0,
+    cohesion: 0.0,
+    damping_ratio: 0.0,
+};
 
 impl Checker<'_> {
     pub(super) fn contact(
@@ -46,14 +50,7 @@ impl Checker<'_> {
         if t.enabled.as_ref().is_some_and(|e| !*e.get_ref()) {
             return Ok(None);
         }
-        let base = ContactLawSpec {
-            normal_stiffness: None,
-            shear_stiffness: None,
-            friction: 0.0,
-            cohesion: 0.0,
-            damping_ratio: 0.0,
-        };
-        let law = self.law(LawKeys::from(t), base)?;
+        let law = self.law(LawKeys::from(t), BARE_LAW)?;
         let mut pairs = Vec::new();
         for p in &t.pair {
             let p = p.get_ref();
@@ -71,7 +68,7 @@ impl Checker<'_> {
     }
 
     /// The law of `keys`, with `base` for the keys not given.
-    fn law(&self, keys: LawKeys<'_>, base: ContactLawSpec) -> Result<ContactLawSpec> {
+    pub(super) fn law(&self, keys: LawKeys<'_>, base: ContactLawSpec) -> Result<ContactLawSpec> {
         Ok(ContactLawSpec {
             normal_stiffness: match keys.normal_stiffness {
                 Some(k) => Some(self.positive(k, " (Pa, N/m per m of thickness)")?),
