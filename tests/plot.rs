@@ -547,39 +547,22 @@ fn plot_animates_the_frames_of_a_run() {
     assert_ne!(frames[0].as_raw(), frames[n - 1].as_raw());
 
     // A range with a stride and a field: the default name beside the file.
-    let mut cmd = flem();
-    cmd.args([
-        "plot",
-        "--frames",
-        "1..last",
-        "--every",
-        "2",
-        "--field",
-        "stress.xx",
-    ])
-    .args(["--size", "400x300"])
-    .arg(&plate);
-    let text = ok(cmd);
+    let strided = || {
+        let mut cmd = flem();
+        cmd.args(["plot", "--frames", "1..last", "--every", "2"])
+            .args(["--field", "stress.xx", "--size", "400x300"])
+            .arg(&plate);
+        cmd
+    };
+    let text = ok(strided());
     let default = dir.join("plate_frames_stress_xx.gif");
     assert!(text.contains("stress.xx from"), "{text}");
     assert_eq!(gif_frames(&default).len(), (n - 1).div_ceil(2));
 
     // The same animation twice is the same file: nothing in it depends on the clock.
     let again = dir.join("again.gif");
-    let mut cmd = flem();
-    cmd.args([
-        "plot",
-        "--frames",
-        "1..last",
-        "--every",
-        "2",
-        "--field",
-        "stress.xx",
-    ])
-    .args(["--size", "400x300"])
-    .arg(&plate)
-    .arg("-o")
-    .arg(&again);
+    let mut cmd = strided();
+    cmd.arg("-o").arg(&again);
     ok(cmd);
     assert_eq!(
         std::fs::read(&default).unwrap(),
